@@ -1,0 +1,131 @@
+"""Jitted kernels on flat float64 arrays, for fast host calls.
+
+Passing a pytree of parameters and getting a dict of outputs costs more host
+time than the physics of one step, so these kernels take and return flat
+arrays: the numeric parameters (``PARAM_FIELDS``), the env state
+(q, sigma, goal) and one output row per copy.  ``Kernel`` is built once per
+(static model, config) and shared by every env that uses them; the batched
+variants ``vmap`` the same functions over copies.
+"""
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from . import functional as F
+from .params import ModelParams
+
+PARAM_FIELDS = ("h", "k_a", "mass", "inertia", "mu", "rho", "pusher_radius", "u_max")
+
+
+class Layout(NamedTuple):
+    """Slices of the flat state and output rows."""
+
+    nq: int
+    n_rows: int
+    n_pairs: int
+    n_obs: int
+
+    @property
+    def n_state(self) -> int:
+        return self.nq + self.n_rows + 3
+
+    def unpack_state(self, flat):
+        q = flat[..., : self.nq]
+        sigma = flat[..., self.nq : self.nq + self.n_rows]
+        return q, sigma, flat[..., self.nq + self.n_rows :]
+
+    # output row: state | obs | reward, terminated | coverage, pos_error, angle_error,
+    #             is_success | forces (2 per pair) | iterations, residual, converged
+    @property
+    def out_slices(self):
+        s, o = self.n_state, self.n_obs
+        names = ["state", "obs", "reward", "terminated", "coverage", "pos_error", "angle_error", "is_success"]
+        sizes = [s, o, 1, 1, 1, 1, 1, 1]
+        names += ["contact_forces", "solver_iterations", "solver_residual", "solver_converged"]
+        sizes += [2 * self.n_pairs, 1, 1, 1]
+        out, start = {}, 0
+        for name, size in zip(names, sizes):
+            out[name] = slice(start, start + size)
+            start += size
+        return out
+
+
+def param_vector(params: ModelParams) -> np.ndarray:
+    """The numeric parameters as a float64 vector (order ``PARAM_FIELDS``)."""
+    return np.array([float(getattr(params, f)) for f in PARAM_FIELDS])
+
+
+class Kernel:
+    """Jitted single and batched reset/step for one static model and config."""
+
+    def __init__(self, template: ModelParams, config: F.Config):
+        self.template = template
+        self.config = config
+        n_obs = int(F.observe(template, config, F.reset_state(template, jnp.zeros(template.nq), jnp.zeros(3))).shape[0])
+        self.layout = Layout(template.nq, template.n_rows, template.n_pairs, n_obs)
+        self.step = jax.jit(self._step)
+        self.reset = jax.jit(self._reset)
+        self.restart = jax.jit(self._restart)
+        self.step_batch = jax.jit(jax.vmap(self._step, in_axes=(None, 0, 0)))
+        self.reset_batch = jax.jit(jax.vmap(self._reset, in_axes=(None, 0)))
+
+    def params(self, vector) -> ModelParams:
+        return self.template.replace(**{f: vector[i] for i, f in enumerate(PARAM_FIELDS)})
+
+    def _pack_state(self, state: F.State):
+        return jnp.concatenate([state.q, state.sigma, state.goal])
+
+    def _unpack_state(self, flat) -> F.State:
+        q, sigma, goal = self.layout.unpack_state(flat)
+        return F.State(q=q, sigma=sigma, goal=goal)
+
+    def _restart(self, vector, q, goal):
+        """(flat state, obs row) of an episode starting at q with goal."""
+        params = self.params(vector)
+        state = F.reset_state(params, q, goal)
+        return self._pack_state(state), self._task_row(params, state)
+
+    def _reset(self, vector, key):
+        """A sampled task: (flat state, reset row = obs | coverage, pos_error, angle_error, is_success)."""
+        params = self.params(vector)
+        q, goal = F.sample_task(params, key, self.config.random_goal)
+        state = F.reset_state(params, q, goal)
+        return self._pack_state(state), self._task_row(params, state)
+
+    def _task_row(self, params, state):
+        metrics = F.task_metrics(params, self.config, state)
+        obs = F.observe(params, self.config, state).astype(jnp.float64)
+        return jnp.concatenate([obs, jnp.stack(metrics).astype(jnp.float64)])
+
+    def _step(self, vector, flat_state, action):
+        params = self.params(vector)
+        nxt, obs, reward, terminated, info = F.env_step(params, self.config, self._unpack_state(flat_state), action)
+        parts = [self._pack_state(nxt), obs.astype(jnp.float64), jnp.stack([reward, terminated.astype(jnp.float64)])]
+        parts.append(jnp.stack([info["coverage"], info["pos_error"], info["angle_error"]]))
+        parts.append(info["is_success"].astype(jnp.float64)[None])
+        parts.append(info["contact_forces"].ravel())
+        parts.append(
+            jnp.stack(
+                [
+                    info["solver_iterations"].astype(jnp.float64),
+                    info["solver_residual"],
+                    info["solver_converged"].astype(jnp.float64),
+                ]
+            )
+        )
+        return jnp.concatenate(parts)
+
+
+_KERNELS: dict = {}
+
+
+def kernel(template: ModelParams, config: F.Config) -> Kernel:
+    """The kernel shared by all envs of one static model and config (numeric fields are arguments)."""
+    key = (jax.tree_util.tree_structure(template), config)
+    if key not in _KERNELS:
+        _KERNELS[key] = Kernel(template, config)
+    return _KERNELS[key]

@@ -1,0 +1,195 @@
+"""One quasi-dynamic step with log-barrier-smoothed contact, in pure JAX.
+
+The step solves   min_dq  1/2 dq' Q dq + b' dq - rho * sum_j log(phi_j + J_j dq)
+with Q = diag(k_a, k_a, m/h^2, m/h^2[, I/h^2]) and b = -[k_a u; 0].  In the log
+domain, s_j = sqrt(rho) exp(sigma_j) (gap, m) and lambda_j = sqrt(rho) exp(-sigma_j)
+(force, N), so s * lambda = rho by construction, and the optimality conditions are
+
+    r1 = Q dq + b - J' lambda = 0          (force balance, N)
+    r2 = phi + J dq - s = 0                (linearised gap, m)
+
+Q is diagonal, so r1 = 0 gives dq = Q^-1 (J' lambda - b) exactly and the solve is
+Newton's method on sigma alone (Permenter 2022), with steps capped at one in the
+max-norm, which converges from any start, penetrating ones included.
+Gradients of the answer use the implicit function theorem (``jax.lax.custom_root``).
+"""
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from .geometry import block_contacts
+from .linalg import spd_solve
+from .ops import JAX_OPS
+from .params import ModelParams
+
+SIGMA_MAX = 50.0  # |sigma| cap: keeps exp(2 sigma) finite in float64
+DEFAULT_TOL = 1e-10  # gap residual tolerance, m
+DEFAULT_MAX_ITER = 60
+
+
+def constraint_rows(ops, params: ModelParams, q):
+    """Gaps ``phi`` (m, one per row) and Jacobian rows ``J`` (nq each) at ``q``.
+
+    Without friction each contact pair has one row, its normal.  With friction
+    (Anitescu's relaxation, cone written by its two edges) a pair gives
+    J_n + mu J_t and J_n - mu J_t, both with the pair's gap.  Lists of scalars,
+    so that JAX and CasADi trace the same code.
+    """
+    phi, rows = [], []
+    for c in block_contacts(ops, params, q):
+        j_n = [c.nx, c.ny, -c.nx, -c.ny]
+        if not params.rotation:
+            phi.append(c.phi)
+            rows.append(j_n)
+            continue
+        j_n.append(-(c.rx * c.ny - c.ry * c.nx))
+        if not params.friction:
+            phi.append(c.phi)
+            rows.append(j_n)
+            continue
+        tx, ty = -c.ny, c.nx  # t = z x n
+        j_t = [tx, ty, -tx, -ty, -(c.rx * ty - c.ry * tx)]
+        for sign in (1.0, -1.0):
+            phi.append(c.phi)
+            rows.append([a + sign * params.mu * t for a, t in zip(j_n, j_t)])
+    return phi, rows
+
+
+def cost_terms(params: ModelParams, u):
+    """Diagonal of Q (N/m) and b (N) of the step's quadratic cost, as lists."""
+    block = params.mass / params.h**2
+    q_diag = [params.k_a, params.k_a, block, block]
+    b = [-params.k_a * u[0], -params.k_a * u[1], 0.0 * u[0], 0.0 * u[0]]
+    if params.rotation:
+        q_diag.append(params.inertia / params.h**2)
+        b.append(0.0 * u[0])
+    return q_diag, b
+
+
+def kkt_residual(ops, params: ModelParams, q, u, dq, sigma):
+    """The step's optimality conditions as a list: force balance r1 (nq, N),
+    then gaps r2 (n_rows, m).  ``q_next = q + dq``.  Used as the planner's
+    dynamics constraints, so env and planner share one model."""
+    q_diag, b = cost_terms(params, u)
+    phi, rows = constraint_rows(ops, params, q)
+    root = ops.sqrt(params.rho)
+    lam = [root * ops.exp(-sg) for sg in sigma]
+    gap = [root * ops.exp(sg) for sg in sigma]
+    r1 = [
+        q_diag[i] * dq[i] + b[i] - sum(rows[j][i] * lam[j] for j in range(len(rows)))
+        for i in range(len(q_diag))
+    ]
+    r2 = [phi[j] + sum(rows[j][i] * dq[i] for i in range(len(dq))) - gap[j] for j in range(len(rows))]
+    return r1 + r2
+
+
+def problem_data(params: ModelParams, q, u):
+    """The smoothed convex problem of one step at ``q`` (nq,) with command ``u`` (2,), m.
+
+    Returns ``(Q, b, phi, J)``: Q (nq, nq) N/m, b (nq,) N, phi (n_rows,) m, J (n_rows, nq).
+    """
+    q_diag, b = cost_terms(params, u)
+    phi, rows = constraint_rows(JAX_OPS, params, [q[i] for i in range(params.nq)])
+    return (
+        jnp.diag(jnp.stack(jnp.broadcast_arrays(*q_diag))),
+        jnp.stack(jnp.broadcast_arrays(*b)),
+        jnp.stack(phi),
+        jnp.stack([jnp.stack(r) for r in rows]),
+    )
+
+
+class StepResult(NamedTuple):
+    """The answer of one step.  q_next, dq: (nq,), m and rad.  lam: forces per row, N.
+    s: gaps per row, m.  sigma: log-domain variables (warm start for the next step).
+    iterations, residual (max |r2|, m), converged (residual <= tol within the cap)."""
+
+    q_next: jax.Array
+    dq: jax.Array
+    lam: jax.Array
+    s: jax.Array
+    sigma: jax.Array
+    iterations: jax.Array
+    residual: jax.Array
+    converged: jax.Array
+
+
+def _reduced(params, q, u):
+    """r2(sigma) = c + M lambda(sigma) - s(sigma), with M = J Q^-1 J' and c = phi - J Q^-1 b;
+    also the map sigma -> dq."""
+    Q, b, phi, J = problem_data(params, q, u)
+    q_inv = 1.0 / jnp.diag(Q)
+    JQ = J * q_inv
+    M = JQ @ J.T
+    c = phi - JQ @ b
+    root = jnp.sqrt(params.rho)
+
+    def gap_residual(sigma):
+        return c + jnp.sum(M * (root * jnp.exp(-sigma)), axis=1) - root * jnp.exp(sigma)
+
+    def dq_of(sigma):
+        return q_inv * (J.T @ (root * jnp.exp(-sigma)) - b)
+
+    return gap_residual, dq_of, M, root
+
+
+def _newton(gap_residual, M, root, sigma0, tol, max_iter):
+    """Damped Newton on sigma: (M Lambda + S) d = r2, step scaled to max |d| <= 1."""
+
+    def body(state):
+        sigma, it, _ = state
+        r2 = gap_residual(sigma)
+        lam, s = root * jnp.exp(-sigma), root * jnp.exp(sigma)
+        # symmetric form: (M + diag(s/lam)) y = r2, d = y / lam
+        y = spd_solve(M + jnp.diag(s / lam), r2)
+        d = y / lam
+        alpha = jnp.minimum(1.0, 1.0 / jnp.maximum(jnp.max(jnp.abs(d)), 1e-300))
+        sigma = jnp.clip(sigma + alpha * d, -SIGMA_MAX, SIGMA_MAX)
+        return sigma, it + 1, jnp.max(jnp.abs(gap_residual(sigma)))
+
+    def cond(state):
+        _, it, res = state
+        return (it < max_iter) & (res > tol)
+
+    init = (sigma0, jnp.asarray(0, jnp.int32), jnp.max(jnp.abs(gap_residual(sigma0))))
+    sigma, it, res = jax.lax.while_loop(cond, body, init)
+    return sigma, (it.astype(sigma.dtype), res)  # float aux: custom_root wants float tangents
+
+
+def step(params: ModelParams, q, u, sigma0=None, tol=DEFAULT_TOL, max_iter=DEFAULT_MAX_ITER) -> StepResult:
+    """One step from ``q`` (nq,) with commanded pusher displacement ``u`` (2,), m.
+
+    ``sigma0`` (n_rows,) warm-starts the solve (zeros by default).  Pure: jit it,
+    vmap it over ``q``, ``u`` and ``params``; differentiate ``q_next`` with respect
+    to ``q``, ``u`` and ``params.rho`` (implicit function theorem, not unrolling).
+    """
+    q = jnp.asarray(q, jnp.float64)
+    u = jnp.asarray(u, jnp.float64)
+    if sigma0 is None:
+        sigma0 = jnp.zeros(params.n_rows, jnp.float64)
+    gap_residual, dq_of, M, root = _reduced(params, q, u)
+
+    def solve(f, x0):
+        return _newton(f, jax.lax.stop_gradient(M), jax.lax.stop_gradient(root), x0, tol, max_iter)
+
+    def tangent_solve(g, y):
+        return jnp.linalg.solve(jax.jacobian(g)(y), y)
+
+    sigma, (iterations, residual) = jax.lax.custom_root(
+        gap_residual, jax.lax.stop_gradient(sigma0), solve, tangent_solve, has_aux=True
+    )
+    dq = dq_of(sigma)
+    q_next = q + dq
+    finite = jnp.all(jnp.isfinite(q_next))
+    return StepResult(
+        q_next=jnp.where(finite, q_next, q),
+        dq=jnp.where(finite, dq, 0.0),
+        lam=root * jnp.exp(-sigma),
+        s=root * jnp.exp(sigma),
+        sigma=sigma,
+        iterations=iterations.astype(jnp.int32),
+        residual=residual,
+        converged=(residual <= tol) & finite,
+    )

@@ -1,0 +1,253 @@
+"""The push-T Gymnasium environment around the pure JAX step (``functional``)."""
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import jax
+import numpy as np
+from gymnasium import spaces
+
+from . import functional as F
+from .compiled import kernel, param_vector
+from .coverage import outline
+from .params import PRESETS, preset
+
+OBS_TYPES = ("state", "environment_state_agent_pos", "pixels")
+RESET_OPTIONS = ("reset_to_state", "goal", "rho")
+PIXELS = 96
+
+
+
+def check_rho(rho) -> float:
+    """``rho`` as a float, or a ValueError naming it when it is not finite and > 0."""
+    try:
+        value = float(rho)
+    except (TypeError, ValueError):
+        raise ValueError(f"rho must be a finite number > 0, got {rho!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(f"rho must be a finite number > 0, got {rho!r}")
+    return value
+
+
+class LogPushEnv(gym.Env):
+    """A disk pusher moves a block (a T, or a box) on a plane, quasi-dynamically,
+    with log-barrier-smoothed contact of weight ``rho`` (N m).
+
+    Action: Box(-1, 1, (2,)), scaled by ``params.u_max`` to the commanded pusher
+    displacement per step (m); values outside the box are clipped, and the
+    commanded pusher position is kept inside the workspace.  ``h = 0.1 s`` (10 Hz).
+    Observation types: ``state`` (see ``functional.observe``),
+    ``environment_state_agent_pos`` (block outline vertices in the world, in order
+    around the outline, and the pusher position) and ``pixels`` (96x96 RGB).
+    Reward: ``dense`` (default) or ``coverage`` (gym-pusht's), see ``functional.reward``.
+    Terminates when coverage >= ``success_threshold``.
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
+
+    def __init__(
+        self,
+        preset_name: str = "pusht",
+        rho: float | None = None,
+        obs_type: str = "state",
+        reward_type: str = "dense",
+        random_goal: bool = False,
+        success_threshold: float = 0.95,
+        render_mode: str | None = None,
+        draw_forces: bool = False,
+    ):
+        if preset_name not in PRESETS:
+            raise ValueError(f"unknown preset {preset_name!r}; choose one of {PRESETS}")
+        if obs_type not in OBS_TYPES:
+            raise ValueError(f"unknown obs_type {obs_type!r}; choose one of {OBS_TYPES}")
+        if reward_type not in F.REWARD_TYPES:
+            raise ValueError(f"unknown reward_type {reward_type!r}; choose one of {F.REWARD_TYPES}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"unknown render_mode {render_mode!r}; choose one of {self.metadata['render_modes']}")
+        if not 0 < float(success_threshold) <= 1:
+            raise ValueError(f"success_threshold must be in (0, 1], got {success_threshold!r}")
+        self.params = preset(preset_name) if rho is None else preset(preset_name, rho=check_rho(rho))
+        self.config = F.Config(reward_type, bool(random_goal), float(success_threshold))
+        self._kernel = kernel(self.params, self.config)
+        self._vector = param_vector(self.params)
+        self.obs_type = obs_type
+        self.render_mode = render_mode
+        self.draw_forces = draw_forces
+        self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+        self.observation_space = self._make_observation_space()
+        self._key = None
+        self._state = None  # flat (q, sigma, goal), numpy
+        self._forces = None
+        self._renderers = {}
+
+    # --- spaces and observations -------------------------------------------------
+    def _make_observation_space(self):
+        w = self.params.workspace
+        if self.obs_type == "pixels":
+            return spaces.Box(0, 255, (PIXELS, PIXELS, 3), np.uint8)
+        if self.obs_type == "environment_state_agent_pos":
+            n = 2 * len(outline(self.params.boxes))
+            return spaces.Dict(
+                environment_state=spaces.Box(-2 * w, 2 * w, (n,), np.float64),
+                agent_pos=spaces.Box(-w, w, (2,), np.float64),
+            )
+        pose = [2 * w, 2 * w] + ([1.0, 1.0] if self.params.rotation else [])
+        high = np.array([w, w] + pose + (pose if self.config.random_goal else []), np.float32)
+        return spaces.Box(-high, high, dtype=np.float32)
+
+    def _observation(self, state_obs):
+        if self.obs_type == "state":
+            return np.asarray(state_obs)
+        if self.obs_type == "pixels":
+            return self._draw(PIXELS)
+        q = self.q
+        vertices = self._block_outline(q)
+        return {"environment_state": vertices.ravel(), "agent_pos": q[:2].copy()}
+
+    def _block_pose(self, q):
+        theta = q[4] if self.params.rotation else self.params.fixed_angle
+        return np.array([q[2], q[3], theta])
+
+    def _block_outline(self, q):
+        from .rendering import block_polygon
+
+        return block_polygon(self.params.boxes, self._block_pose(q))
+
+    # --- rho -----------------------------------------------------------------------
+    def set_rho(self, rho: float) -> None:
+        """Set the log-barrier weight (N m) for the following steps."""
+        self.params = self.params.replace(rho=check_rho(rho))
+        self._vector = param_vector(self.params)
+
+    @property
+    def rho(self) -> float:
+        return float(self.params.rho)
+
+    # --- Gymnasium API ---------------------------------------------------------------
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        options = dict(options or {})
+        unknown = set(options) - set(RESET_OPTIONS)
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {sorted(unknown)}; known: {RESET_OPTIONS}")
+        if "rho" in options:
+            self.set_rho(options["rho"])
+        if seed is not None or self._key is None:
+            self._key = jax.random.key(int(self.np_random.integers(2**31)) if seed is None else int(seed))
+        self._key, sub = jax.random.split(self._key)
+        state, row = self._kernel.reset(self._vector, sub)
+        if "reset_to_state" in options or "goal" in options:
+            q, _, goal = self._kernel.layout.unpack_state(np.asarray(state))
+            q = self._checked_state(options["reset_to_state"]) if "reset_to_state" in options else q
+            goal = self._checked_goal(options["goal"]) if "goal" in options else goal
+            state, row = self._kernel.restart(self._vector, q, goal)
+        self._state, row = np.asarray(state), np.asarray(row)
+        self._forces = np.zeros((self.params.n_pairs, 2))
+        n_obs = self._kernel.layout.n_obs
+        info = self._task_info(row[n_obs:])
+        if self.render_mode == "human":
+            self.render()
+        return self._observation(row[:n_obs].astype(np.float32)), info
+
+    def step(self, action):
+        action = np.asarray(action, dtype=np.float64)
+        if action.shape != (2,):
+            raise ValueError(f"action must have shape (2,), got shape {action.shape}: {action!r}")
+        if not np.all(np.isfinite(action)):
+            raise ValueError(f"action must be finite, got {action!r}")
+        row = np.asarray(self._kernel.step(self._vector, self._state, action))
+        out = self._kernel.layout.out_slices
+        self._state = row[out["state"]]
+        self._forces = row[out["contact_forces"]].reshape(-1, 2)
+        cover, pos_error, angle_error, success = row[out["coverage"].start : out["is_success"].stop]
+        info = {
+            **self._task_info((cover, pos_error, angle_error, success)),
+            "contact_forces": self._forces,
+            "solver_iterations": int(row[out["solver_iterations"]][0]),
+            "solver_residual": float(row[out["solver_residual"]][0]),
+            "solver_converged": bool(row[out["solver_converged"]][0]),
+        }
+        if self.render_mode == "human":
+            self.render()
+        obs = self._observation(row[out["obs"]].astype(np.float32))
+        return obs, float(row[out["reward"]][0]), bool(row[out["terminated"]][0]), False, info
+
+    def _task_info(self, metrics):
+        cover, pos_error, angle_error, success = metrics
+        return {
+            "coverage": float(cover),
+            "pos_error": float(pos_error),
+            "angle_error": float(angle_error),
+            "is_success": bool(success),
+            "rho": self.rho,
+        }
+
+    # --- state access ----------------------------------------------------------------
+    @property
+    def q(self) -> np.ndarray:
+        """The current configuration (nq,): pusher x, y, block x, y[, theta]; m, rad."""
+        return self._kernel.layout.unpack_state(self._state)[0].copy()
+
+    @property
+    def sigma(self) -> np.ndarray:
+        """The solver's log-domain variables from the last step (its warm start)."""
+        return self._kernel.layout.unpack_state(self._state)[1].copy()
+
+    @property
+    def goal(self) -> np.ndarray:
+        """The goal pose (x, y, theta)."""
+        return self._kernel.layout.unpack_state(self._state)[2].copy()
+
+    def _checked_state(self, value):
+        q = np.asarray(value, dtype=np.float64)
+        if q.shape != (self.params.nq,):
+            raise ValueError(f"reset_to_state must have shape ({self.params.nq},), got shape {q.shape}: {value!r}")
+        if not np.all(np.isfinite(q)):
+            raise ValueError(f"reset_to_state must be finite, got {value!r}")
+        return q
+
+    def _checked_goal(self, value):
+        goal = np.asarray(value, dtype=np.float64)
+        fixed = None if self.params.rotation else self.params.fixed_angle
+        if goal.shape == (2,) and fixed is not None:
+            goal = np.append(goal, fixed)
+        if goal.shape != (3,) or not np.all(np.isfinite(goal)):
+            raise ValueError(f"goal must be a finite (x, y, theta){'' if fixed is None else ' or (x, y)'}, got {value!r}")
+        if fixed is not None and not math.isclose(goal[2], fixed, abs_tol=1e-9):
+            raise ValueError(f"goal angle must be the block's fixed angle {fixed} without rotation, got {goal[2]}")
+        return goal
+
+    # --- rendering -----------------------------------------------------------------
+    def _draw(self, size):
+        from .rendering import Renderer
+
+        if size not in self._renderers:
+            self._renderers[size] = Renderer(size)
+        q = self.q
+        forces = self._forces if self.draw_forces else None
+        return self._renderers[size].render(self.params, self._block_pose(q), q[:2], self.goal, forces)
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
+            return None
+        frame = self._draw(512)
+        if self.render_mode == "rgb_array":
+            return frame
+        import matplotlib.pyplot as plt
+
+        if getattr(self, "_window", None) is None:
+            self._window = plt.figure("LogPush")
+            self._image = self._window.add_subplot().imshow(frame)
+            self._image.axes.set_axis_off()
+        self._image.set_data(frame)
+        plt.pause(1.0 / self.metadata["render_fps"])
+        return None
+
+    def close(self):
+        if getattr(self, "_window", None) is not None:
+            import matplotlib.pyplot as plt
+
+            plt.close(self._window)
+            self._window = None

@@ -1,0 +1,160 @@
+"""The environment as pure JAX functions (gymnax style): task sampling, one fused
+step (physics, observation, reward, coverage), shared by the Gymnasium env and the
+batched vector env.  Units: m, rad, N.
+"""
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from .coverage import coverage
+from .dynamics import constraint_rows
+from .dynamics import step as physics_step
+from .ops import JAX_OPS
+from .params import GOAL_ANGLE, ModelParams
+
+REWARD_TYPES = ("dense", "coverage")
+LENGTH_SCALE = 0.1  # m, the dense reward's position scale
+SUCCESS_BONUS = 10.0
+APPROACH_WEIGHT = 0.2
+PUSHER_SPAWN = 0.8  # pusher spawns within this fraction of the workspace half width
+BLOCK_SPAWN = 0.575  # block centre likewise (gym-pusht: 100-400 px of 512 px)
+GOAL_SPAWN = 0.5  # random goals likewise
+SPAWN_CLEARANCE = 0.005  # m, minimum gap between pusher and block at reset
+_CANDIDATES = 16
+
+
+class Config(NamedTuple):
+    """Static choices of an env (hashable, so jit specialises on them)."""
+
+    reward_type: str = "dense"
+    random_goal: bool = False
+    success_threshold: float = 0.95
+
+
+class State(NamedTuple):
+    """q (nq,), sigma (n_rows,) the solver's warm start, goal (3,) = (x, y, theta)."""
+
+    q: jax.Array
+    sigma: jax.Array
+    goal: jax.Array
+
+
+def default_goal(params: ModelParams) -> jax.Array:
+    """The standard goal: the workspace centre at 45 degrees (the fixed angle without rotation)."""
+    return jnp.array([0.0, 0.0, GOAL_ANGLE if params.rotation else params.fixed_angle])
+
+
+def block_pose(params: ModelParams, q) -> jax.Array:
+    """(x, y, theta) of the block."""
+    theta = q[4] if params.rotation else jnp.asarray(params.fixed_angle, q.dtype)
+    return jnp.stack([q[2], q[3], theta])
+
+
+def min_gap(params: ModelParams, q):
+    """Smallest signed distance between pusher and block, m."""
+    phi, _ = constraint_rows(JAX_OPS, params, [q[i] for i in range(params.nq)])
+    return jnp.min(jnp.stack(phi))
+
+
+def sample_task(params: ModelParams, key, random_goal: bool):
+    """A start q and goal like gym-pusht's: block anywhere in the middle of the
+    workspace at any angle, pusher anywhere but not touching the block."""
+    k_block, k_angle, k_pusher, k_goal, k_goal_angle = jax.random.split(key, 5)
+    w = params.workspace
+    block = jax.random.uniform(k_block, (2,), minval=-BLOCK_SPAWN * w, maxval=BLOCK_SPAWN * w)
+    angle = jax.random.uniform(k_angle, (1,), minval=-math.pi, maxval=math.pi)
+    pushers = jax.random.uniform(k_pusher, (_CANDIDATES, 2), minval=-PUSHER_SPAWN * w, maxval=PUSHER_SPAWN * w)
+    tail = [block, angle] if params.rotation else [block]
+    candidates = jax.vmap(lambda p: jnp.concatenate([p] + tail))(pushers)
+    gaps = jax.vmap(lambda q: min_gap(params, q))(candidates)
+    q = candidates[jnp.argmax(gaps > SPAWN_CLEARANCE)]  # first clear candidate
+    goal = default_goal(params)
+    if random_goal:
+        xy = jax.random.uniform(k_goal, (2,), minval=-GOAL_SPAWN * w, maxval=GOAL_SPAWN * w)
+        theta = jax.random.uniform(k_goal_angle, (1,), minval=-math.pi, maxval=math.pi)
+        goal = jnp.concatenate([xy, theta if params.rotation else goal[2:]])
+    return q, goal
+
+
+def reset_state(params: ModelParams, q, goal) -> State:
+    """The state at the start of an episode (cold solver)."""
+    return State(q=jnp.asarray(q, jnp.float64), sigma=jnp.zeros(params.n_rows), goal=jnp.asarray(goal, jnp.float64))
+
+
+def observe(params: ModelParams, config: Config, state: State) -> jax.Array:
+    """The ``state`` observation: pusher (x, y), block (x, y[, cos, sin]) and, with
+    random goals, the goal (x, y[, cos, sin]).  float32, m."""
+    q, goal = state.q, state.goal
+    parts = [q[:4]]
+    if params.rotation:
+        parts.append(jnp.stack([jnp.cos(q[4]), jnp.sin(q[4])]))
+    if config.random_goal:
+        parts.append(goal[:2])
+        if params.rotation:
+            parts.append(jnp.stack([jnp.cos(goal[2]), jnp.sin(goal[2])]))
+    return jnp.concatenate(parts).astype(jnp.float32)
+
+
+def task_metrics(params: ModelParams, config: Config, state: State):
+    """Coverage, position error (m), angle error (rad, in [0, pi]) and success."""
+    pose = block_pose(params, state.q)
+    cover = coverage(params.boxes, pose, state.goal)
+    pos_error = jnp.linalg.norm(pose[:2] - state.goal[:2])
+    diff = pose[2] - state.goal[2]
+    angle_error = jnp.abs(jnp.arctan2(jnp.sin(diff), jnp.cos(diff)))
+    return cover, pos_error, angle_error, cover >= config.success_threshold
+
+
+def reward(params: ModelParams, config: Config, state: State, metrics):
+    """``dense``: -pos_error/0.1 m - angle_error/pi - 0.2 * (pusher-block gap)/0.1 m,
+    plus 10 on success.  ``coverage``: gym-pusht's clip(coverage / threshold, 0, 1)."""
+    cover, pos_error, angle_error, success = metrics
+    if config.reward_type == "coverage":
+        return jnp.clip(cover / config.success_threshold, 0.0, 1.0)
+    approach = jnp.maximum(min_gap(params, state.q), 0.0)
+    return (
+        -pos_error / LENGTH_SCALE
+        - angle_error / math.pi
+        - APPROACH_WEIGHT * approach / LENGTH_SCALE
+        + SUCCESS_BONUS * success
+    )
+
+
+def command(params: ModelParams, q, action):
+    """Action in [-1, 1]^2 (clipped) to the pusher displacement u (m), keeping the
+    commanded pusher position inside the workspace."""
+    u = jnp.clip(action, -1.0, 1.0) * params.u_max
+    bound = params.workspace - params.pusher_radius
+    return jnp.clip(q[:2] + u, -bound, bound) - q[:2]
+
+
+def contact_forces(params: ModelParams, q, lam):
+    """Force of each pair on the block (n_pairs, 2), N, world frame."""
+    _, rows = constraint_rows(JAX_OPS, params, [q[i] for i in range(params.nq)])
+    J = jnp.stack([jnp.stack(r) for r in rows])
+    per_row = J[:, 2:4] * lam[:, None]  # generalised force on the block position, per row
+    per_pair = per_row.reshape(params.n_pairs, -1, 2).sum(axis=1)
+    return per_pair
+
+
+def env_step(params: ModelParams, config: Config, state: State, action):
+    """One env step: (next state, observation, reward, terminated, info arrays)."""
+    u = command(params, state.q, jnp.asarray(action, jnp.float64))
+    result = physics_step(params, state.q, u, state.sigma)
+    nxt = State(q=result.q_next, sigma=result.sigma, goal=state.goal)
+    metrics = task_metrics(params, config, nxt)
+    info = dict(
+        coverage=metrics[0],
+        pos_error=metrics[1],
+        angle_error=metrics[2],
+        is_success=metrics[3],
+        contact_forces=contact_forces(params, state.q, result.lam),
+        solver_iterations=result.iterations,
+        solver_residual=result.residual,
+        solver_converged=result.converged,
+    )
+    return nxt, observe(params, config, nxt), reward(params, config, nxt, metrics), metrics[3], info

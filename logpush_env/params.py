@@ -1,0 +1,145 @@
+"""Model parameters and task presets (SI units throughout).
+
+``ModelParams`` is an immutable JAX pytree: the numeric fields are leaves (so a
+batch of them can be ``vmap``-ed, and ``rho`` can be differentiated), the shape
+of the block (its boxes) and the model's structure are static.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Tuple
+
+import jax
+import numpy as np
+
+Box = Tuple[float, float, float, float]  # (centre x, centre y, half-width, half-height), block frame, m
+
+_LEAVES = ("h", "k_a", "mass", "inertia", "mu", "rho", "pusher_radius", "u_max")
+_STATIC = ("boxes", "rotation", "friction", "fixed_angle", "workspace", "name")
+
+
+@dataclasses.dataclass(frozen=True)
+class ModelParams:
+    """Parameters of one quasi-dynamic step.
+
+    h: step length, s.  k_a: actuated (pusher) stiffness, N/m.  mass: block
+    mass, kg.  inertia: block moment of inertia about its centroid, kg m^2.
+    mu: pusher-block friction coefficient (used when ``friction``).  rho:
+    log-barrier weight, N m (``lambda * s = rho``).  pusher_radius: m.
+    u_max: bound on each component of the commanded pusher displacement per
+    step, m.  boxes: the block as a union of boxes in the block frame, whose
+    origin is the block's area centroid.  rotation: whether the block turns
+    (q has 5 entries) or keeps ``fixed_angle`` (q has 4).  workspace: half
+    width of the square workspace centred at the origin, m.
+    """
+
+    h: float = 0.1
+    k_a: float = 100.0
+    mass: float = 1.0
+    inertia: float = 0.0
+    mu: float = 0.0
+    rho: float = 1e-4
+    pusher_radius: float = 0.025
+    u_max: float = 0.02
+    boxes: Tuple[Box, ...] = ((0.0, 0.0, 0.05, 0.05),)
+    rotation: bool = False
+    friction: bool = False
+    fixed_angle: float = 0.0
+    workspace: float = 0.4
+    name: str = "custom"
+
+    def __post_init__(self):
+        # JAX rebuilds the object with tracers and placeholders: check plain numbers only
+        for field in ("h", "k_a", "mass", "pusher_radius", "u_max", "workspace", "rho"):
+            _check_positive(field, getattr(self, field))
+        if self.rotation:
+            _check_positive("inertia", self.inertia)
+        if _is_number(self.mu) and not (math.isfinite(self.mu) and self.mu >= 0):
+            raise ValueError(f"mu must be a finite number >= 0, got {self.mu!r}")
+        if self.friction and not self.rotation:
+            raise ValueError("friction needs rotation=True (a translating block needs no tangential force)")
+
+    @property
+    def nq(self) -> int:
+        """Size of q: pusher (2) + block position (2) + angle (1 if rotation)."""
+        return 5 if self.rotation else 4
+
+    @property
+    def n_pairs(self) -> int:
+        """Number of contact pairs (one per box of the block)."""
+        return len(self.boxes)
+
+    @property
+    def n_rows(self) -> int:
+        """Number of constraint rows: one per pair, or two friction-cone edges per pair."""
+        return self.n_pairs * (2 if self.friction else 1)
+
+    def replace(self, **changes) -> "ModelParams":
+        """A copy with some fields changed (validated again)."""
+        unknown = set(changes) - set(_LEAVES) - set(_STATIC)
+        if unknown:
+            raise ValueError(f"unknown parameter(s) {sorted(unknown)}")
+        return dataclasses.replace(self, **changes)
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
+
+
+def _check_positive(name, value):
+    if not _is_number(value) and not isinstance(value, str):
+        return
+    if not (_is_number(value) and math.isfinite(value) and value > 0):
+        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+
+
+jax.tree_util.register_dataclass(ModelParams, data_fields=list(_LEAVES), meta_fields=list(_STATIC))
+
+
+def block_area(boxes) -> float:
+    """Area of a union of interior-disjoint boxes, m^2."""
+    return sum(4.0 * hx * hy for _, _, hx, hy in boxes)
+
+
+def block_inertia(boxes, mass) -> float:
+    """Moment of inertia of a uniform block of ``mass`` kg about the frame origin, kg m^2."""
+    area = block_area(boxes)
+    total = 0.0
+    for cx, cy, hx, hy in boxes:
+        m = mass * 4.0 * hx * hy / area
+        total += m * ((2 * hx) ** 2 + (2 * hy) ** 2) / 12.0 + m * (cx**2 + cy**2)
+    return total
+
+
+def t_boxes(bar=(0.20, 0.05), stem=(0.05, 0.15)) -> Tuple[Box, Box]:
+    """The T (bar on top of stem; sizes are full width x height, m), centred on its area centroid."""
+    (bw, bh), (sw, sh) = bar, stem
+    bar_y, stem_y = sh + bh / 2, sh / 2
+    centroid = (bw * bh * bar_y + sw * sh * stem_y) / (bw * bh + sw * sh)
+    return ((0.0, bar_y - centroid, bw / 2, bh / 2), (0.0, stem_y - centroid, sw / 2, sh / 2))
+
+
+PRESETS = ("box", "pusht_norot", "pusht")
+GOAL_ANGLE = math.pi / 4
+
+
+def preset(name: str, **overrides) -> ModelParams:
+    """The task presets.
+
+    - ``box``: a ball pushing a 0.1 m square box that translates only (the paper's Fig. 1).
+    - ``pusht_norot``: push-T without rotation (held at 45 deg, the goal angle) and without friction.
+    - ``pusht``: push-T with rotation and friction (mu = 0.5, cone as two edges per pair).
+    """
+    if name == "box":
+        params = ModelParams(boxes=((0.0, 0.0, 0.05, 0.05),), name=name)
+    elif name == "pusht_norot":
+        params = ModelParams(boxes=t_boxes(), fixed_angle=GOAL_ANGLE, name=name)
+    elif name == "pusht":
+        boxes = t_boxes()
+        params = ModelParams(
+            boxes=boxes, rotation=True, friction=True, mu=0.5, inertia=block_inertia(boxes, 1.0), name=name
+        )
+    else:
+        raise ValueError(f"unknown preset {name!r}; choose one of {PRESETS}")
+    return params.replace(**overrides) if overrides else params

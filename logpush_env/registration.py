@@ -1,0 +1,22 @@
+"""Gymnasium registration of the LogPush ids (done when ``logpush_env`` is imported)."""
+import gymnasium
+
+ENV_IDS = {
+    "logpush_env/PushT-v0": "pusht",
+    "logpush_env/PushTNoRot-v0": "pusht_norot",
+    "logpush_env/PushBox-v0": "box",
+}
+MAX_EPISODE_STEPS = 300
+
+
+def register_envs() -> None:
+    """Register every id once (importing twice is harmless)."""
+    for env_id, preset_name in ENV_IDS.items():
+        if env_id in gymnasium.registry:
+            continue
+        gymnasium.register(
+            id=env_id,
+            entry_point="logpush_env.env:LogPushEnv",
+            kwargs={"preset_name": preset_name},
+            max_episode_steps=MAX_EPISODE_STEPS,
+        )
