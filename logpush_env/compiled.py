@@ -70,8 +70,8 @@ class Kernel:
         self.step = jax.jit(self._step)
         self.reset = jax.jit(self._reset)
         self.restart = jax.jit(self._restart)
-        self.step_batch = jax.jit(jax.vmap(self._step, in_axes=(None, 0, 0)))
-        self.reset_batch = jax.jit(jax.vmap(self._reset, in_axes=(None, 0)))
+        self.step_batch = jax.jit(self._step_batch)
+        self.reset_batch = jax.jit(self._reset_batch)
 
     def params(self, vector) -> ModelParams:
         return self.template.replace(**{f: vector[i] for i, f in enumerate(PARAM_FIELDS)})
@@ -95,6 +95,19 @@ class Kernel:
         q, goal = F.sample_task(params, key, self.config.random_goal)
         state = F.reset_state(params, q, goal)
         return self._pack_state(state), self._task_row(params, state)
+
+    def _step_batch(self, vector, states, actions):
+        """Step all copies: (next flat states (N, n_state), output rows (N, ...))."""
+        rows = jax.vmap(self._step, in_axes=(None, 0, 0))(vector, states, actions)
+        return rows[:, : self.layout.n_state], rows
+
+    def _reset_batch(self, vector, keys, states, mask):
+        """Sample new tasks for the copies where ``mask``; the others keep their state.
+        Each copy's key is split as the single env's is: (keys, states, reset rows)."""
+        split = jax.vmap(jax.random.split)(keys)
+        fresh, rows = jax.vmap(self._reset, in_axes=(None, 0))(vector, split[:, 1])
+        keys = jnp.where(mask[:, None], split[:, 0], keys)
+        return keys, jnp.where(mask[:, None], fresh, states), rows
 
     def _task_row(self, params, state):
         metrics = F.task_metrics(params, self.config, state)

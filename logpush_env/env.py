@@ -134,7 +134,7 @@ class LogPushEnv(gym.Env):
         if "rho" in options:
             self.set_rho(options["rho"])
         if seed is not None or self._key is None:
-            self._key = jax.random.key(int(self.np_random.integers(2**31)) if seed is None else int(seed))
+            self._key = jax.random.PRNGKey(int(self.np_random.integers(2**31)) if seed is None else int(seed))
         self._key, sub = jax.random.split(self._key)
         state, row = self._kernel.reset(self._vector, sub)
         if "reset_to_state" in options or "goal" in options:

@@ -17,6 +17,7 @@ def register_envs() -> None:
         gymnasium.register(
             id=env_id,
             entry_point="logpush_env.env:LogPushEnv",
+            vector_entry_point="logpush_env.vector_env:make_vector_env",
             kwargs={"preset_name": preset_name},
             max_episode_steps=MAX_EPISODE_STEPS,
         )

@@ -1,0 +1,169 @@
+"""Native batched vector env: all copies stepped by one jitted, vmapped call.
+
+``gymnasium.make_vec("logpush_env/PushT-v0", num_envs=N)`` builds ``LogPushVectorEnv``
+(Gymnasium 1.x's default next-step autoreset).  Copy ``i`` reset with ``seed``
+behaves like a single env reset with ``seed + i``, as in ``SyncVectorEnv``.
+``BatchedEnv`` is the autoreset-free core, also used by the SB3 adapter.
+"""
+from __future__ import annotations
+
+import gymnasium as gym
+import jax
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from . import functional as F
+from .compiled import kernel, param_vector
+from .env import LogPushEnv, check_rho
+from .params import preset
+
+TASK_KEYS = ("coverage", "pos_error", "angle_error", "is_success")
+
+
+class BatchedEnv:
+    """``num_envs`` copies of one task on flat arrays (numpy in and out, state on the device).
+
+    ``reset(mask)`` samples new tasks for the masked copies; ``step(actions)``
+    steps every copy and counts episode steps; neither resets by itself.
+    """
+
+    def __init__(self, params, config: F.Config, num_envs: int, max_episode_steps: int | None = 300):
+        if int(num_envs) < 1:
+            raise ValueError(f"num_envs must be >= 1, got {num_envs!r}")
+        self.params, self.config, self.num_envs = params, config, int(num_envs)
+        self.max_episode_steps = max_episode_steps
+        self.kernel = kernel(params, config)
+        self.vector = param_vector(params)
+        self.layout = self.kernel.layout
+        self.keys = None
+        self.states = None
+        self.elapsed = np.zeros(self.num_envs, np.int64)
+
+    def set_rho(self, rho) -> None:
+        """Set the log-barrier weight (N m) of every copy."""
+        self.params = self.params.replace(rho=check_rho(rho))
+        self.vector = param_vector(self.params)
+
+    def seed(self, seed: int | None) -> None:
+        """Copy i gets the key of a single env reset with ``seed + i`` (random seed if None)."""
+        if seed is None:
+            seed = int(np.random.SeedSequence().generate_state(1)[0] % 2**31)
+        self.keys = jax.vmap(jax.random.PRNGKey)(np.arange(self.num_envs) + int(seed))
+        self.states = np.zeros((self.num_envs, self.layout.n_state))
+
+    def reset(self, mask=None):
+        """Reset the copies in ``mask`` (all by default): (obs (N, n_obs), task metrics (N, 4))
+        for every copy (rows of unmasked copies are meaningless)."""
+        if self.keys is None:
+            self.seed(None)
+        mask = np.ones(self.num_envs, bool) if mask is None else np.asarray(mask, bool)
+        self.keys, self.states, rows = self.kernel.reset_batch(self.vector, self.keys, self.states, mask)
+        self.elapsed[mask] = 0
+        rows = np.asarray(rows)
+        n_obs = self.layout.n_obs
+        return rows[:, :n_obs].astype(np.float32), rows[:, n_obs:]
+
+    def step(self, actions):
+        """Step every copy with ``actions`` (N, 2) in [-1, 1] (clipped): a dict of arrays
+        (obs, reward, terminated, truncated and the info fields)."""
+        actions = np.asarray(actions, dtype=np.float64)
+        if actions.shape != (self.num_envs, 2):
+            raise ValueError(f"actions must have shape ({self.num_envs}, 2), got shape {actions.shape}")
+        if not np.all(np.isfinite(actions)):
+            bad = np.argwhere(~np.isfinite(actions))[0][0]
+            raise ValueError(f"actions must be finite, got {actions[bad]!r} for copy {bad}")
+        self.states, rows = self.kernel.step_batch(self.vector, self.states, actions)
+        rows = np.asarray(rows)
+        self.elapsed += 1
+        out = {name: rows[:, sl] for name, sl in self.layout.out_slices.items() if name != "state"}
+        result = {name: value[:, 0] if value.shape[1] == 1 else value for name, value in out.items()}
+        result["obs"] = out["obs"].astype(np.float32)
+        result["contact_forces"] = out["contact_forces"].reshape(self.num_envs, -1, 2)
+        for flag in ("terminated", "is_success", "solver_converged"):
+            result[flag] = result[flag] > 0.5
+        result["solver_iterations"] = result["solver_iterations"].astype(np.int64)
+        limit = self.max_episode_steps
+        result["truncated"] = (self.elapsed >= limit) & ~result["terminated"] if limit else np.zeros(self.num_envs, bool)
+        return result
+
+
+class LogPushVectorEnv(VectorEnv):
+    """``num_envs`` LogPush envs in one jitted call, next-step autoreset.
+
+    Same keywords as ``LogPushEnv`` (state observations only).  infos hold, per
+    copy, coverage, pos_error, angle_error, is_success, the contact forces and
+    the solver's iterations, residual and convergence (masks ``_name`` all True).
+    """
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+
+    def __init__(self, num_envs: int, preset_name: str = "pusht", max_episode_steps: int = 300, **kwargs):
+        if kwargs.get("obs_type", "state") != "state":
+            raise ValueError(f"the vector env supports obs_type='state' only, got {kwargs['obs_type']!r}")
+        if kwargs.get("render_mode") is not None:
+            raise ValueError(f"the vector env does not render, got render_mode={kwargs['render_mode']!r}")
+        single = LogPushEnv(preset_name, **kwargs)  # validates the keywords, gives the spaces
+        self.batch = BatchedEnv(single.params, single.config, num_envs, max_episode_steps)
+        self.num_envs = self.batch.num_envs
+        self.single_observation_space = single.observation_space
+        self.single_action_space = single.action_space
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.render_mode = None
+        self._autoreset = np.zeros(self.num_envs, bool)
+
+    @property
+    def params(self):
+        return self.batch.params
+
+    def set_rho(self, rho) -> None:
+        self.batch.set_rho(rho)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        options = dict(options or {})
+        unknown = set(options) - {"rho"}
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {sorted(unknown)}; the vector env knows only 'rho'")
+        if "rho" in options:
+            self.set_rho(options["rho"])
+        if seed is not None or self.batch.keys is None:
+            self.batch.seed(int(self.np_random.integers(2**31)) if seed is None else int(seed))
+        obs, task = self.batch.reset()
+        self._autoreset[:] = False
+        return obs, self._infos({k: task[:, i] for i, k in enumerate(TASK_KEYS)})
+
+    def step(self, actions):
+        out = self.batch.step(actions)
+        obs = out["obs"]
+        reward, terminated, truncated = out["reward"], out["terminated"], out["truncated"]
+        info = {k: out[k] for k in TASK_KEYS + ("contact_forces", "solver_iterations", "solver_residual", "solver_converged")}
+        if self._autoreset.any():  # copies that ended last step start over; their action is ignored
+            mask = self._autoreset
+            reset_obs, task = self.batch.reset(mask)
+            obs = np.where(mask[:, None], reset_obs, obs)
+            reward, terminated, truncated = np.where(mask, 0.0, reward), terminated & ~mask, truncated & ~mask
+            for i, k in enumerate(TASK_KEYS):
+                info[k] = np.where(mask, task[:, i], info[k]).astype(info[k].dtype)
+        self._autoreset = terminated | truncated
+        return obs, reward, terminated, truncated, self._infos(info)
+
+    def _infos(self, info):
+        info = dict(info, rho=np.full(self.num_envs, float(self.params.rho)))
+        info["is_success"] = np.asarray(info["is_success"]) > 0.5
+        info.update({f"_{k}": np.ones(self.num_envs, bool) for k in list(info)})
+        return info
+
+
+def make_vector_env(num_envs: int, preset_name: str = "pusht", **kwargs) -> LogPushVectorEnv:
+    """Vector entry point used by ``gymnasium.make_vec``."""
+    return LogPushVectorEnv(num_envs, preset_name, **kwargs)
+
+
+def make_batched(preset_name: str = "pusht", num_envs: int = 1, rho=None, max_episode_steps: int = 300, **config):
+    """A ``BatchedEnv`` for a preset; ``config`` as ``functional.Config``."""
+    params = preset(preset_name) if rho is None else preset(preset_name, rho=check_rho(rho))
+    return BatchedEnv(params, F.Config(**config), num_envs, max_episode_steps)
+
+
