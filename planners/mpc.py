@@ -1,0 +1,73 @@
+"""Receding-horizon execution of the planner, as a policy for an ordinary reset/step loop."""
+from __future__ import annotations
+
+from typing import List, Optional
+
+import numpy as np
+
+from .options import PlanOptions, make_options
+from .plan import PlanResult, plan
+
+
+def shifted_guess(result: PlanResult, start: int, horizon: int):
+    """The tail of ``result`` from step ``start``, padded to ``horizon`` steps by
+    holding the last state (zero control, last sigma): (states, controls, sigma)."""
+    states, controls, sigma = result.states[start:], result.controls[start:], result.sigma[start:]
+    pad = horizon - len(controls)
+    if pad > 0:
+        states = np.vstack([states, np.repeat(states[-1:], pad, axis=0)])
+        controls = np.vstack([controls, np.zeros((pad, 2))])
+        sigma = np.vstack([sigma, np.repeat(result.sigma[-1:], pad, axis=0)])
+    return states[: horizon + 1], controls[:horizon], sigma[:horizon]
+
+
+class MPCController:
+    """Shrinking-horizon MPC: the first plan runs the full rho schedule over
+    ``options.horizon`` steps; every ``replan_every`` steps it re-plans from the env's
+    current state with one round at the final rho, warm-started from the shifted tail
+    of its last plan, over the steps left of the horizon (at least ``min_horizon``,
+    so it keeps acting after the horizon).  ``act(obs) -> action``; ``reset()``
+    forgets the plan.  ``plans`` holds this episode's ``PlanResult`` s."""
+
+    def __init__(self, env, replan_every: int = 20, min_horizon: int = 20, options: Optional[PlanOptions] = None, **changes):
+        for name, value in (("replan_every", replan_every), ("min_horizon", min_horizon)):
+            if not isinstance(value, int) or value < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+        self.env = env
+        self.options = make_options(options, **changes)
+        self.replan_every = replan_every
+        self.min_horizon = min_horizon
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the plan (call at the start of every episode)."""
+        self.plans: List[PlanResult] = []
+        self._plan: Optional[PlanResult] = None
+        self._index = 0  # steps taken from the current plan
+        self._steps = 0  # steps taken this episode
+
+    @property
+    def planning_time_s(self) -> float:
+        return sum(p.wall_time_s for p in self.plans)
+
+    def act(self, obs=None) -> np.ndarray:
+        """The next action (2,), in the env's action units; ``obs`` is not needed (the
+        controller reads the env's state)."""
+        if self._plan is None or self._index >= min(self.replan_every, len(self._plan.actions)):
+            self._replan()
+        action = self._plan.actions[self._index]
+        self._index += 1
+        self._steps += 1
+        return action
+
+    def _replan(self) -> None:
+        q = self.env.unwrapped.q
+        if self._plan is None:
+            result = plan(self.env, q, options=self.options)
+        else:
+            horizon = max(self.options.horizon - self._steps, self.min_horizon)
+            rho = self.options.final_rho or self.env.unwrapped.rho
+            guess = shifted_guess(self._plan, self._index, horizon)
+            result = plan(self.env, q, guess=guess, options=self.options.replace(horizon=horizon, schedule=(rho,)))
+        self.plans.append(result)  # a failed solve still returns finite actions (its last iterate or guess)
+        self._plan, self._index = result, 0

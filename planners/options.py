@@ -1,0 +1,89 @@
+"""Planner options with documented defaults, validated up front."""
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Optional, Tuple
+
+from .schedule import check_schedule
+
+SOLVERS = ("ipopt", "fatrop")
+
+
+@dataclasses.dataclass(frozen=True)
+class PlanOptions:
+    """Options of ``planners.plan``.
+
+    horizon: number of steps N (each ``params.h`` s long).
+    schedule: decreasing rho values (N m), one IPOPT round each, each warm-started from
+        the last; the env's rho is appended when the schedule ends above it
+        (default: the paper's fast schedule 1e-3 -> 1e-4).
+    w_position: weight of the block position error, per (``length_scale`` m)^2, per step.
+    w_angle: weight of the block angle error, per rad^2, per step.
+    w_control: weight of the control effort, per (u / u_max)^2, per step.
+    w_terminal: multiplies the tracking weights at the last state.
+    length_scale: m, the position error's unit in the cost.
+    max_iter: IPOPT iteration cap of the first round; ``max_iter_later`` of the others.
+    tol: IPOPT's tolerance (constraints are in m and rad).
+    solver: ``ipopt`` (default) or ``fatrop`` (CasADi's structure-exploiting solver).
+    sigma_bound: bound on |sigma| (keeps exp finite).
+    initial_guess: ``rollout`` (heuristic push simulated by the env's step) or ``zeros``.
+    final_rho: the last round's rho, N m (default None: the env's rho).  Set it to plan
+        with one rho and execute in an env with another.
+    verbose: IPOPT's print level (0 = quiet).
+    """
+
+    horizon: int = 60
+    schedule: Tuple[float, ...] = (1e-3, 1e-4)
+    w_position: float = 1.0
+    w_angle: float = 1.0
+    w_control: float = 1e-2
+    w_terminal: float = 10.0
+    length_scale: float = 0.1
+    max_iter: int = 300
+    max_iter_later: int = 200
+    tol: float = 1e-8
+    solver: str = "ipopt"
+    sigma_bound: float = 30.0
+    initial_guess: str = "rollout"
+    final_rho: Optional[float] = None
+    verbose: int = 0
+
+    def __post_init__(self):
+        if not isinstance(self.horizon, int) or isinstance(self.horizon, bool) or self.horizon < 1:
+            raise ValueError(f"horizon must be an integer >= 1, got {self.horizon!r}")
+        for name in ("max_iter", "max_iter_later"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or value < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+        for name in ("w_position", "w_angle", "w_control", "w_terminal"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+        for name in ("length_scale", "tol", "sigma_bound"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+        if self.solver not in SOLVERS:
+            raise ValueError(f"unknown solver {self.solver!r}; choose one of {SOLVERS}")
+        if self.initial_guess not in ("rollout", "zeros"):
+            raise ValueError(f"unknown initial_guess {self.initial_guess!r}; choose 'rollout' or 'zeros'")
+        if self.final_rho is not None and not (
+            isinstance(self.final_rho, (int, float)) and math.isfinite(self.final_rho) and self.final_rho > 0
+        ):
+            raise ValueError(f"final_rho must be a finite number > 0 or None, got {self.final_rho!r}")
+        object.__setattr__(self, "schedule", check_schedule(self.schedule))
+
+    def replace(self, **changes) -> "PlanOptions":
+        """A copy with some options changed (validated again)."""
+        return make_options(self, **changes)
+
+
+def make_options(base: Optional[PlanOptions] = None, **changes) -> PlanOptions:
+    """``base`` (defaults when None) with ``changes``; unknown names give a ValueError."""
+    base = base or PlanOptions()
+    known = {f.name for f in dataclasses.fields(PlanOptions)}
+    unknown = sorted(set(changes) - known)
+    if unknown:
+        raise ValueError(f"unknown planner option(s) {unknown}; known: {sorted(known)}")
+    return dataclasses.replace(base, **changes)

@@ -1,0 +1,155 @@
+"""``plan``: contact-implicit trajectory optimization with rho continuation."""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import List, Optional
+
+import numpy as np
+
+from logpush_env.functional import default_goal
+
+from .initial_guess import heuristic_guess, zero_guess
+from .options import PlanOptions, make_options
+from .schedule import rounds, shift_sigma
+from .transcription import build
+
+
+@dataclass
+class RoundStats:
+    """One IPOPT round: rho (N m), iterations, final cost, constraint violation (max |g|
+    residual, m), solve time (s), IPOPT's status, and the per-iteration history
+    (``cost``, ``violation`` lists) for convergence plots."""
+
+    rho: float
+    iterations: int
+    cost: float
+    violation: float
+    time_s: float
+    status: str
+    success: bool
+    history: dict = field(default_factory=dict, repr=False)
+
+
+@dataclass
+class PlanResult:
+    """A plan.  actions (N, 2): env actions (u / u_max); controls (N, 2): u, m;
+    states (N+1, nq); sigma (N, n_rows); goal (3,) as planned (angle: the copy nearest
+    the start); rounds: per-round statistics; status: the last round's status (or the
+    error); success: the last round converged; wall_time_s: total, guess included."""
+
+    actions: np.ndarray
+    controls: np.ndarray
+    states: np.ndarray
+    sigma: np.ndarray
+    goal: np.ndarray
+    rounds: List[RoundStats]
+    status: str
+    success: bool
+    wall_time_s: float
+
+    @property
+    def iterations(self) -> int:
+        return sum(r.iterations for r in self.rounds)
+
+
+def target_goal(params, start, goal) -> np.ndarray:
+    """The goal (x, y, theta) with theta replaced by its copy (mod 2 pi) nearest the start angle."""
+    goal = np.asarray(goal, float).copy()
+    if goal.shape == (2,):
+        goal = np.append(goal, params.fixed_angle)
+    if goal.shape != (3,) or not np.all(np.isfinite(goal)):
+        raise ValueError(f"goal must be a finite (x, y, theta) or (x, y), got {goal!r}")
+    if params.rotation:
+        goal[2] += 2 * math.pi * round((start[4] - goal[2]) / (2 * math.pi))
+    return goal
+
+
+def plan(env, start=None, goal=None, guess=None, options: Optional[PlanOptions] = None, **changes) -> PlanResult:
+    """Plan ``options.horizon`` steps in ``env`` (its model and, by default, its rho) from ``start``
+    (nq,; default: the env's current q) to ``goal`` (x, y[, theta]; default: the env's goal).
+
+    ``guess``: (states (N+1, nq), controls (N, 2), sigma (N, n_rows)) to warm-start
+    from instead of the heuristic.  ``options`` (a ``PlanOptions``) with ``changes``
+    (option names as keywords, e.g. ``horizon=40``).  A solver that
+    fails or stops at its cap gives a result with ``success=False`` and its status.
+    """
+    opts = make_options(options, **changes)
+    clock = time.perf_counter()
+    base = env.unwrapped
+    params = base.params
+    start = np.asarray(base.q if start is None else start, float)
+    if start.shape != (params.nq,) or not np.all(np.isfinite(start)):
+        raise ValueError(f"start must be a finite array of shape ({params.nq},), got {start!r}")
+    if goal is None:  # the env's goal: the standard one unless it samples goals at reset
+        goal = base.goal if base.config.random_goal else default_goal(params)
+    goal = target_goal(params, start, goal)
+    schedule = rounds(opts.schedule, float(params.rho if opts.final_rho is None else opts.final_rho))
+    if guess is None:
+        first = params.replace(rho=schedule[0])
+        if opts.initial_guess == "rollout":
+            guess = heuristic_guess(first, start, goal, opts.horizon, opts.sigma_bound)
+        else:
+            guess = zero_guess(params, start, opts.horizon)
+    states, controls, sigma = (np.array(a, float) for a in guess)
+    if states.shape != (opts.horizon + 1, params.nq) or controls.shape != (opts.horizon, 2):
+        raise ValueError(f"guess has shapes {states.shape}, {controls.shape}; the horizon is {opts.horizon}")
+    states[0] = start
+    lbx_start = slice(0, params.nq)
+    x0, lam_x, lam_g = None, None, None
+    stats: List[RoundStats] = []
+    status, success = "not run", False
+    for i, rho in enumerate(schedule):
+        problem = build(params, opts, opts.max_iter if i == 0 else opts.max_iter_later)
+        layout = problem.layout
+        if i > 0:
+            sigma = shift_sigma(sigma, schedule[i - 1], rho)
+        x0 = layout.pack(states, np.clip(controls, -params.u_max, params.u_max), np.clip(sigma, -opts.sigma_bound, opts.sigma_bound))
+        lbx, ubx = problem.lbx.copy(), problem.ubx.copy()
+        lbx[lbx_start] = ubx[lbx_start] = start
+        args = dict(x0=x0, p=np.concatenate([[rho], goal]), lbx=lbx, ubx=ubx, lbg=problem.lbg, ubg=problem.ubg)
+        if lam_g is not None:
+            args.update(lam_x0=lam_x, lam_g0=lam_g)
+        tic = time.perf_counter()
+        try:
+            sol = problem.solver(**args)
+        except RuntimeError as error:  # CasADi raises on evaluation errors (NaN, inf)
+            status, success = f"error: {error}", False
+            stats.append(RoundStats(rho, 0, math.nan, math.nan, time.perf_counter() - tic, status, False))
+            break
+        info = problem.solver.stats()
+        x = np.asarray(sol["x"]).ravel()
+        g = np.asarray(sol["g"]).ravel()
+        violation = float(np.max(np.concatenate([np.abs(g[: problem.n_dynamics]), np.maximum(problem.lbg - g, 0)[problem.n_dynamics:], np.maximum(g - problem.ubg, 0)[problem.n_dynamics:]])))
+        status, success = str(info.get("return_status", "unknown")), bool(info.get("success", False))
+        history = info.get("iterations", {})
+        stats.append(
+            RoundStats(
+                rho=rho,
+                iterations=int(info.get("iter_count", 0)),
+                cost=float(sol["f"]),
+                violation=violation,
+                time_s=time.perf_counter() - tic,
+                status=status,
+                success=success,
+                history={"cost": list(history.get("obj", [])), "violation": list(history.get("inf_pr", []))},
+            )
+        )
+        if not np.all(np.isfinite(x)):
+            status, success = "non-finite solution", False
+            break
+        states, controls, sigma = layout.unpack(x)
+        lam_x, lam_g = np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel()
+    actions = np.clip(controls / params.u_max, -1.0, 1.0)  # IPOPT may overshoot a bound by its tolerance
+    return PlanResult(
+        actions=actions,
+        controls=actions * params.u_max,
+        states=states,
+        sigma=sigma,
+        goal=goal,
+        rounds=stats,
+        status=status,
+        success=success,
+        wall_time_s=time.perf_counter() - clock,
+    )

@@ -1,0 +1,138 @@
+"""Direct transcription of the planning problem as a CasADi NLP.
+
+Decision variables, stage by stage: ``q_k`` (nq), ``u_k`` (2, m), ``sigma_k``
+(n_rows) for k < N, then ``q_N``.  Equality constraints per step: the env's
+step residual ``kkt_residual`` (traced with ``casadi_ops``, so env and planner
+share one model) with ``dq = q_{k+1} - q_k``; the force-balance rows are
+scaled by 1/Q_ii so that every row is in m (or rad).  Inequalities: the
+commanded pusher position ``q_p + u`` stays in the workspace, as the env's
+``command`` enforces.  Bounds: |u_i| <= u_max (the action bound), |sigma| <=
+``sigma_bound``, ``q_0`` fixed to the start.  Parameters: rho (N m) and the goal
+(x, y, theta), so one compiled problem serves every round and every task.
+"""
+from __future__ import annotations
+
+from functools import lru_cache
+from typing import NamedTuple
+
+import casadi as ca
+import numpy as np
+
+from logpush_env.dynamics import cost_terms, kkt_residual
+from logpush_env.ops import casadi_ops
+
+
+class Layout(NamedTuple):
+    """Sizes of the stage-wise decision vector."""
+
+    nq: int
+    n_rows: int
+    horizon: int
+
+    @property
+    def stage(self) -> int:
+        return self.nq + 2 + self.n_rows
+
+    @property
+    def n_x(self) -> int:
+        return self.horizon * self.stage + self.nq
+
+    def pack(self, states, controls, sigma) -> np.ndarray:
+        """(N+1, nq), (N, 2), (N, n_rows) -> decision vector."""
+        stages = np.concatenate([states[:-1], controls, sigma], axis=1)
+        return np.concatenate([stages.ravel(), states[-1]])
+
+    def unpack(self, x):
+        """Decision vector -> states (N+1, nq), controls (N, 2) m, sigma (N, n_rows)."""
+        x = np.asarray(x, float).ravel()
+        stages = x[: self.horizon * self.stage].reshape(self.horizon, self.stage)
+        states = np.vstack([stages[:, : self.nq], x[None, -self.nq :]])
+        return states, stages[:, self.nq : self.nq + 2], stages[:, self.nq + 2 :]
+
+
+def tracking_cost(params, options, q, goal):
+    """Goal tracking of the block at ``q``: w_position |p - goal_xy|^2 / length_scale^2
+    (+ w_angle (theta - goal_theta)^2 when the block turns)."""
+    dx, dy = q[2] - goal[0], q[3] - goal[1]
+    cost = options.w_position * (dx * dx + dy * dy) / options.length_scale**2
+    if params.rotation:
+        cost += options.w_angle * (q[4] - goal[2]) ** 2
+    return cost
+
+
+class Problem(NamedTuple):
+    """A compiled NLP: the solver, its layout and the constant bounds."""
+
+    solver: ca.Function
+    layout: Layout
+    lbx: np.ndarray
+    ubx: np.ndarray
+    lbg: np.ndarray
+    ubg: np.ndarray
+    n_dynamics: int  # rows of g that are the step residual (the rest: workspace)
+
+
+def build(params, options, max_iter: int) -> Problem:
+    """The NLP of ``options.horizon`` steps for the model ``params`` (its rho is ignored:
+    rho is a parameter) with an iteration cap.  Cached on what shapes the problem."""
+    shaping = options.replace(schedule=(1.0,), initial_guess="rollout", max_iter=max_iter, max_iter_later=1)
+    return _build(params.replace(rho=1.0), shaping)
+
+
+@lru_cache(maxsize=32)
+def _build(params, options) -> Problem:
+    ops = casadi_ops()
+    layout = Layout(params.nq, params.n_rows, options.horizon)
+    nq, nr, N = layout.nq, layout.n_rows, layout.horizon
+    rho, goal = ca.SX.sym("rho"), ca.SX.sym("goal", 3)
+    model = params.replace(rho=rho)
+    x = ca.SX.sym("x", layout.n_x)
+    stage = lambda k: x[k * layout.stage : (k + 1) * layout.stage]  # noqa: E731
+    q_of = lambda k: x[N * layout.stage :] if k == N else stage(k)[:nq]  # noqa: E731
+
+    dynamics, workspace, running = [], [], 0
+    for k in range(N):
+        s = stage(k)
+        q, u, sigma = s[:nq], s[nq : nq + 2], s[nq + 2 :]
+        q_next = q_of(k + 1)
+        qs, us, sg = [q[i] for i in range(nq)], [u[0], u[1]], [sigma[j] for j in range(nr)]
+        res = kkt_residual(ops, model, qs, us, [q_next[i] - qs[i] for i in range(nq)], sg)
+        q_diag, _ = cost_terms(params, us)
+        dynamics += [res[i] / q_diag[i] for i in range(nq)] + res[nq:]
+        workspace += [q[0] + u[0], q[1] + u[1]]
+        running += tracking_cost(params, options, q_next, goal)
+        running += options.w_control * (u[0] ** 2 + u[1] ** 2) / params.u_max**2
+    f = running / N + options.w_terminal * tracking_cost(params, options, q_of(N), goal)
+    g = ca.vertcat(*dynamics, *workspace)
+
+    big = np.inf
+    stage_lb = np.concatenate([np.full(nq, -big), np.full(2, -params.u_max), np.full(nr, -options.sigma_bound)])
+    lbx = np.concatenate([np.tile(stage_lb, N), np.full(nq, -big)])
+    bound = params.workspace - params.pusher_radius
+    n_dyn = len(dynamics)
+    lbg = np.concatenate([np.zeros(n_dyn), np.full(2 * N, -bound)])
+    ubg = np.concatenate([np.zeros(n_dyn), np.full(2 * N, bound)])
+    nlp = {"x": x, "p": ca.vertcat(rho, goal), "f": f, "g": g}
+    solver = ca.nlpsol("logpush_plan", options.solver, nlp, _solver_options(options))
+    return Problem(solver, layout, lbx, -lbx, lbg, ubg, n_dyn)
+
+
+def _solver_options(options) -> dict:
+    if options.solver == "fatrop":
+        return {
+            "structure_detection": "auto",
+            "expand": True,
+            "print_time": False,
+            "fatrop": {"print_level": options.verbose, "tol": options.tol, "max_iter": options.max_iter},
+        }
+    return {
+        "print_time": False,
+        "ipopt": {
+            "print_level": options.verbose,
+            "sb": "yes",
+            "tol": options.tol,
+            "constr_viol_tol": options.tol,
+            "max_iter": options.max_iter,
+            "mu_strategy": "monotone",
+        },
+    }
