@@ -26,7 +26,8 @@ from .ops import JAX_OPS
 from .params import ModelParams
 
 SIGMA_MAX = 50.0  # |sigma| cap: keeps exp(2 sigma) finite in float64
-DEFAULT_TOL = 1e-10  # gap residual tolerance, m
+DEFAULT_RTOL = 1e-9  # converged when |r2_j| <= RTOL * s_j + ATOL for every row: the gaps'
+DEFAULT_ATOL = 1e-14  # m    and forces' relative error is RTOL, down to float64 round-off
 DEFAULT_MAX_ITER = 60
 
 
@@ -104,7 +105,8 @@ def problem_data(params: ModelParams, q, u):
 class StepResult(NamedTuple):
     """The answer of one step.  q_next, dq: (nq,), m and rad.  lam: forces per row, N.
     s: gaps per row, m.  sigma: log-domain variables (warm start for the next step).
-    iterations, residual (max |r2|, m), converged (residual <= tol within the cap)."""
+    iterations; residual: max_j |r2_j|, m; converged: |r2_j| <= rtol s_j + atol for
+    every row within the iteration cap, and the answer finite."""
 
     q_next: jax.Array
     dq: jax.Array
@@ -135,7 +137,7 @@ def _reduced(params, q, u):
     return gap_residual, dq_of, M, root
 
 
-def _newton(gap_residual, M, root, sigma0, tol, max_iter):
+def _newton(gap_residual, M, root, sigma0, rtol, atol, max_iter):
     """Damped Newton on sigma: (M Lambda + S) d = r2, step scaled to max |d| <= 1."""
 
     def body(state):
@@ -147,18 +149,23 @@ def _newton(gap_residual, M, root, sigma0, tol, max_iter):
         d = y / lam
         alpha = jnp.minimum(1.0, 1.0 / jnp.maximum(jnp.max(jnp.abs(d)), 1e-300))
         sigma = jnp.clip(sigma + alpha * d, -SIGMA_MAX, SIGMA_MAX)
-        return sigma, it + 1, jnp.max(jnp.abs(gap_residual(sigma)))
+        return sigma, it + 1, excess(sigma)
 
     def cond(state):
         _, it, res = state
-        return (it < max_iter) & (res > tol)
+        return (it < max_iter) & (res > 1.0)
 
-    init = (sigma0, jnp.asarray(0, jnp.int32), jnp.max(jnp.abs(gap_residual(sigma0))))
-    sigma, it, res = jax.lax.while_loop(cond, body, init)
-    return sigma, (it.astype(sigma.dtype), res)  # float aux: custom_root wants float tangents
+    def excess(sigma):  # <= 1 when converged
+        return jnp.max(jnp.abs(gap_residual(sigma)) / (rtol * root * jnp.exp(sigma) + atol))
+
+    init = (sigma0, jnp.asarray(0, jnp.int32), excess(sigma0))
+    sigma, it, _ = jax.lax.while_loop(cond, body, init)
+    return sigma, it.astype(sigma.dtype)  # float aux: custom_root wants float tangents
 
 
-def step(params: ModelParams, q, u, sigma0=None, tol=DEFAULT_TOL, max_iter=DEFAULT_MAX_ITER) -> StepResult:
+def step(
+    params: ModelParams, q, u, sigma0=None, rtol=DEFAULT_RTOL, atol=DEFAULT_ATOL, max_iter=DEFAULT_MAX_ITER
+) -> StepResult:
     """One step from ``q`` (nq,) with commanded pusher displacement ``u`` (2,), m.
 
     ``sigma0`` (n_rows,) warm-starts the solve (zeros by default).  Pure: jit it,
@@ -172,24 +179,26 @@ def step(params: ModelParams, q, u, sigma0=None, tol=DEFAULT_TOL, max_iter=DEFAU
     gap_residual, dq_of, M, root = _reduced(params, q, u)
 
     def solve(f, x0):
-        return _newton(f, jax.lax.stop_gradient(M), jax.lax.stop_gradient(root), x0, tol, max_iter)
+        return _newton(f, jax.lax.stop_gradient(M), jax.lax.stop_gradient(root), x0, rtol, atol, max_iter)
 
     def tangent_solve(g, y):
         return jnp.linalg.solve(jax.jacobian(g)(y), y)
 
-    sigma, (iterations, residual) = jax.lax.custom_root(
+    sigma, iterations = jax.lax.custom_root(
         gap_residual, jax.lax.stop_gradient(sigma0), solve, tangent_solve, has_aux=True
     )
     dq = dq_of(sigma)
     q_next = q + dq
     finite = jnp.all(jnp.isfinite(q_next))
+    gaps = root * jnp.exp(sigma)
+    r2 = jnp.abs(gap_residual(sigma))
     return StepResult(
         q_next=jnp.where(finite, q_next, q),
         dq=jnp.where(finite, dq, 0.0),
         lam=root * jnp.exp(-sigma),
-        s=root * jnp.exp(sigma),
+        s=gaps,
         sigma=sigma,
         iterations=iterations.astype(jnp.int32),
-        residual=residual,
-        converged=(residual <= tol) & finite,
+        residual=jnp.max(r2),
+        converged=jnp.all(r2 <= rtol * gaps + atol) & finite,
     )

@@ -1,0 +1,207 @@
+"""The step against physics: complementarity, signs, cone, symmetry, balance, gradients,
+and an independent convex solver."""
+import dataclasses
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from logpush_env.dynamics import problem_data, step
+from logpush_env.functional import min_gap
+from logpush_env.params import preset
+from logpush_env.scripted import push_start, straight_push
+
+RHOS = (1e-2, 1e-3, 1e-4, 1e-5)
+PENETRATION_TOL = 1e-4  # m, documented in the README: deepest penetration at rho = 1e-5
+
+
+def contact_start(params, offset=0.0, standoff=0.005):
+    return push_start(params, 0.0 if params.rotation else params.fixed_angle, offset, standoff=standoff)
+
+
+def test_complementarity_and_gap_consistency(params, jit_step):
+    """s * lambda = rho, s is the linearised gap phi + J dq, forces and gaps positive."""
+    q = contact_start(params)
+    u = np.array([0.0, params.u_max])
+    r = jit_step(params, q, u)
+    Q, b, phi, J = problem_data(params, q, u)
+    assert bool(r.converged)
+    np.testing.assert_allclose(np.asarray(r.s * r.lam), params.rho, rtol=1e-12)
+    np.testing.assert_allclose(np.asarray(phi + J @ r.dq), np.asarray(r.s), atol=1e-9)
+    assert np.all(np.asarray(r.lam) > 0) and np.all(np.asarray(r.s) > 0)
+
+
+def test_force_balance(params, jit_step):
+    """Q dq + b = J' lambda: the pusher's spring force and the block's inertia term are
+    balanced by the contact forces, which act equally and oppositely on both bodies."""
+    q = contact_start(params)
+    u = np.array([0.01, params.u_max])
+    r = jit_step(params, q, u)
+    Q, b, _, J = problem_data(params, q, u)
+    np.testing.assert_allclose(np.asarray(Q @ r.dq + b), np.asarray(J.T @ r.lam), atol=1e-9)
+    pusher_force = params.k_a * (np.asarray(u) - np.asarray(r.dq[:2]))  # applied by the spring, N
+    block_force = params.mass / params.h**2 * np.asarray(r.dq[2:4])
+    np.testing.assert_allclose(pusher_force, block_force, atol=1e-8)  # action = reaction
+
+
+def test_friction_stays_in_the_cone(jit_step):
+    params = preset("pusht")
+    rng = np.random.default_rng(3)
+    for offset in rng.uniform(-0.09, 0.09, 10):
+        q = contact_start(params, offset)
+        u = rng.uniform(-1, 1, 2) * params.u_max
+        u[1] = abs(u[1])
+        r = jit_step(params, q, u)
+        lam = np.asarray(r.lam).reshape(params.n_pairs, 2)
+        normal = lam.sum(axis=1)
+        tangential = params.mu * (lam[:, 0] - lam[:, 1])
+        assert np.all(normal > 0)
+        assert np.all(np.abs(tangential) <= params.mu * normal * (1 + 1e-12))
+
+
+def test_no_contact_block_barely_moves(params, jit_step):
+    """Far from contact only the barrier's force at a distance acts: about rho / phi."""
+    q = contact_start(params, standoff=0.2)
+    u = np.array([params.u_max, 0.0])
+    r = jit_step(params, q, u)
+    gap = float(min_gap(params, jnp.asarray(q)))
+    assert gap > 0.19
+    block_step = float(np.linalg.norm(np.asarray(r.dq[2:4])))
+    bound = params.n_rows * params.rho / (gap - params.u_max) * params.h**2 / params.mass
+    assert block_step <= bound
+    np.testing.assert_allclose(np.asarray(r.dq[:2]), u, atol=bound * params.mass / params.h**2 / params.k_a * 2)
+
+
+@pytest.mark.parametrize("name", ["box", "pusht_norot", "pusht"])
+def test_gap_at_contact_shrinks_with_rho_and_never_penetrates(name):
+    gaps, deepest = [], []
+    for rho in RHOS:
+        run = straight_push(preset(name, rho=rho), steps=30)
+        assert run.converged.all()
+        gaps.append(run.min_gaps[-1])  # in steady contact
+        deepest.append(-run.min_gaps.min())
+    assert all(a > b for a, b in zip(gaps, gaps[1:]))
+    assert gaps[-1] < 1e-4
+    assert max(deepest) < PENETRATION_TOL
+
+
+def test_centred_push_translates_without_turning():
+    params = preset("pusht")
+    run = straight_push(params, steps=30)
+    end = run.states[-1]
+    assert end[3] - run.states[0][3] > 0.1  # pushed up
+    assert abs(end[4]) < 1e-9 and abs(end[2]) < 1e-9  # no turn, no drift sideways
+
+
+def test_off_centre_push_turns_the_right_way_and_mirrors():
+    params = preset("pusht")
+    right = straight_push(params, steps=20, offset=0.02).states[-1]
+    left = straight_push(params, steps=20, offset=-0.02).states[-1]
+    assert right[4] > 0.05  # pushing right of the centre turns counterclockwise
+    np.testing.assert_allclose(left * [-1, 1, -1, 1, -1], right, atol=1e-8)  # mirror symmetry
+
+
+def test_step_is_invariant_under_translation_and_rotation(jit_step):
+    params = preset("pusht")
+    q = contact_start(params, 0.03)
+    u = np.array([0.004, 0.015])
+    base = np.asarray(jit_step(params, q, u).dq)
+    shifted = q + np.array([0.1, -0.05, 0.1, -0.05, 0.0])
+    np.testing.assert_allclose(np.asarray(jit_step(params, shifted, u).dq), base, atol=1e-9)
+    a = 0.7
+    R = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
+    turned = np.concatenate([R @ q[:2], R @ q[2:4], [q[4] + a]])
+    dq = np.asarray(jit_step(params, turned, R @ u).dq)
+    np.testing.assert_allclose(dq, np.concatenate([R @ base[:2], R @ base[2:4], [base[4]]]), atol=1e-9)
+
+
+def test_recovers_from_penetration(params, jit_step):
+    rng = np.random.default_rng(4)
+    for _ in range(20):
+        q = contact_start(params)
+        box = params.boxes[rng.integers(len(params.boxes))]
+        local = np.array(box[:2]) + rng.uniform(-1, 1, 2) * np.array(box[2:])
+        angle = q[4] if params.rotation else params.fixed_angle
+        c, s = math.cos(angle), math.sin(angle)
+        q[:2] = q[2:4] + np.array([[c, -s], [s, c]]) @ local  # pusher centre inside the block
+        sigma = None
+        for _ in range(3):
+            r = jit_step(params, q, np.zeros(2), sigma)
+            assert bool(r.converged)
+            q, sigma = np.asarray(r.q_next), r.sigma
+        assert float(min_gap(params, jnp.asarray(q))) > -1e-3
+
+
+def barrier_objective(params, q, u, dq):
+    Q, b, phi, J = problem_data(params, q, u)
+    return 0.5 * dq @ Q @ dq + b @ dq - params.rho * jnp.sum(jnp.log(phi + J @ dq))
+
+
+def test_barrier_gradient_vanishes_at_the_answer(params, jit_step):
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        q = contact_start(params, rng.uniform(-0.03, 0.03))
+        u = rng.uniform(-1, 1, 2) * params.u_max
+        r = jit_step(params, q, u)
+        grad = jax.grad(lambda dq: barrier_objective(params, q, u, dq))(r.dq)
+        assert float(jnp.max(jnp.abs(grad))) < 1e-8  # N; forces are ~1 N
+
+
+def test_matches_an_independent_interior_point_solver(params, jit_step):
+    """IPOPT (through CasADi) on the barrier problem built from problem_data."""
+    ca = pytest.importorskip("casadi")
+    rng = np.random.default_rng(6)
+    for _ in range(3):
+        q = contact_start(params, rng.uniform(-0.03, 0.03), standoff=0.002)
+        u = rng.uniform(-1, 1, 2) * params.u_max
+        Q, b, phi, J = (np.asarray(a) for a in problem_data(params, q, u))
+        x = ca.MX.sym("dq", params.nq)
+        gaps = ca.DM(phi) + ca.DM(J) @ x
+        f = 0.5 * ca.dot(x, ca.DM(Q) @ x) + ca.dot(ca.DM(b), x) - params.rho * ca.sum1(ca.log(gaps))
+        solver = ca.nlpsol("s", "ipopt", {"x": x, "f": f, "g": gaps}, {"print_time": 0, "ipopt": {"print_level": 0, "tol": 1e-12}})
+        sol = solver(x0=np.zeros(params.nq), lbg=1e-12, ubg=np.inf)
+        assert solver.stats()["success"]
+        np.testing.assert_allclose(np.asarray(jit_step(params, q, u).dq), np.asarray(sol["x"]).ravel(), atol=1e-7)
+
+
+def finite_difference(f, x, eps):
+    x = np.asarray(x, float)
+    cols = []
+    for i in range(x.size):
+        e = np.zeros_like(x)
+        e[i] = eps
+        cols.append((np.asarray(f(x + e)) - np.asarray(f(x - e))) / (2 * eps))
+    return np.stack(cols, axis=-1)
+
+
+def test_gradients_match_finite_differences(params):
+    rng = np.random.default_rng(7)
+
+    def q_next(q, u, rho):
+        return step(dataclasses.replace(params, rho=rho), q, u, rtol=1e-12).q_next
+
+    f = jax.jit(q_next)
+    for _ in range(3):
+        q = contact_start(params, rng.uniform(-0.03, 0.03), standoff=0.003)
+        u = rng.uniform(-1, 1, 2) * params.u_max
+        rho = float(params.rho) * 10
+        jq, ju, jr = jax.jit(jax.jacfwd(q_next, argnums=(0, 1, 2)))(jnp.asarray(q), jnp.asarray(u), rho)
+        np.testing.assert_allclose(jq, finite_difference(lambda x: f(x, u, rho), q, 1e-7), atol=1e-5)
+        np.testing.assert_allclose(ju, finite_difference(lambda x: f(q, x, rho), u, 1e-7), atol=1e-5)
+        fd_rho = (np.asarray(f(q, u, rho * 1.001)) - np.asarray(f(q, u, rho / 1.001))) / (rho * 1.001 - rho / 1.001)
+        np.testing.assert_allclose(jr, fd_rho, rtol=1e-3, atol=1e-3)
+        # reverse mode agrees with forward mode
+        vjp = jax.jit(jax.grad(lambda x: q_next(x, u, rho)[2]))(jnp.asarray(q))
+        np.testing.assert_allclose(vjp, jq[2], atol=1e-10)
+
+
+def test_jit_and_vmap_over_params_agree_with_single_calls():
+    params = preset("pusht")
+    q = contact_start(params, 0.02)
+    u = np.array([0.0, 0.02])
+    rhos = jnp.array([1e-2, 1e-3, 1e-4])
+    batched = jax.vmap(lambda rho: step(dataclasses.replace(params, rho=rho), q, u).q_next)(rhos)
+    for rho, row in zip(rhos, batched):
+        np.testing.assert_allclose(row, step(params.replace(rho=float(rho)), q, u).q_next, atol=1e-12)

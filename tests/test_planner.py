@@ -1,0 +1,126 @@
+"""Tests of the contact-implicit planner (small horizons, so the file runs in seconds)."""
+import gymnasium as gym
+import jax
+import numpy as np
+import pytest
+
+import logpush_env  # noqa: F401  (registers the ids)
+from logpush_env.dynamics import step
+from logpush_env.scripted import push_start
+from planners import MPCController, plan
+from planners.options import PlanOptions
+
+
+@pytest.fixture(scope="module")
+def box_env():
+    env = gym.make("logpush_env/PushBox-v0")
+    yield env
+    env.close()
+
+
+def straight_task(env):
+    """The box at (0, -0.1), the pusher 5 mm behind it; goal 4 cm ahead (+y)."""
+    params = env.unwrapped.params
+    start = push_start(params, block=(0.0, -0.1), standoff=0.005)
+    return start, np.array([0.0, -0.06, params.fixed_angle])
+
+
+@pytest.fixture(scope="module")
+def straight_plan(box_env):
+    start, goal = straight_task(box_env)
+    return start, goal, plan(box_env, start, goal, horizon=12)
+
+
+def test_small_problem_solves_to_ipopt_success(straight_plan):
+    start, goal, result = straight_plan
+    assert result.success, result.status
+    assert result.status == "Solve_Succeeded"
+    assert all(r.violation < 1e-6 for r in result.rounds)
+    before = np.linalg.norm(start[2:4] - goal[:2])
+    after = np.linalg.norm(result.states[-1, 2:4] - goal[:2])
+    assert after < 0.25 * before  # the block was pushed most of the way
+
+
+def test_plan_shapes_and_units(box_env, straight_plan):
+    _, _, result = straight_plan
+    params = box_env.unwrapped.params
+    assert result.actions.shape == (12, 2) and result.states.shape == (13, params.nq)
+    assert np.all(np.abs(result.actions) <= 1.0)
+    np.testing.assert_allclose(result.controls, result.actions * params.u_max)
+
+
+def test_each_planned_step_is_the_env_step(box_env, straight_plan):
+    _, _, result = straight_plan
+    params = box_env.unwrapped.params
+    for k in range(len(result.actions)):
+        nxt = step(params, result.states[k], result.controls[k]).q_next
+        np.testing.assert_allclose(np.asarray(nxt), result.states[k + 1], atol=1e-7)
+
+
+def test_plan_replays_in_the_env(box_env, straight_plan):
+    start, goal, result = straight_plan
+    box_env.reset(options={"reset_to_state": start, "goal": goal})
+    for k, action in enumerate(result.actions):
+        box_env.step(action)
+        np.testing.assert_allclose(box_env.unwrapped.q, result.states[k + 1], atol=1e-6)
+
+
+def test_rho_continuation_lowers_rho_round_by_round(box_env):
+    start, goal = straight_task(box_env)
+    result = plan(box_env, start, goal, horizon=8, schedule=(1e-2, 1e-3))
+    rhos = [r.rho for r in result.rounds]
+    assert rhos == [1e-2, 1e-3, box_env.unwrapped.rho]
+    assert all(r.iterations > 0 for r in result.rounds)
+
+
+@pytest.mark.parametrize(
+    "options, bad",
+    [
+        (dict(horizon=-3), "-3"),
+        (dict(solver="snopt"), "snopt"),
+        (dict(schedule=(1e-4, 1e-3)), "0.001"),
+        (dict(schedule=(1e-3, -1.0)), "-1.0"),
+        (dict(w_position=float("nan")), "nan"),
+        (dict(horizn=10), "horizn"),
+    ],
+)
+def test_bad_options_name_the_bad_value(box_env, options, bad):
+    with pytest.raises(ValueError, match=bad):
+        plan(box_env, np.zeros(4), **options)
+
+
+def test_bad_start_is_rejected(box_env):
+    with pytest.raises(ValueError, match="shape"):
+        plan(box_env, np.zeros(3), horizon=4)
+
+
+def test_failure_is_reported_not_raised(box_env):
+    start, goal = straight_task(box_env)
+    result = plan(box_env, start, goal, horizon=8, max_iter=1, max_iter_later=1)
+    assert not result.success
+    assert "Maximum" in result.status
+    assert result.actions.shape == (8, 2) and np.all(np.isfinite(result.actions))
+
+
+def test_mpc_runs_as_a_policy_and_reset_forgets(box_env):
+    start, goal = straight_task(box_env)
+    controller = MPCController(box_env, replan_every=3, min_horizon=4, horizon=8)
+    obs, _ = box_env.reset(options={"reset_to_state": start, "goal": goal})
+    for _ in range(5):
+        action = controller.act(obs)
+        assert action.shape == (2,) and np.all(np.abs(action) <= 1.0)
+        obs, *_ = box_env.step(action)
+    assert len(controller.plans) == 2  # planned at step 0, re-planned at step 3
+    assert controller.plans[1].actions.shape == (5, 2)  # shrinking horizon: 8 - 3 steps left
+    assert [r.rho for r in controller.plans[1].rounds] == [box_env.unwrapped.rho]
+    controller.reset()
+    assert controller.plans == []
+
+
+def test_mpc_rejects_bad_replan_interval(box_env):
+    with pytest.raises(ValueError, match="0"):
+        MPCController(box_env, replan_every=0)
+
+
+def test_options_defaults_are_the_papers_schedule():
+    assert PlanOptions().schedule == (1e-3, 1e-4)
