@@ -30,6 +30,8 @@ class PlanOptions:
     initial_guess: ``rollout`` (heuristic push simulated by the env's step) or ``zeros``.
     final_rho: the last round's rho, N m (default None: the env's rho).  Set it to plan
         with one rho and execute in an env with another.
+    solver_options: extra options for the solver (a dict, e.g. ``{"mu_strategy": "adaptive"}``
+        for IPOPT), passed through.
     verbose: IPOPT's print level (0 = quiet).
     """
 
@@ -37,7 +39,7 @@ class PlanOptions:
     schedule: Tuple[float, ...] = (1e-3, 1e-4)
     w_position: float = 1.0
     w_angle: float = 1.0
-    w_control: float = 1e-2
+    w_control: float = 0.1
     w_terminal: float = 10.0
     length_scale: float = 0.1
     max_iter: int = 300
@@ -47,6 +49,7 @@ class PlanOptions:
     sigma_bound: float = 30.0
     initial_guess: str = "rollout"
     final_rho: Optional[float] = None
+    solver_options: Tuple[Tuple[str, object], ...] = ()
     verbose: int = 0
 
     def __post_init__(self):
@@ -73,6 +76,8 @@ class PlanOptions:
         ):
             raise ValueError(f"final_rho must be a finite number > 0 or None, got {self.final_rho!r}")
         object.__setattr__(self, "schedule", check_schedule(self.schedule))
+        extra = dict(self.solver_options)  # stored as sorted pairs, so options stay hashable
+        object.__setattr__(self, "solver_options", tuple(sorted(extra.items())))
 
     def replace(self, **changes) -> "PlanOptions":
         """A copy with some options changed (validated again)."""

@@ -123,7 +123,7 @@ def _solver_options(options) -> dict:
             "structure_detection": "auto",
             "expand": True,
             "print_time": False,
-            "fatrop": {"print_level": options.verbose, "tol": options.tol, "max_iter": options.max_iter},
+            "fatrop": {"print_level": options.verbose, "tol": options.tol, "max_iter": options.max_iter, **dict(options.solver_options)},
         }
     return {
         "print_time": False,
@@ -134,5 +134,6 @@ def _solver_options(options) -> dict:
             "constr_viol_tol": options.tol,
             "max_iter": options.max_iter,
             "mu_strategy": "monotone",
+            **dict(options.solver_options),
         },
     }

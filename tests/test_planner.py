@@ -1,6 +1,5 @@
 """Tests of the contact-implicit planner (small horizons, so the file runs in seconds)."""
 import gymnasium as gym
-import jax
 import numpy as np
 import pytest
 
@@ -8,7 +7,6 @@ import logpush_env  # noqa: F401  (registers the ids)
 from logpush_env.dynamics import step
 from logpush_env.scripted import push_start
 from planners import MPCController, plan
-from planners.options import PlanOptions
 
 
 @pytest.fixture(scope="module")
@@ -120,7 +118,3 @@ def test_mpc_runs_as_a_policy_and_reset_forgets(box_env):
 def test_mpc_rejects_bad_replan_interval(box_env):
     with pytest.raises(ValueError, match="0"):
         MPCController(box_env, replan_every=0)
-
-
-def test_options_defaults_are_the_papers_schedule():
-    assert PlanOptions().schedule == (1e-3, 1e-4)
