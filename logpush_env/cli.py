@@ -70,6 +70,43 @@ def simulate(args) -> dict:
     return summary
 
 
+def forcefield(args) -> dict:
+    """Force felt by the pusher around the block for several rho; writes forcefield.png."""
+    from .forcefield import plot_force_fields
+    from .params import preset
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / f"forcefield_{args.preset}.png"
+    profile = plot_force_fields(preset(args.preset), args.rho, path, n=args.grid, extent=args.extent)
+    return {"picture": str(path), "force_along_x_axis_N": profile}
+
+
+def animate(args) -> dict:
+    """A GIF of one episode driven by a scripted straight push or by random actions."""
+    import gymnasium as gym
+
+    from .animation import record_episode
+    from .registration import ENV_IDS
+
+    env_id = {v: k for k, v in ENV_IDS.items()}[args.preset]
+    env = gym.make(env_id, render_mode="rgb_array", draw_forces=True, **({"rho": args.rho} if args.rho else {}))
+    rng = np.random.default_rng(args.seed)
+    if args.policy == "random":
+        actions = rng.uniform(-1, 1, (args.steps, 2))
+        options = None
+    else:
+        from .scripted import push_start
+
+        params = env.unwrapped.params
+        angle = 0.0 if params.rotation else params.fixed_angle
+        options = {"reset_to_state": push_start(params, angle, offset=args.offset)}
+        actions = np.tile([-np.sin(angle), np.cos(angle)], (args.steps, 1))
+    out = Path(args.out)
+    path, info = record_episode(env, out / f"episode_{args.preset}.gif", actions=actions, seed=args.seed, options=options)
+    return {"gif": str(path), "final_coverage": info["coverage"], "steps": len(actions)}
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="logpush", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -81,6 +118,24 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--offset", type=float, default=0.02, help="sideways offset of the push from the centre, m")
     sim.add_argument("--out", default="logpush_out")
     sim.set_defaults(func=simulate)
+
+    field = sub.add_parser("forcefield", help="force felt by the pusher around the block, several rho (PNG)")
+    field.add_argument("--preset", choices=PRESETS, default="box")
+    field.add_argument("--rho", type=_positive_float, nargs="+", default=[1e-2, 1e-3, 1e-4])
+    field.add_argument("--grid", type=_positive_int, default=81, help="grid points per side")
+    field.add_argument("--extent", type=_positive_float, default=0.2, help="grid half width, m")
+    field.add_argument("--out", default="logpush_out")
+    field.set_defaults(func=forcefield)
+
+    anim = sub.add_parser("animate", help="GIF of an episode (scripted push or random actions)")
+    anim.add_argument("--preset", choices=PRESETS, default="pusht")
+    anim.add_argument("--policy", choices=("push", "random"), default="push")
+    anim.add_argument("--rho", type=_positive_float, default=None)
+    anim.add_argument("--steps", type=_positive_int, default=40)
+    anim.add_argument("--offset", type=float, default=0.02, help="sideways offset of the scripted push, m")
+    anim.add_argument("--seed", type=int, default=0)
+    anim.add_argument("--out", default="logpush_out")
+    anim.set_defaults(func=animate)
     return parser
 
 

@@ -8,8 +8,10 @@ each edge clipped by the other box's half-planes (Cyrus-Beck).
 """
 from __future__ import annotations
 
-from functools import lru_cache
+import math
+from functools import lru_cache, partial
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -90,8 +92,16 @@ def _inside_boundary(start, direction, centres, u, v, half, grow):
 def coverage(boxes, block_pose, goal_pose):
     """Area of (goal block ∩ block) / area of goal block; poses (x, y, theta).
 
-    Coordinates are taken relative to the goal's centre (Green's theorem is
-    translation invariant), which keeps the cross products small."""
+    Blocks whose bounding circles are apart cover nothing, and the exact area is
+    skipped (``lax.cond``; under ``vmap`` both branches run).  Coordinates are
+    taken relative to the goal's centre (Green's theorem is translation
+    invariant), which keeps the cross products small."""
+    reach = 2 * max(math.hypot(abs(cx) + hx, abs(cy) + hy) for cx, cy, hx, hy in boxes)
+    apart = jnp.sum((block_pose[:2] - goal_pose[:2]) ** 2) > reach**2
+    return jax.lax.cond(apart, lambda b, g: jnp.zeros((), b.dtype), partial(_exact_coverage, boxes), block_pose, goal_pose)
+
+
+def _exact_coverage(boxes, block_pose, goal_pose):
     origin = jnp.concatenate([goal_pose[:2], jnp.zeros(1)])
     block = _frames(boxes, block_pose - origin)
     goal = _frames(boxes, goal_pose - origin)

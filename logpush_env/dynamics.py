@@ -137,6 +137,16 @@ def _reduced(params, q, u):
     return gap_residual, dq_of, M, root
 
 
+def _predict(gap_residual, M, root, sigma):
+    """Warm start: rows whose gap hardly depends on their own force (open contacts)
+    take the gap they would have if all forces stayed as in ``sigma``; others keep it."""
+    lam, s = root * jnp.exp(-sigma), root * jnp.exp(sigma)
+    s_fixed = gap_residual(sigma) + s  # c + M lambda
+    open_row = (jnp.diag(M) * lam < s) & (s_fixed > 0.5 * s)
+    predicted = jnp.log(jnp.where(open_row, s_fixed, s) / root)
+    return jnp.clip(predicted, -SIGMA_MAX, SIGMA_MAX)
+
+
 def _newton(gap_residual, M, root, sigma0, rtol, atol, max_iter):
     """Damped Newton on sigma: (M Lambda + S) d = r2, step scaled to max |d| <= 1."""
 
@@ -177,6 +187,7 @@ def step(
     if sigma0 is None:
         sigma0 = jnp.zeros(params.n_rows, jnp.float64)
     gap_residual, dq_of, M, root = _reduced(params, q, u)
+    sigma0 = _predict(gap_residual, M, root, jax.lax.stop_gradient(sigma0))
 
     def solve(f, x0):
         return _newton(f, jax.lax.stop_gradient(M), jax.lax.stop_gradient(root), x0, rtol, atol, max_iter)

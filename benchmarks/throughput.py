@@ -1,0 +1,88 @@
+"""Steps per second: the single env through gymnasium.make, the native vector env at
+several sizes and, when it is installed (``pip install -e .[bench]``), gym-pusht's
+single env, measured side by side in one run.
+
+    python benchmarks/throughput.py [--env logpush_env/PushT-v0] [--steps 3000] [--repeats 3]
+
+Each measurement is repeated and the best rate kept (shared machines are noisy);
+ratios are taken between numbers of the same run.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+
+import gymnasium as gym
+import numpy as np
+
+import logpush_env  # noqa: F401  (registers the ids)
+
+
+def single_env_rate(env, steps: int, seed: int = 0) -> float:
+    """Random actions from the action space, resets included."""
+    env.action_space.seed(seed)
+    env.reset(seed=seed)
+    for _ in range(50):  # warm up (compiles)
+        env.step(env.action_space.sample())
+    env.reset(seed=seed)
+    start = time.perf_counter()
+    for _ in range(steps):
+        _, _, terminated, truncated, _ = env.step(env.action_space.sample())
+        if terminated or truncated:
+            env.reset()
+    return steps / (time.perf_counter() - start)
+
+
+def vector_env_rate(env_id: str, num_envs: int, calls: int, seed: int = 0) -> float:
+    env = gym.make_vec(env_id, num_envs=num_envs)
+    env.reset(seed=seed)
+    actions = np.random.default_rng(seed).uniform(-1, 1, (calls, num_envs, 2))
+    for a in actions[:5]:
+        env.step(a)
+    start = time.perf_counter()
+    for a in actions:
+        env.step(a)
+    return calls * num_envs / (time.perf_counter() - start)
+
+
+def best(measure, repeats):
+    return max(measure() for _ in range(repeats))
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--env", default="logpush_env/PushT-v0")
+    parser.add_argument("--steps", type=int, default=3000, help="single-env steps per measurement")
+    parser.add_argument("--sizes", type=int, nargs="+", default=[1, 64, 1024, 4096])
+    parser.add_argument("--repeats", type=int, default=3)
+    args = parser.parse_args(argv)
+
+    rows = []
+    ours = best(lambda: single_env_rate(gym.make(args.env), args.steps), args.repeats)
+    rows.append((f"{args.env} single (gymnasium.make)", 1, ours))
+    reference = None
+    try:
+        os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+        import gym_pusht  # noqa: F401
+
+        reference = best(lambda: single_env_rate(gym.make("gym_pusht/PushT-v0", obs_type="state"), args.steps), args.repeats)
+        rows.append(("gym_pusht/PushT-v0 single (state obs)", 1, reference))
+    except ImportError:
+        print("gym-pusht is not installed (pip install -e .[bench]): no reference column")
+    for n in args.sizes:
+        calls = max(10, min(500, 200_000 // n))
+        rows.append((f"{args.env} vector env", n, best(lambda: vector_env_rate(args.env, n, calls), args.repeats)))
+
+    print(f"\n{platform.processor() or platform.machine()}, {os.cpu_count()} cores; best of {args.repeats}\n")
+    header = "| env | copies | steps/s |" + (" x gym-pusht |" if reference else "")
+    print(header)
+    print("|---|---:|---:|" + ("---:|" if reference else ""))
+    for name, n, rate in rows:
+        ratio = f" {rate / reference:.1f} |" if reference else ""
+        print(f"| {name} | {n} | {rate:,.0f} |{ratio}")
+
+
+if __name__ == "__main__":
+    main()
