@@ -5,15 +5,6 @@ import json
 from pathlib import Path
 
 
-def _positive_int(text):
-    import argparse
-
-    value = int(text)
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"must be an integer > 0, got {text!r}")
-    return value
-
-
 def run_plan(args) -> dict:
     """Run the paper's experiments; writes PNGs, GIFs and plan.json into ``args.out``."""
     import matplotlib
@@ -28,6 +19,7 @@ def run_plan(args) -> dict:
 
 def add_subcommands(subparsers) -> None:
     """Add ``plan`` (the paper's experiments: Figs. 4-7) to an argparse subparsers object."""
+    from logpush_env.cli import _positive_int  # imported here: logpush_env.cli imports this module
     cmd = subparsers.add_parser("plan", help="contact-implicit trajectory optimization: the paper's experiments")
     cmd.add_argument("--horizon", type=_positive_int, default=60, help="steps, rotation-free push-T")
     cmd.add_argument("--rotation-horizon", type=_positive_int, default=80, help="steps, push-T with rotation")

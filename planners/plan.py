@@ -121,7 +121,7 @@ def plan(env, start=None, goal=None, guess=None, options: Optional[PlanOptions] 
         info = problem.solver.stats()
         x = np.asarray(sol["x"]).ravel()
         g = np.asarray(sol["g"]).ravel()
-        violation = float(np.max(np.concatenate([np.abs(g[: problem.n_dynamics]), np.maximum(problem.lbg - g, 0)[problem.n_dynamics:], np.maximum(g - problem.ubg, 0)[problem.n_dynamics:]])))
+        violation = float(np.max(np.maximum(problem.lbg - g, 0) + np.maximum(g - problem.ubg, 0)))
         status, success = str(info.get("return_status", "unknown")), bool(info.get("success", False))
         history = info.get("iterations", {})
         stats.append(

@@ -4,7 +4,9 @@ Decision variables, stage by stage: ``q_k`` (nq), ``u_k`` (2, m), ``sigma_k``
 (n_rows) for k < N, then ``q_N``.  Equality constraints per step: the env's
 step residual ``kkt_residual`` (traced with ``casadi_ops``, so env and planner
 share one model) with ``dq = q_{k+1} - q_k``; the force-balance rows are
-scaled by 1/Q_ii so that every row is in m (or rad).  Inequalities: the
+scaled by 1/Q_ii so that every row is in m (or rad).  For fatrop, which needs
+explicit dynamics, Q being diagonal gives ``dq`` from the force balance and the
+constraints are ``q_{k+1} = q_k + dq`` and the gap rows.  Inequalities: the
 commanded pusher position ``q_p + u`` stays in the workspace, as the env's
 ``command`` enforces.  Bounds: |u_i| <= u_max (the action bound), |sigma| <=
 ``sigma_bound``, ``q_0`` fixed to the start.  Parameters: rho (N m) and the goal
@@ -69,7 +71,6 @@ class Problem(NamedTuple):
     ubx: np.ndarray
     lbg: np.ndarray
     ubg: np.ndarray
-    n_dynamics: int  # rows of g that are the step residual (the rest: workspace)
 
 
 def build(params, options, max_iter: int) -> Problem:
@@ -90,37 +91,42 @@ def _build(params, options) -> Problem:
     stage = lambda k: x[k * layout.stage : (k + 1) * layout.stage]  # noqa: E731
     q_of = lambda k: x[N * layout.stage :] if k == N else stage(k)[:nq]  # noqa: E731
 
-    dynamics, workspace, running = [], [], 0
+    bound = params.workspace - params.pusher_radius
+    rows, lbg, running = [], [], 0
     for k in range(N):
         s = stage(k)
         q, u, sigma = s[:nq], s[nq : nq + 2], s[nq + 2 :]
         q_next = q_of(k + 1)
         qs, us, sg = [q[i] for i in range(nq)], [u[0], u[1]], [sigma[j] for j in range(nr)]
-        res = kkt_residual(ops, model, qs, us, [q_next[i] - qs[i] for i in range(nq)], sg)
         q_diag, _ = cost_terms(params, us)
-        dynamics += [res[i] / q_diag[i] for i in range(nq)] + res[nq:]
-        workspace += [q[0] + u[0], q[1] + u[1]]
+        if options.solver == "fatrop":  # explicit form x_{k+1} = f(x_k, u_k): dq from the force balance (Q diagonal)
+            dq = [-r / d for r, d in zip(kkt_residual(ops, model, qs, us, [0.0] * nq, sg)[:nq], q_diag)]
+            res = kkt_residual(ops, model, qs, us, dq, sg)
+            dynamics = [q_next[i] - qs[i] - dq[i] for i in range(nq)] + res[nq:]
+        else:
+            res = kkt_residual(ops, model, qs, us, [q_next[i] - qs[i] for i in range(nq)], sg)
+            dynamics = [res[i] / q_diag[i] for i in range(nq)] + res[nq:]
+        rows += dynamics + [q[0] + u[0], q[1] + u[1]]  # step residual, then the commanded pusher position
+        lbg += [0.0] * len(dynamics) + [-bound, -bound]
         running += tracking_cost(params, options, q_next, goal)
         running += options.w_control * (u[0] ** 2 + u[1] ** 2) / params.u_max**2
     f = running / N + options.w_terminal * tracking_cost(params, options, q_of(N), goal)
-    g = ca.vertcat(*dynamics, *workspace)
+    lbg = np.array(lbg)
+    ubg = np.where(lbg == 0.0, 0.0, bound)
 
     big = np.inf
     stage_lb = np.concatenate([np.full(nq, -big), np.full(2, -params.u_max), np.full(nr, -options.sigma_bound)])
     lbx = np.concatenate([np.tile(stage_lb, N), np.full(nq, -big)])
-    bound = params.workspace - params.pusher_radius
-    n_dyn = len(dynamics)
-    lbg = np.concatenate([np.zeros(n_dyn), np.full(2 * N, -bound)])
-    ubg = np.concatenate([np.zeros(n_dyn), np.full(2 * N, bound)])
-    nlp = {"x": x, "p": ca.vertcat(rho, goal), "f": f, "g": g}
-    solver = ca.nlpsol("logpush_plan", options.solver, nlp, _solver_options(options))
-    return Problem(solver, layout, lbx, -lbx, lbg, ubg, n_dyn)
+    nlp = {"x": x, "p": ca.vertcat(rho, goal), "f": f, "g": ca.vertcat(*rows)}
+    solver = ca.nlpsol("logpush_plan", options.solver, nlp, _solver_options(options, lbg == ubg))
+    return Problem(solver, layout, lbx, -lbx, lbg, ubg)
 
 
-def _solver_options(options) -> dict:
+def _solver_options(options, equality) -> dict:
     if options.solver == "fatrop":
         return {
             "structure_detection": "auto",
+            "equality": [bool(e) for e in equality],
             "expand": True,
             "print_time": False,
             "fatrop": {"print_level": options.verbose, "tol": options.tol, "max_iter": options.max_iter, **dict(options.solver_options)},

@@ -118,3 +118,10 @@ def test_mpc_runs_as_a_policy_and_reset_forgets(box_env):
 def test_mpc_rejects_bad_replan_interval(box_env):
     with pytest.raises(ValueError, match="0"):
         MPCController(box_env, replan_every=0)
+
+
+def test_fatrop_finds_the_same_plan(box_env, straight_plan):
+    start, goal, ipopt_result = straight_plan
+    result = plan(box_env, start, goal, horizon=12, solver="fatrop")
+    assert result.success, result.status
+    np.testing.assert_allclose(result.states[-1], ipopt_result.states[-1], atol=1e-4)
