@@ -1,0 +1,89 @@
+"""Training callbacks: a tqdm progress bar and periodic evaluation on a seeded suite."""
+from __future__ import annotations
+
+import csv
+import time
+from pathlib import Path
+
+from stable_baselines3.common.callbacks import BaseCallback
+from tqdm import tqdm
+
+from .evaluate import run_suite, summarize
+from .policy import MODEL_FILE, NORMALIZER_FILE, SB3Agent
+from .suites import Suite
+
+EVAL_FILE = "evaluations.csv"
+EVAL_KEYS = ("timesteps", "wall_time_s", "train_rho", "success_rate", "final_coverage_mean",
+             "final_pos_error_mean_m", "final_angle_error_mean_rad", "steps_to_success_mean", "return_mean")
+
+
+class ProgressBar(BaseCallback):
+    """A tqdm bar over env steps, showing the last evaluation's success rate."""
+
+    def __init__(self, total_timesteps: int):
+        super().__init__()
+        self.total = int(total_timesteps)
+        self.bar = None
+
+    def _on_training_start(self) -> None:
+        self.bar = tqdm(total=self.total, unit="step", unit_scale=True, dynamic_ncols=True)
+
+    def _on_step(self) -> bool:
+        self.bar.update(self.training_env.num_envs)
+        return True
+
+    def _on_training_end(self) -> None:
+        self.bar.close()
+
+
+class SuiteEvalCallback(BaseCallback):
+    """Every ``eval_freq`` env steps (and at the end), run the deterministic policy on
+    ``suite`` at ``rho``; log ``eval/*`` to the logger, append a line to
+    ``out/evaluations.csv`` and keep the best model in ``out/best/``."""
+
+    def __init__(self, suite: Suite, rho, eval_freq: int, out, progress_bar: ProgressBar | None = None):
+        super().__init__()
+        self.suite, self.rho, self.eval_freq = suite, rho, int(eval_freq)
+        self.out = Path(out)
+        self.progress_bar = progress_bar
+        self.last_eval = 0
+        self.best = None
+        self.history: list[dict] = []
+        self.start = time.perf_counter()
+
+    def _on_training_start(self) -> None:
+        self.start = time.perf_counter()
+        with (self.out / EVAL_FILE).open("w", newline="") as f:
+            csv.writer(f).writerow(EVAL_KEYS)
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps - self.last_eval >= self.eval_freq:
+            self.evaluate()
+        return True
+
+    def _on_training_end(self) -> None:
+        if self.num_timesteps > self.last_eval:
+            self.evaluate()
+
+    def evaluate(self) -> dict:
+        self.last_eval = self.num_timesteps
+        normalizer = self.model.get_vec_normalize_env()
+        summary = summarize(run_suite(SB3Agent(self.model, normalizer), self.suite, rho=self.rho))
+        record = {"timesteps": self.num_timesteps, "wall_time_s": time.perf_counter() - self.start,
+                  "train_rho": self.training_env.get_attr("rho")[0], **summary}
+        self.history.append(record)
+        with (self.out / EVAL_FILE).open("a", newline="") as f:
+            csv.writer(f).writerow([record[k] for k in EVAL_KEYS])
+        for key in ("success_rate", "final_coverage_mean", "final_pos_error_mean_m", "return_mean"):
+            self.logger.record(f"eval/{key}", summary[key])
+        score = (summary["success_rate"], summary["final_coverage_mean"])
+        if self.best is None or score > self.best:
+            self.best = score
+            best = self.out / "best"
+            best.mkdir(parents=True, exist_ok=True)
+            self.model.save(best / MODEL_FILE)
+            if normalizer is not None:
+                normalizer.save(str(best / NORMALIZER_FILE))
+        if self.progress_bar is not None and self.progress_bar.bar is not None:
+            self.progress_bar.bar.set_postfix(success=f"{summary['success_rate']:.2f}", rho=f"{record['train_rho']:.1e}")
+        return record

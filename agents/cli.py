@@ -1,0 +1,55 @@
+"""The ``train`` and ``evaluate`` subcommands of ``logpush``."""
+from __future__ import annotations
+
+from logpush_env.registration import ENV_IDS
+
+from .hyperparams import parse_overrides
+
+
+def _train(args) -> dict:
+    from .train import train
+
+    return train(args.algo, args.env, args.timesteps, args.out, n_envs=args.n_envs, seed=args.seed, rho=args.rho,
+                 rho_start=args.rho_start, curriculum_fraction=args.curriculum_fraction,
+                 overrides=parse_overrides(args.hp), eval_freq=args.eval_freq, n_eval_tasks=args.eval_tasks,
+                 checkpoint_freq=args.checkpoint_freq, progress=not args.no_progress)
+
+
+def _evaluate(args) -> dict:
+    from .evaluate import evaluate_model
+
+    return evaluate_model(args.model, suite=args.suite, n_tasks=args.n_tasks, rho=args.rho, out=args.csv,
+                          progress=not args.no_progress)
+
+
+def add_subcommands(subparsers) -> None:
+    """Add ``train`` and ``evaluate`` to an argparse subparsers object (each sets ``func``,
+    which takes the Namespace and returns a JSON-able summary)."""
+    tr = subparsers.add_parser("train", help="train an SB3 baseline (PPO or SAC) on the batched env")
+    tr.add_argument("--algo", required=True, help="ppo or sac")
+    tr.add_argument("--env", default="logpush_env/PushT-v0", help=f"env id, one of {sorted(ENV_IDS)}")
+    tr.add_argument("--rho", type=float, default=None, help="barrier weight to train and evaluate at, N m (preset's)")
+    tr.add_argument("--rho-start", type=float, default=None,
+                    help="turn on the rho curriculum: start at this rho (N m) and lower it to --rho")
+    tr.add_argument("--curriculum-fraction", type=float, default=0.5,
+                    help="share of training over which the curriculum lowers rho (default 0.5)")
+    tr.add_argument("--timesteps", type=int, required=True, help="env steps, all copies together")
+    tr.add_argument("--n-envs", type=int, default=None, help="copies of the env (the preset's)")
+    tr.add_argument("--seed", type=int, default=0)
+    tr.add_argument("--out", required=True, help="output directory")
+    tr.add_argument("--hp", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a hyperparameter (Python literal), repeatable")
+    tr.add_argument("--eval-freq", type=int, default=None, help="env steps between evaluations (timesteps/20)")
+    tr.add_argument("--eval-tasks", type=int, default=None, help="tasks of the validation suite (64)")
+    tr.add_argument("--checkpoint-freq", type=int, default=None, help="env steps between checkpoints (none)")
+    tr.add_argument("--no-progress", action="store_true", help="no progress bar")
+    tr.set_defaults(func=_train)
+
+    ev = subparsers.add_parser("evaluate", help="evaluate a trained model on a seeded task suite")
+    ev.add_argument("--model", required=True, help="a `logpush train` output directory")
+    ev.add_argument("--suite", default=None, help="'<preset>/<split>', split test or validation (model env's test)")
+    ev.add_argument("--n-tasks", type=int, default=None, help="first tasks of the suite (all)")
+    ev.add_argument("--rho", type=float, default=None, help="barrier weight, N m (the model's training rho)")
+    ev.add_argument("--csv", default=None, help="per-task CSV path (MODEL/eval_<suite>.csv)")
+    ev.add_argument("--no-progress", action="store_true", help="no progress bar")
+    ev.set_defaults(func=_evaluate)

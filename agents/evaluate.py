@@ -1,0 +1,115 @@
+"""Evaluation of a controller on a seeded task suite: deterministic policy, one row
+per task, a summary and a CSV."""
+from __future__ import annotations
+
+import csv
+import time
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from logpush_env.vector_env import TASK_KEYS, make_batched
+
+from .policy import SB3Agent
+from .suites import Suite, get_suite, standard_suite
+from .vec_env import preset_of
+
+ROW_KEYS = ("seed", "success", "steps_to_success", "steps", "return", "final_coverage", "final_pos_error",
+            "final_angle_error")
+
+
+def run_suite(agent, suite: Suite, rho=None, progress: bool = False) -> list[dict]:
+    """Run ``agent`` (``reset()``, ``act(obs) -> action``) once on every task of ``suite``
+    at ``rho`` (N m; the suite's, else the env's).  Agents with ``batched = True`` get all
+    tasks at once (obs (N, n_obs)), others one task at a time (obs (n_obs,)).
+    Rows: ROW_KEYS (errors in m and rad; steps_to_success is None on failure)."""
+    seeds = list(suite.seeds)
+    size = len(seeds) if getattr(agent, "batched", False) else 1
+    rho = suite.rho if rho is None else rho
+    rows = []
+    with tqdm(total=len(seeds), desc=suite.name, unit="task", disable=not progress) as bar:
+        for j in range(0, len(seeds), size):
+            chunk = seeds[j : j + size]
+            if chunk != list(range(chunk[0], chunk[0] + len(chunk))):
+                raise ValueError(f"batched evaluation needs consecutive seeds, got {chunk!r}")
+            env = make_batched(preset_of(suite.env_id), len(chunk), rho=rho)
+            env.seed(chunk[0])
+            rows += _rollout(agent, env, chunk, bar)
+    return rows
+
+
+def _rollout(agent, env, seeds, bar) -> list[dict]:
+    obs, _ = env.reset()
+    agent.reset()
+    n = env.num_envs
+    done, steps, ret = np.zeros(n, bool), np.zeros(n, np.int64), np.zeros(n)
+    final = {k: np.zeros(n) for k in TASK_KEYS}
+    while not done.all():
+        actions = agent.act(obs) if getattr(agent, "batched", False) else agent.act(obs[0])[None]
+        out = env.step(np.asarray(actions).reshape(n, 2))
+        live = ~done
+        ret[live] += out["reward"][live]
+        steps[live] = env.elapsed[live]
+        for k in TASK_KEYS:
+            final[k][live] = out[k][live]
+        ended = live & (out["terminated"] | out["truncated"])
+        done |= ended
+        bar.update(int(ended.sum()))
+        obs = out["obs"]
+    success = final["is_success"] > 0.5
+    return [
+        {
+            "seed": seed,
+            "success": bool(success[i]),
+            "steps_to_success": int(steps[i]) if success[i] else None,
+            "steps": int(steps[i]),
+            "return": float(ret[i]),
+            "final_coverage": float(final["coverage"][i]),
+            "final_pos_error": float(final["pos_error"][i]),
+            "final_angle_error": float(final["angle_error"][i]),
+        }
+        for i, seed in enumerate(seeds)
+    ]
+
+
+def summarize(rows: list[dict]) -> dict:
+    """Success rate, means of the final coverage and errors, mean steps to success (successes only)."""
+    to_success = [r["steps_to_success"] for r in rows if r["success"]]
+    return {
+        "n_tasks": len(rows),
+        "success_rate": float(np.mean([r["success"] for r in rows])),
+        "final_coverage_mean": float(np.mean([r["final_coverage"] for r in rows])),
+        "final_pos_error_mean_m": float(np.mean([r["final_pos_error"] for r in rows])),
+        "final_angle_error_mean_rad": float(np.mean([r["final_angle_error"] for r in rows])),
+        "steps_to_success_mean": float(np.mean(to_success)) if to_success else None,
+        "return_mean": float(np.mean([r["return"] for r in rows])),
+    }
+
+
+def write_csv(rows: list[dict], path) -> Path:
+    """One line per task, columns ROW_KEYS."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=ROW_KEYS)
+        writer.writeheader()
+        writer.writerows(rows)
+    return path
+
+
+def evaluate_model(model_dir, suite: str | None = None, n_tasks: int | None = None, rho=None, out=None,
+                   progress: bool = True) -> dict:
+    """Evaluate the model saved in ``model_dir`` on ``suite`` (default: the test suite of its
+    env) at ``rho`` (default: the rho it was trained for); writes the per-task CSV to ``out``
+    (default ``model_dir/eval_<preset>_<split>.csv``) and returns the summary."""
+    agent = SB3Agent.load(model_dir)
+    chosen = standard_suite(agent.env_id, "test", n_tasks) if suite is None else get_suite(suite, n_tasks)
+    rho = agent.rho if rho is None else rho
+    start = time.perf_counter()
+    rows = run_suite(agent, chosen, rho=rho, progress=progress)
+    wall = time.perf_counter() - start
+    path = Path(out) if out else Path(model_dir) / f"eval_{chosen.name.replace('/', '_')}.csv"
+    write_csv(rows, path)
+    return {"model": str(model_dir), "suite": chosen.name, "env_id": chosen.env_id, "rho": rho,
+            **summarize(rows), "wall_time_s": wall, "csv": str(path)}

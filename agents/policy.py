@@ -1,0 +1,58 @@
+"""A trained SB3 model as a controller: ``act(obs) -> action`` and ``reset()``, the
+interface of the planner's MPC controller, so one evaluation loop runs both."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+from stable_baselines3.common.vec_env import VecNormalize
+
+from .hyperparams import ALGORITHMS, check_algo
+from .vec_env import LogPushSB3VecEnv
+
+MODEL_FILE = "model.zip"
+NORMALIZER_FILE = "vecnormalize.pkl"
+RUN_FILE = "run.json"
+
+
+class SB3Agent:
+    """Deterministic actions of an SB3 model on raw env observations.
+
+    ``act`` takes one observation (n_obs,) or a batch (N, n_obs) and returns
+    actions (2,) or (N, 2) in [-1, 1]; observations are normalized with the
+    training run's ``VecNormalize`` statistics when there are any.
+    ``batched = True`` tells the evaluation loop that it may pass a batch.
+    """
+
+    batched = True
+
+    def __init__(self, model, normalizer: VecNormalize | None = None, env_id: str | None = None, rho=None):
+        self.model, self.normalizer = model, normalizer
+        self.env_id, self.rho = env_id, rho
+
+    @classmethod
+    def load(cls, model_dir, model_file: str = MODEL_FILE, normalizer_file: str = NORMALIZER_FILE) -> "SB3Agent":
+        """The agent saved by ``logpush train`` in ``model_dir`` (its model, normalizer and run.json)."""
+        model_dir = Path(model_dir)
+        run_path = model_dir / RUN_FILE
+        if not run_path.is_file():
+            raise ValueError(f"no {RUN_FILE} in model directory {str(model_dir)!r}: not a `logpush train` output")
+        run = json.loads(run_path.read_text())
+        algo = ALGORITHMS[check_algo(run["algo"])]
+        model = algo.load(model_dir / model_file, device="cpu")
+        normalizer = None
+        if (model_dir / normalizer_file).is_file():
+            normalizer = VecNormalize.load(str(model_dir / normalizer_file), LogPushSB3VecEnv(run["env_id"], 1))
+            normalizer.training, normalizer.norm_reward = False, False
+        return cls(model, normalizer, run["env_id"], run["rho"])
+
+    def reset(self) -> None:
+        """Start of a task (the MLP policy keeps no state)."""
+
+    def act(self, obs) -> np.ndarray:
+        obs = np.asarray(obs, np.float32)
+        if self.normalizer is not None:
+            obs = self.normalizer.normalize_obs(obs).astype(np.float32)
+        action, _ = self.model.predict(obs, deterministic=True)
+        return np.clip(action, -1.0, 1.0)

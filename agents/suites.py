@@ -1,0 +1,51 @@
+"""Seeded task suites shared by the RL baseline and the planner.
+
+A suite is an env id and a list of seeds: task ``k`` is the env reset with
+``seeds[k]`` (``gymnasium.make(suite.env_id).reset(seed=seeds[k])``), at the
+env's rho unless ``suite.rho`` says otherwise.  Standard suites are named
+``"<preset>/<split>"`` (``box/test``, ``pusht_norot/validation``, ...): seeds
+``SPLIT_SEEDS[split] + k`` for ``k < n_tasks``.  Training seeds are small
+integers, far below these.
+"""
+from __future__ import annotations
+
+from typing import NamedTuple, Optional, Tuple
+
+from logpush_env.registration import ENV_IDS
+
+SPLIT_SEEDS = {"test": 1_000_000, "validation": 2_000_000}
+SPLIT_TASKS = {"test": 100, "validation": 64}
+PRESET_ENV = {preset: env_id for env_id, preset in ENV_IDS.items()}
+
+
+class Suite(NamedTuple):
+    """name, env id, seeds (task k is the env reset with seeds[k]), rho (N m; None: the env's)."""
+
+    name: str
+    env_id: str
+    seeds: Tuple[int, ...]
+    rho: Optional[float] = None
+
+
+def get_suite(name: str, n_tasks: int | None = None) -> Suite:
+    """The standard suite ``"<preset>/<split>"`` (or ``"<env id>/<split>"``), with its
+    first ``n_tasks`` tasks (the split's default number by default)."""
+    head, sep, split = str(name).rpartition("/")
+    env_id = PRESET_ENV.get(head, head)
+    if not sep or env_id not in ENV_IDS or split not in SPLIT_SEEDS:
+        raise ValueError(
+            f"unknown suite {name!r}; use '<preset>/<split>' with preset in {sorted(PRESET_ENV)} "
+            f"and split in {sorted(SPLIT_SEEDS)}"
+        )
+    n = SPLIT_TASKS[split] if n_tasks is None else int(n_tasks)
+    if n < 1:
+        raise ValueError(f"n_tasks must be >= 1, got {n_tasks!r}")
+    start = SPLIT_SEEDS[split]
+    return Suite(f"{ENV_IDS[env_id]}/{split}", env_id, tuple(range(start, start + n)))
+
+
+def standard_suite(env_id: str, split: str = "test", n_tasks: int | None = None) -> Suite:
+    """The standard suite of an env id."""
+    if env_id not in ENV_IDS:
+        raise ValueError(f"unknown env id {env_id!r}; choose one of {sorted(ENV_IDS)}")
+    return get_suite(f"{ENV_IDS[env_id]}/{split}", n_tasks)

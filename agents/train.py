@@ -1,0 +1,132 @@
+"""Training of PPO or SAC on a LogPush env id through the batched SB3 adapter.
+
+``train(...)`` writes into ``out``: ``model.zip`` and ``vecnormalize.pkl`` (the
+final model and its normalization statistics), ``run.json`` (settings,
+hyperparameters, versions, wall time, env steps, last evaluation),
+``evaluations.csv`` (the learning curve on the validation suite), ``best/`` (the
+best model on that suite), ``checkpoints/``, ``progress.csv`` and TensorBoard
+event files.
+"""
+from __future__ import annotations
+
+import json
+import platform
+import shutil
+import time
+from pathlib import Path
+
+import gymnasium
+import jax
+import numpy as np
+import stable_baselines3
+import torch
+from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
+from stable_baselines3.common.logger import configure
+from stable_baselines3.common.vec_env import VecNormalize
+
+from logpush_env.env import check_rho
+
+from .callbacks import ProgressBar, SuiteEvalCallback
+from .curriculum import RhoCurriculum, RhoCurriculumCallback
+from .hyperparams import ALGORITHMS, OWN_KEYS, check_algo, hyperparams
+from .policy import MODEL_FILE, NORMALIZER_FILE, RUN_FILE
+from .suites import standard_suite
+from .vec_env import LogPushSB3VecEnv, preset_of
+
+
+def _positive_int(name: str, value) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value <= 0:
+        raise ValueError(f"{name} must be a positive integer, got {value!r}")
+    return int(value)
+
+
+def make_training_env(env_id: str, n_envs: int, rho, seed: int, normalize: dict | None):
+    """The adapter with ``n_envs`` copies (seeds ``seed + i``), wrapped in VecNormalize if asked."""
+    env = LogPushSB3VecEnv(env_id, n_envs, rho=rho, seed=seed)
+    return VecNormalize(env, **normalize) if normalize else env
+
+
+def train(algo: str, env_id: str, timesteps: int, out, n_envs: int | None = None, seed: int = 0, rho=None,
+          rho_start=None, curriculum_fraction: float = 0.5, overrides: dict | None = None,
+          eval_freq: int | None = None, n_eval_tasks: int | None = None, checkpoint_freq: int | None = None,
+          torch_threads: int = 1, progress: bool = True) -> dict:
+    """Train ``algo`` ("ppo" or "sac") on ``env_id`` for ``timesteps`` env steps (all copies
+    together) at ``rho`` (N m; the preset's by default).  ``rho_start`` turns on the rho
+    curriculum: rho falls geometrically from ``rho_start`` to ``rho`` over the first
+    ``curriculum_fraction`` of training.  Evaluation runs every ``eval_freq`` steps (default
+    timesteps / 20) on the validation suite at ``rho``.  Returns the run summary (run.json)."""
+    algo = check_algo(algo)
+    preset = preset_of(env_id)
+    timesteps = _positive_int("timesteps", timesteps)
+    hp = hyperparams(algo, env_id, overrides)
+    if n_envs is not None:
+        hp["n_envs"] = _positive_int("n_envs", n_envs)
+    seed = int(seed)
+    rho = check_rho(rho) if rho is not None else None
+    curriculum = None
+    if rho_start is not None:
+        from logpush_env.params import preset as preset_params
+
+        curriculum = RhoCurriculum(rho_start, rho if rho is not None else preset_params(preset).rho,
+                                   curriculum_fraction)
+    eval_freq = _positive_int("eval_freq", eval_freq) if eval_freq is not None else max(timesteps // 20, 1)
+    suite = standard_suite(env_id, "validation", n_eval_tasks)
+    torch.set_num_threads(_positive_int("torch_threads", torch_threads))
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+
+    kwargs = {k: v for k, v in hp.items() if k not in OWN_KEYS}
+    env = make_training_env(env_id, hp["n_envs"], curriculum.start if curriculum else rho, seed, hp["normalize"])
+    target_rho = float(curriculum.end) if curriculum else env.get_attr("rho")[0]
+    model = ALGORITHMS[algo](hp["policy"], env, seed=seed, verbose=0, device="cpu", **kwargs)
+    model.set_logger(configure(str(out), ["csv", "tensorboard"]))
+    bar = ProgressBar(timesteps) if progress else None
+    evaluator = SuiteEvalCallback(suite, target_rho, eval_freq, out, bar)
+    callbacks = [evaluator]
+    if checkpoint_freq is not None:
+        callbacks.append(CheckpointCallback(max(_positive_int("checkpoint_freq", checkpoint_freq) // hp["n_envs"], 1),
+                                            str(out / "checkpoints"), name_prefix="model",
+                                            save_vecnormalize=hp["normalize"] is not None))
+    if curriculum:
+        callbacks.insert(0, RhoCurriculumCallback(curriculum, timesteps))
+    if bar:
+        callbacks.insert(0, bar)
+
+    start = time.perf_counter()
+    model.learn(total_timesteps=timesteps, callback=CallbackList(callbacks))
+    wall = time.perf_counter() - start
+    model.save(out / MODEL_FILE)
+    if hp["normalize"]:
+        env.save(str(out / NORMALIZER_FILE))
+    summary = {
+        "algo": algo,
+        "env_id": env_id,
+        "preset": preset,
+        "rho": target_rho,
+        "curriculum": curriculum.as_dict() if curriculum else None,
+        "seed": seed,
+        "timesteps_requested": timesteps,
+        "env_steps": int(model.num_timesteps),
+        "wall_time_s": wall,
+        "steps_per_s": model.num_timesteps / wall,
+        "hyperparams": hp,
+        "eval_suite": suite.name,
+        "eval_freq": eval_freq,
+        "last_eval": evaluator.history[-1] if evaluator.history else None,
+        "best_eval_success_rate": evaluator.best[0] if evaluator.best else None,
+        "torch_threads": torch.get_num_threads(),
+        "versions": {
+            "python": platform.python_version(),
+            "stable_baselines3": stable_baselines3.__version__,
+            "torch": torch.__version__,
+            "jax": jax.__version__,
+            "gymnasium": gymnasium.__version__,
+            "numpy": np.__version__,
+        },
+        "out": str(out),
+    }
+    text = json.dumps(summary, indent=2, default=str)
+    (out / RUN_FILE).write_text(text)
+    if (out / "best").is_dir():
+        shutil.copy(out / RUN_FILE, out / "best" / RUN_FILE)
+    return summary

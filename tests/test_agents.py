@@ -1,0 +1,174 @@
+"""The SB3 baseline: adapter, curriculum, training, evaluation, suites and the command line."""
+import argparse
+import csv
+import json
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+
+import logpush_env  # noqa: F401
+from agents.cli import add_subcommands
+from agents.curriculum import RhoCurriculum
+from agents.evaluate import run_suite
+from agents.hyperparams import hyperparams, parse_overrides
+from agents.policy import SB3Agent
+from agents.suites import get_suite, standard_suite
+from agents.train import train
+from agents.vec_env import LogPushSB3VecEnv
+
+BOX = "logpush_env/PushBox-v0"
+TINY_PPO = ["n_steps=32", "batch_size=256", "n_epochs=2"]  # 16 copies x 32 steps = 512 per update
+
+torch.set_num_threads(1)
+
+
+def run_cli(*argv):
+    parser = argparse.ArgumentParser()
+    add_subcommands(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args([str(a) for a in argv])
+    return args.func(args)
+
+
+@pytest.mark.parametrize("env_id", [BOX, "logpush_env/PushT-v0"])
+def test_adapter_matches_single_env_step_for_step(env_id):
+    """Copy i of the adapter seeded S is the single env reset with S + i, across autoresets."""
+    n, seed, limit = 3, 11, 6
+    vec = LogPushSB3VecEnv(env_id, n, seed=seed, max_episode_steps=limit)
+    singles = [gym.make(env_id, max_episode_steps=limit) for _ in range(n)]
+    obs = vec.reset()
+    np.testing.assert_array_equal(obs, [env.reset(seed=seed + i)[0] for i, env in enumerate(singles)])
+    rng = np.random.default_rng(0)
+    ends = 0
+    for _ in range(2 * limit + 1):
+        actions = rng.uniform(-1.2, 1.2, (n, 2))
+        obs, rewards, dones, infos = vec.step(actions)
+        for i, env in enumerate(singles):
+            o, r, terminated, truncated, info = env.step(actions[i])
+            assert dones[i] == (terminated or truncated)
+            assert rewards[i] == pytest.approx(r, rel=1e-6, abs=1e-6)
+            if dones[i]:
+                ends += 1
+                np.testing.assert_array_equal(infos[i]["terminal_observation"], o)
+                assert infos[i]["TimeLimit.truncated"] == (truncated and not terminated)
+                assert infos[i]["coverage"] == pytest.approx(info["coverage"])
+                o, _ = env.reset()
+            else:
+                assert infos[i] == {}
+            np.testing.assert_array_equal(obs[i], o)
+    assert ends == 2 * n
+
+
+def test_adapter_rho_is_shared_and_checked():
+    vec = LogPushSB3VecEnv(BOX, 4, rho=1e-3)
+    assert vec.get_attr("rho") == [1e-3] * 4
+    vec.env_method("set_rho", 2e-4)
+    assert vec.get_attr("rho", indices=[2]) == [2e-4]
+    with pytest.raises(ValueError, match="shared"):
+        vec.env_method("set_rho", 1e-3, indices=[0])
+    with pytest.raises(ValueError, match="-1"):
+        vec.set_rho(-1)
+    with pytest.raises(ValueError, match="'render'"):
+        vec.env_method("render")
+
+
+def test_curriculum_schedule():
+    cur = RhoCurriculum(1e-2, 1e-4, fraction=0.5)
+    assert cur(0.0) == pytest.approx(1e-2)
+    assert cur(0.25) == pytest.approx(1e-3)
+    assert cur(0.5) == pytest.approx(1e-4) and cur(0.9) == pytest.approx(1e-4)
+    with pytest.raises(ValueError, match="1e-05"):
+        RhoCurriculum(1e-5, 1e-4)
+    with pytest.raises(ValueError, match="1.5"):
+        RhoCurriculum(1e-2, 1e-4, fraction=1.5)
+
+
+def test_train_with_curriculum_saves_loads_and_evaluates(tmp_path):
+    """A short PPO run through the CLI: the curriculum lowers the training env's rho,
+    the saved model loads and evaluates on a suite."""
+    out = tmp_path / "run"
+    summary = run_cli("train", "--algo", "ppo", "--env", BOX, "--timesteps", 2048, "--n-envs", 16,
+                      "--out", out, "--rho", 1e-4, "--rho-start", 1e-2, "--curriculum-fraction", 0.5,
+                      "--eval-freq", 512, "--eval-tasks", 4, "--checkpoint-freq", 1024, "--no-progress",
+                      *[x for hp in TINY_PPO for x in ("--hp", hp)])
+    assert summary["env_steps"] == 2048 and summary["rho"] == 1e-4
+    for name in ("model.zip", "vecnormalize.pkl", "run.json", "evaluations.csv", "progress.csv", "best/model.zip"):
+        assert (out / name).is_file(), name
+    assert list((out / "checkpoints").glob("model_*_steps.zip"))
+    run = json.loads((out / "run.json").read_text())
+    assert run["curriculum"] == {"start": 1e-2, "end": 1e-4, "fraction": 0.5}
+    assert run["hyperparams"]["n_steps"] == 32 and run["versions"]["stable_baselines3"]
+    rhos = [float(r["train_rho"]) for r in csv.DictReader((out / "evaluations.csv").open())]
+    assert rhos[0] < 1e-2 and rhos[0] > rhos[1] and rhos[-1] == pytest.approx(1e-4)
+
+    agent = SB3Agent.load(out)
+    obs = LogPushSB3VecEnv(BOX, 2, seed=0).reset()
+    assert agent.act(obs).shape == (2, 2) and agent.act(obs[0]).shape == (2,)
+    result = run_cli("evaluate", "--model", out, "--n-tasks", 3, "--no-progress")
+    assert result["suite"] == "box/test" and result["n_tasks"] == 3 and 0 <= result["success_rate"] <= 1
+    rows = list(csv.DictReader(open(result["csv"])))
+    assert [int(r["seed"]) for r in rows] == list(get_suite("box/test").seeds[:3])
+
+
+def test_batched_and_single_task_evaluation_agree():
+    """Task k of a suite is the same env whether the agent gets all tasks at once or one by one."""
+
+    class Constant:
+        batched = True
+
+        def reset(self):
+            pass
+
+        def act(self, obs):
+            return np.tile([0.7, -0.4], obs.shape[:-1] + (1,))
+
+    class OneAtATime(Constant):
+        batched = False
+
+    suite = get_suite("box/validation", n_tasks=3)
+    assert run_suite(Constant(), suite) == run_suite(OneAtATime(), suite)
+
+
+def test_suites():
+    suite = standard_suite("logpush_env/PushT-v0")
+    assert suite.name == "pusht/test" and suite.env_id == "logpush_env/PushT-v0"
+    assert suite.seeds == tuple(range(suite.seeds[0], suite.seeds[0] + 100))
+    assert get_suite("logpush_env/PushBox-v0/validation", 5).seeds == get_suite("box/validation").seeds[:5]
+    with pytest.raises(ValueError, match="box/train"):
+        get_suite("box/train")
+    with pytest.raises(ValueError, match="0"):
+        get_suite("box/test", n_tasks=0)
+
+
+@pytest.mark.parametrize(
+    "kwargs, bad",
+    [
+        (dict(algo="dqn"), "'dqn'"),
+        (dict(timesteps=0), "timesteps must be a positive integer, got 0"),
+        (dict(timesteps=-5), "-5"),
+        (dict(env_id="PushT-v9"), "'PushT-v9'"),
+        (dict(n_envs=0), "n_envs must be a positive integer, got 0"),
+        (dict(overrides={"learning_rat": 1e-3}), "'learning_rat'"),
+        (dict(rho=0.0), "rho must be a finite number > 0, got 0.0"),
+        (dict(rho_start=1e-5), "1e-05"),
+    ],
+)
+def test_bad_training_arguments_name_the_value(tmp_path, kwargs, bad):
+    args = {**dict(algo="ppo", env_id=BOX, timesteps=1000, out=tmp_path / "bad", progress=False), **kwargs}
+    with pytest.raises(ValueError, match=bad.replace("(", r"\(").replace(".", r"\.")):
+        train(**args)
+    assert not (tmp_path / "bad" / "model.zip").exists()
+
+
+def test_hyperparameter_overrides():
+    assert parse_overrides(["learning_rate=1e-3", "policy_kwargs={'net_arch': [32]}"]) == {
+        "learning_rate": 1e-3, "policy_kwargs": {"net_arch": [32]}}
+    assert hyperparams("sac", BOX, {"gamma": 0.9})["gamma"] == 0.9
+    with pytest.raises(ValueError, match="'gamma0.9'"):
+        parse_overrides(["gamma0.9"])
+
+
+def test_evaluate_rejects_a_directory_without_a_run(tmp_path):
+    with pytest.raises(ValueError, match="run.json"):
+        SB3Agent.load(tmp_path)
