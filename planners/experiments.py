@@ -85,13 +85,13 @@ def plot_convergence(results: dict, path) -> None:
 
     fig, axes = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
     for label, result in results.items():
-        offset = 0
+        offset, color = 0, axes[0]._get_lines.get_next_color()
         for i, r in enumerate(result.rounds):
             its = offset + np.arange(len(r.history["cost"]))
-            line = axes[0].semilogy(its, r.history["cost"], label=label if i == 0 else None)[0]
-            axes[1].semilogy(its, r.history["violation"], color=line.get_color())
+            axes[0].semilogy(its, r.history["cost"], color=color, label=label if i == 0 else None)
+            axes[1].semilogy(its, r.history["violation"], color=color)
             for ax in axes:
-                ax.axvline(offset, color=line.get_color(), lw=0.5, ls=":")
+                ax.axvline(offset, color=color, lw=0.5, ls=":")
             offset += max(len(r.history["cost"]), 1)
     axes[0].set_ylabel("cost")
     axes[1].set_ylabel("constraint violation (m)")
