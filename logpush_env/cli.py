@@ -5,11 +5,14 @@ import argparse
 import json
 import sys
 import time
+from importlib.metadata import entry_points
 from pathlib import Path
 
 import numpy as np
 
 from .params import PRESETS
+
+PLUGIN_GROUP = "logpush.commands"  # entry points: functions that add subcommands to the parser
 
 
 def _positive_float(text):
@@ -136,6 +139,9 @@ def build_parser() -> argparse.ArgumentParser:
     anim.add_argument("--seed", type=int, default=0)
     anim.add_argument("--out", default="logpush_out")
     anim.set_defaults(func=animate)
+
+    for plugin in entry_points(group=PLUGIN_GROUP):  # plan, train, evaluate, ... from the other packages
+        plugin.load()(sub)
     return parser
 
 
