@@ -41,7 +41,8 @@ class LogPushEnv(gym.Env):
     ``environment_state_agent_pos`` (block outline vertices in the world, in order
     around the outline, and the pusher position) and ``pixels`` (96x96 RGB).
     Reward: ``dense`` (default) or ``coverage`` (gym-pusht's), see ``functional.reward``.
-    Terminates when coverage >= ``success_threshold``.
+    Terminates when coverage >= ``success_threshold``.  ``smoothing`` (m, default 0:
+    exact) rounds the contact geometry, see ``ModelParams``.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
@@ -56,6 +57,7 @@ class LogPushEnv(gym.Env):
         success_threshold: float = 0.95,
         render_mode: str | None = None,
         draw_forces: bool = False,
+        smoothing: float = 0.0,
     ):
         if preset_name not in PRESETS:
             raise ValueError(f"unknown preset {preset_name!r}; choose one of {PRESETS}")
@@ -67,7 +69,10 @@ class LogPushEnv(gym.Env):
             raise ValueError(f"unknown render_mode {render_mode!r}; choose one of {self.metadata['render_modes']}")
         if not 0 < float(success_threshold) <= 1:
             raise ValueError(f"success_threshold must be in (0, 1], got {success_threshold!r}")
-        self.params = preset(preset_name) if rho is None else preset(preset_name, rho=check_rho(rho))
+        overrides = {"smoothing": smoothing} if smoothing else {}
+        if rho is not None:
+            overrides["rho"] = check_rho(rho)
+        self.params = preset(preset_name, **overrides)
         self.config = F.Config(reward_type, bool(random_goal), float(success_threshold))
         self._kernel = kernel(self.params, self.config)
         self._vector = param_vector(self.params)

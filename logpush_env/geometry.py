@@ -53,13 +53,25 @@ def inner_faces(boxes) -> Tuple[Tuple[Optional[Tuple[float, float]], ...], ...]:
     return tuple(result)
 
 
-def disk_box(ops, px, py, bx, by, cos_t, sin_t, box, radius, blocked=(None,) * 4) -> Contact:
+def softplus(ops, a, length):
+    """length * log(1 + exp(a / length)): a smooth max(a, 0), exact to within
+    length * exp(-|a| / length); written so that it never overflows."""
+    return ops.maximum(a, 0.0) + length * ops.log(1.0 + ops.exp(-ops.abs(a) / length))
+
+
+def disk_box(ops, px, py, bx, by, cos_t, sin_t, box, radius, blocked=(None,) * 4, smoothing=0.0) -> Contact:
     """Contact between a disk (centre ``px, py``, ``radius``) and one box of a block
     at ``(bx, by)`` turned by the angle whose cosine and sine are given.
 
     Outside the box the distance is the usual box distance; with the disk centre
     inside, the exit is the nearest face that is not (widened by ``radius``)
     interior to the block, given by ``blocked`` (see ``inner_faces``).
+
+    ``smoothing`` > 0 (a length, m) replaces the outside distance
+    |max(e, 0)| by the infinitely differentiable |softplus(e)|, which rounds the
+    corners on that scale; at contact (distance = radius >> smoothing) it differs
+    from the exact distance by about smoothing^2 / radius.  The normal is then
+    the distance's gradient (length slightly below one near the box).
     """
     cx, cy, hx, hy = box
     dx, dy = px - bx, py - by
@@ -67,11 +79,18 @@ def disk_box(ops, px, py, bx, by, cos_t, sin_t, box, radius, blocked=(None,) * 4
     ly = -sin_t * dx + cos_t * dy - cy
     ex, ey = ops.abs(lx) - hx, ops.abs(ly) - hy
 
-    ox, oy = ops.maximum(ex, 0.0), ops.maximum(ey, 0.0)
-    d_out = ops.sqrt(ox * ox + oy * oy + _EPS)
     sx = ops.where(lx >= 0, 1.0, -1.0)
     sy = ops.where(ly >= 0, 1.0, -1.0)
-    n_out_x, n_out_y = sx * ox / d_out, sy * oy / d_out
+    if smoothing:
+        ox, oy = softplus(ops, ex, smoothing), softplus(ops, ey, smoothing)
+        d_out = ops.sqrt(ox * ox + oy * oy)
+        slope_x = 1.0 / (1.0 + ops.exp(-ex / smoothing))  # d softplus / d e
+        slope_y = 1.0 / (1.0 + ops.exp(-ey / smoothing))
+        n_out_x, n_out_y = sx * ox * slope_x / d_out, sy * oy * slope_y / d_out
+    else:
+        ox, oy = ops.maximum(ex, 0.0), ops.maximum(ey, 0.0)
+        d_out = ops.sqrt(ox * ox + oy * oy + _EPS)
+        n_out_x, n_out_y = sx * ox / d_out, sy * oy / d_out
 
     depths = (lx - hx, -lx - hx, ly - hy, -ly - hy)
     d_in, n_in_x, n_in_y = None, None, None
@@ -92,8 +111,10 @@ def disk_box(ops, px, py, bx, by, cos_t, sin_t, box, radius, blocked=(None,) * 4
     dist = ops.where(inside, d_in, d_out)
     nlx = ops.where(inside, n_in_x, n_out_x)
     nly = ops.where(inside, n_in_y, n_out_y)
-    # witness point on the block, block frame, then rotated into the world
-    wx, wy = lx + cx - dist * nlx, ly + cy - dist * nly
+    # witness point on the block, block frame, then rotated into the world (any point on
+    # the line through the disk centre along n gives the same torque arm r x n)
+    scale = dist / ops.sqrt(nlx * nlx + nly * nly)
+    wx, wy = lx + cx - scale * nlx, ly + cy - scale * nly
     return Contact(
         phi=dist - radius,
         nx=cos_t * nlx - sin_t * nly,
@@ -111,6 +132,6 @@ def block_contacts(ops, params, q) -> List[Contact]:
         cos_t, sin_t = math.cos(params.fixed_angle), math.sin(params.fixed_angle)
     faces = inner_faces(params.boxes)
     return [
-        disk_box(ops, q[0], q[1], q[2], q[3], cos_t, sin_t, box, params.pusher_radius, blocked)
+        disk_box(ops, q[0], q[1], q[2], q[3], cos_t, sin_t, box, params.pusher_radius, blocked, params.smoothing)
         for box, blocked in zip(params.boxes, faces)
     ]

@@ -16,7 +16,7 @@ import numpy as np
 Box = Tuple[float, float, float, float]  # (centre x, centre y, half-width, half-height), block frame, m
 
 _LEAVES = ("h", "k_a", "mass", "inertia", "mu", "rho", "pusher_radius", "u_max")
-_STATIC = ("boxes", "rotation", "friction", "fixed_angle", "workspace", "name")
+_STATIC = ("boxes", "rotation", "friction", "fixed_angle", "workspace", "smoothing", "name")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -31,7 +31,10 @@ class ModelParams:
     step, m.  boxes: the block as a union of boxes in the block frame, whose
     origin is the block's area centroid.  rotation: whether the block turns
     (q has 5 entries) or keeps ``fixed_angle`` (q has 4).  workspace: half
-    width of the square workspace centred at the origin, m.
+    width of the square workspace centred at the origin, m.  smoothing: 0 for
+    the exact signed distance, or a length (m) on which the distance outside
+    the boxes is made infinitely differentiable (corners rounded on that
+    scale; see ``geometry.disk_box``); useful for gradient-based planners.
     """
 
     h: float = 0.1
@@ -47,6 +50,7 @@ class ModelParams:
     friction: bool = False
     fixed_angle: float = 0.0
     workspace: float = 0.4
+    smoothing: float = 0.0
     name: str = "custom"
 
     def __post_init__(self):
@@ -55,6 +59,8 @@ class ModelParams:
             _check_positive(field, getattr(self, field))
         if self.rotation:
             _check_positive("inertia", self.inertia)
+        if not (_is_number(self.smoothing) and math.isfinite(self.smoothing) and self.smoothing >= 0):
+            raise ValueError(f"smoothing must be a finite length >= 0 (m), got {self.smoothing!r}")
         if _is_number(self.mu) and not (math.isfinite(self.mu) and self.mu >= 0):
             raise ValueError(f"mu must be a finite number >= 0, got {self.mu!r}")
         if self.friction and not self.rotation:

@@ -122,3 +122,41 @@ def test_coverage_matches_shapely(name):
             block = goal + np.array([0.0, 0.0, math.pi / 2 * rng.integers(1, 4)])
         expected = placed(goal).intersection(placed(block)).area / shape.area
         assert float(cover(block, goal)) == pytest.approx(expected, abs=1e-9)
+
+
+def test_smoothed_distance_is_close_at_contact_and_its_gradient_is_the_normal():
+    exact, smooth = preset("pusht"), preset("pusht", smoothing=0.002)
+    phi_of = jax.jit(lambda q: jnp.stack([c.phi for c in block_contacts(JAX_OPS, smooth, [q[i] for i in range(5)])]))
+    rng = np.random.default_rng(8)
+    worst = 0.0
+    for q in random_configs(rng, 400):
+        a, b = contacts(exact, q), contacts(smooth, q)
+        grad = jax.jacfwd(phi_of)(jnp.asarray(q))
+        for ce, cs, g in zip(a, b, grad):
+            if -0.001 < float(ce.phi) < 0.005:  # in or near contact
+                worst = max(worst, abs(float(ce.phi) - float(cs.phi)))
+            if float(ce.phi) > -smooth.pusher_radius / 2:
+                np.testing.assert_allclose([float(g[0]), float(g[1])], [float(cs.nx), float(cs.ny)], atol=1e-9)
+    assert worst < 2 * smooth.smoothing**2 / smooth.pusher_radius  # 0.32 mm for 2 mm smoothing
+
+
+def test_smoothing_makes_the_curvature_continuous_around_a_corner():
+    """Along a circle of radius r around the box's corner, the exact distance's second
+    derivative jumps where the nearest feature changes from face to corner; the smoothed one's does not."""
+    box_corner = (0.05, 0.05)
+
+    def second_derivative_jump(params, dx):
+        phi = jax.jit(lambda x: block_contacts(JAX_OPS, params, [x, 0.05 + 0.03, 0.0, 0.0])[0].phi)
+        d2 = jax.jit(jax.grad(jax.grad(phi)))
+        return abs(float(d2(box_corner[0] + dx)) - float(d2(box_corner[0] - dx)))  # across the boundary
+
+    exact, smooth = preset("box"), preset("box", smoothing=0.002)
+    for dx in (1e-6, 1e-8):
+        assert second_derivative_jump(exact, dx) > 30.0  # 1/0.03 m: the corner's curvature appears at once
+    assert second_derivative_jump(smooth, 1e-6) < 0.1
+    assert second_derivative_jump(smooth, 1e-8) < 0.05 * second_derivative_jump(smooth, 1e-6) + 1e-9
+
+
+def test_bad_smoothing_is_refused():
+    with pytest.raises(ValueError, match="smoothing"):
+        preset("pusht", smoothing=-0.001)

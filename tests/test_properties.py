@@ -11,6 +11,7 @@ from logpush_env.params import preset
 
 MIN_CONVERGED = 0.999
 PRESETS = {name: preset(name) for name in ("box", "pusht_norot", "pusht")}
+PRESETS["pusht_smoothed"] = preset("pusht", smoothing=0.002)
 
 coordinate = st.floats(-0.3, 0.3, allow_nan=False)
 offset = st.floats(-0.2, 0.2, allow_nan=False)  # pusher relative to block: often penetrating
