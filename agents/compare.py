@@ -1,0 +1,269 @@
+"""Planner vs RL on the same seeded tasks, in the same env, with the same metrics.
+
+``logpush compare --preset pusht [--quick] [--out DIR]`` runs the planner (open loop and
+MPC) and the RL agents (PPO, SAC; with and without the rho curriculum) on the standard
+test suite of the preset's env, one single env per episode, and writes:
+
+- ``results.csv``: one row per (method, execution rho, task);
+- ``summary.md`` / ``summary.csv``: success rate, mean final coverage, position and angle
+  error, steps to success, compute (planner: planning wall time per task; RL: training
+  wall time and env steps, plus inference time per step), at the env's standard rho;
+- ``success_vs_compute.png``, ``final_errors.png``, ``side_by_side.png`` and ``.gif``
+  (the first task solved by the planner's MPC and by the best RL agent);
+- ``rho_sweep.csv`` / ``rho_sweep.png``: success as the execution rho changes while the
+  planner plans, and the agents were trained, at the standard rho.
+
+``--quick`` uses a few tasks and trains tiny RL models on the spot (labelled ``quick``);
+the full mode loads the models stored by ``logpush train`` under ``--models``.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Optional
+
+import gymnasium as gym
+import numpy as np
+from tqdm import tqdm
+
+from logpush_env.params import preset as preset_params
+from logpush_env.registration import ENV_IDS
+
+from .policy import SB3Agent
+from .suites import standard_suite
+
+PRESET_ENV = {p: env_id for env_id, p in ENV_IDS.items()}
+RL_METHODS = (("ppo", False), ("ppo", True), ("sac", False), ("sac", True))
+RESULT_KEYS = ("method", "exec_rho", "seed", "success", "steps_to_success", "steps", "final_coverage",
+               "final_pos_error_m", "final_angle_error_rad", "compute_s")
+SUMMARY_KEYS = ("method", "success_rate", "final_coverage_mean", "pos_error_mean_mm", "angle_error_mean_deg",
+                "steps_to_success_mean", "planning_s_per_task", "training_s", "training_env_steps",
+                "inference_us_per_step", "note")
+CURRICULUM_START = 1e-2  # N m: the RL curriculum's first rho
+QUICK = dict(tasks=3, timesteps=4096, sweep=(1e-3, 1e-5), max_steps=150)
+FULL = dict(tasks=20, timesteps=None, sweep=(1e-2, 1e-3, 1e-4, 1e-5, 1e-6), max_steps=300)
+
+
+class OpenLoopPlanner:
+    """Plans once from the env's state at the first ``act``, then plays the plan (zeros after it)."""
+
+    def __init__(self, env, **options):
+        self.env, self.options = env, options
+        self.reset()
+
+    def reset(self):
+        self.result, self.t = None, 0
+
+    @property
+    def planning_time_s(self) -> float:
+        return self.result.wall_time_s if self.result is not None else 0.0
+
+    def act(self, obs):
+        from planners import plan
+
+        if self.result is None:
+            self.result = plan(self.env, self.env.unwrapped.q, **self.options)
+        action = self.result.actions[self.t] if self.t < len(self.result.actions) else np.zeros(2)
+        self.t += 1
+        return action
+
+
+@dataclass
+class Method:
+    """A controller factory (env -> controller with ``reset``/``act``) and what it cost to make."""
+
+    name: str
+    make: Callable
+    planner: bool
+    training_s: Optional[float] = None
+    training_env_steps: Optional[int] = None
+    note: str = ""
+
+
+def run_episode(env, controller, seed: int, max_steps: int):
+    """One task: reset with ``seed``, act until success or the time limit.
+    Returns the result row (without method / rho) and the states visited (T+1, nq)."""
+    obs, info = env.reset(seed=seed)
+    controller.reset()
+    states, compute, steps, success_at = [env.unwrapped.q], 0.0, 0, None
+    for steps in range(1, max_steps + 1):
+        start = time.perf_counter()
+        action = controller.act(obs)
+        compute += time.perf_counter() - start
+        obs, _, terminated, truncated, info = env.step(action)
+        states.append(env.unwrapped.q)
+        if info["is_success"] and success_at is None:
+            success_at = steps
+        if terminated or truncated:
+            break
+    row = {
+        "seed": seed,
+        "success": bool(info["is_success"]),
+        "steps_to_success": success_at,
+        "steps": steps,
+        "final_coverage": info["coverage"],
+        "final_pos_error_m": info["pos_error"],
+        "final_angle_error_rad": info["angle_error"],
+        "compute_s": compute,
+    }
+    return row, np.array(states)
+
+
+def rl_methods(preset: str, quick: bool, models: Path, out: Path, timesteps: int, progress: bool):
+    """The four RL agents: trained on the spot (quick) or loaded from ``models/<preset>_<algo>[_curriculum]``."""
+    from .train import train
+
+    env_id = PRESET_ENV[preset]
+    methods = []
+    for algo, curriculum in RL_METHODS:
+        name = f"{algo}{'+curriculum' if curriculum else ''}"
+        folder = (out / "quick_models" if quick else models) / f"{preset}_{algo}{'_curriculum' if curriculum else ''}"
+        if quick:
+            run = train(algo, env_id, timesteps, folder, rho_start=CURRICULUM_START if curriculum else None,
+                        n_eval_tasks=2, eval_freq=timesteps, progress=progress)
+            note = f"quick: trained {run['env_steps']} steps on the spot"
+        elif (folder / "run.json").is_file():
+            run = json.loads((folder / "run.json").read_text())
+            note = f"stored model {folder.name}"
+        else:
+            print(f"skipping {name}: no trained model in {folder} (train it with `logpush train`)")
+            continue
+        agent = SB3Agent.load(folder)
+        methods.append(Method(name, lambda env, agent=agent: agent, False, run["wall_time_s"], run["env_steps"], note))
+    return methods
+
+
+def planner_methods(plan_rho: float, horizon: Optional[int]):
+    """Open-loop and MPC, planning at ``plan_rho`` whatever the env's rho."""
+    from planners import MPCController
+
+    options = {"final_rho": plan_rho, **({"horizon": horizon} if horizon else {})}
+    return [
+        Method("planner open-loop", lambda env: OpenLoopPlanner(env, **options), True),
+        Method("planner MPC", lambda env: MPCController(env, **options), True),
+    ]
+
+
+def summarize(method: Method, rows, inference_steps: int) -> dict:
+    success = [r["success"] for r in rows]
+    to_success = [r["steps_to_success"] for r in rows if r["success"]]
+    compute = sum(r["compute_s"] for r in rows)
+    return {
+        "method": method.name,
+        "success_rate": float(np.mean(success)),
+        "final_coverage_mean": float(np.mean([r["final_coverage"] for r in rows])),
+        "pos_error_mean_mm": 1e3 * float(np.mean([r["final_pos_error_m"] for r in rows])),
+        "angle_error_mean_deg": float(np.degrees(np.mean([r["final_angle_error_rad"] for r in rows]))),
+        "steps_to_success_mean": float(np.mean(to_success)) if to_success else None,
+        "planning_s_per_task": compute / len(rows) if method.planner else None,
+        "training_s": method.training_s,
+        "training_env_steps": method.training_env_steps,
+        "inference_us_per_step": None if method.planner else 1e6 * compute / max(inference_steps, 1),
+        "note": method.note,
+    }
+
+
+def write_csv(path: Path, rows, keys) -> Path:
+    with path.open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=keys)
+        writer.writeheader()
+        writer.writerows(rows)
+    return path
+
+
+def markdown_table(rows, keys) -> str:
+    def fmt(v):
+        if v is None:
+            return "-"
+        if isinstance(v, float):
+            return f"{v:.3g}"
+        return str(v)
+
+    lines = ["| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
+    lines += ["| " + " | ".join(fmt(r[k]) for k in keys) + " |" for r in rows]
+    return "\n".join(lines) + "\n"
+
+
+def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare", models="models",
+            tasks: Optional[int] = None, timesteps: Optional[int] = None, sweep=None, max_steps: Optional[int] = None,
+            horizon: Optional[int] = None, progress: bool = True) -> dict:
+    """Run the comparison and write its files into ``out``; returns the summary rows and paths."""
+    if preset not in PRESET_ENV:
+        raise ValueError(f"unknown preset {preset!r}; choose one of {sorted(PRESET_ENV)}")
+    mode = QUICK if quick else FULL
+    tasks = int(mode["tasks"] if tasks is None else tasks)
+    sweep = tuple(mode["sweep"] if sweep is None else sweep)
+    max_steps = int(mode["max_steps"] if max_steps is None else max_steps)
+    for name, value in (("tasks", tasks), ("max_steps", max_steps)):
+        if value < 1:
+            raise ValueError(f"{name} must be >= 1, got {value!r}")
+    if any(not float(r) > 0 for r in sweep):
+        raise ValueError(f"rho sweep values must be > 0, got {sweep!r}")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    env_id = PRESET_ENV[preset]
+    base_rho = float(preset_params(preset).rho)
+    seeds = standard_suite(env_id, "test", tasks).seeds
+    methods = planner_methods(base_rho, horizon) + rl_methods(
+        preset, quick, Path(models), out, int(timesteps or mode["timesteps"] or 0), progress
+    )
+    rhos = (base_rho,) + tuple(r for r in sweep if not np.isclose(r, base_rho))
+    results, trajectories, summary = [], {}, []
+    with tqdm(total=len(methods) * len(rhos) * len(seeds), desc="compare", unit="episode", disable=not progress) as bar:
+        for method in methods:
+            for rho in rhos:
+                env = gym.make(env_id, rho=rho)
+                controller = method.make(env)
+                rows, steps = [], 0
+                for seed in seeds:
+                    row, states = run_episode(env, controller, seed, max_steps)
+                    rows.append(row)
+                    steps += row["steps"]
+                    if rho == base_rho and seed == seeds[0]:
+                        trajectories[method.name] = states
+                    bar.update()
+                results += [{"method": method.name, "exec_rho": rho, **r} for r in rows]
+                if rho == base_rho:
+                    summary.append(summarize(method, rows, steps))
+    files = {
+        "results": write_csv(out / "results.csv", results, RESULT_KEYS),
+        "summary_csv": write_csv(out / "summary.csv", summary, SUMMARY_KEYS),
+    }
+    title = f"{preset}: {tasks} tasks of the test suite, executed at rho = {base_rho:g} N m" + (" (quick)" if quick else "")
+    (out / "summary.md").write_text(f"# {title}\n\n" + markdown_table(summary, SUMMARY_KEYS))
+    files["summary_md"] = out / "summary.md"
+    sweep_rows = [
+        {"method": m.name, "exec_rho": rho,
+         "success_rate": float(np.mean([r["success"] for r in results if r["method"] == m.name and r["exec_rho"] == rho]))}
+        for m in methods for rho in rhos
+    ]
+    files["rho_sweep_csv"] = write_csv(out / "rho_sweep.csv", sweep_rows, ("method", "exec_rho", "success_rate"))
+    from .compare_plots import plot_all
+
+    files.update(plot_all(out, preset, summary, results, sweep_rows, trajectories, base_rho))
+    return {"preset": preset, "quick": quick, "tasks": tasks, "summary": summary,
+            "files": {k: str(v) for k, v in files.items()}}
+
+
+def _run(args) -> dict:
+    return compare(args.preset, args.quick, args.out, args.models, args.tasks, args.timesteps, args.sweep,
+                   args.max_steps, args.horizon, progress=not args.no_progress)
+
+
+def add_subcommands(subparsers) -> None:
+    """Add ``compare`` to an argparse subparsers object."""
+    cmd = subparsers.add_parser("compare", help="planner vs RL on the same seeded tasks: table, plots, rho sweep")
+    cmd.add_argument("--preset", choices=sorted(PRESET_ENV), default="pusht")
+    cmd.add_argument("--quick", action="store_true", help="few tasks, tiny RL models trained on the spot")
+    cmd.add_argument("--out", default="logpush_out/compare")
+    cmd.add_argument("--models", default="models", help="stored `logpush train` outputs (full mode)")
+    cmd.add_argument("--tasks", type=int, default=None, help=f"tasks of the test suite (quick {QUICK['tasks']}, full {FULL['tasks']})")
+    cmd.add_argument("--timesteps", type=int, default=None, help=f"quick mode's RL budget per agent ({QUICK['timesteps']})")
+    cmd.add_argument("--sweep", type=float, nargs="+", default=None, help="execution rhos of the sweep, N m")
+    cmd.add_argument("--max-steps", type=int, default=None, help="episode cap (quick 150, full 300)")
+    cmd.add_argument("--horizon", type=int, default=None, help="planner horizon (the planner's default)")
+    cmd.add_argument("--no-progress", action="store_true")
+    cmd.set_defaults(func=_run)

@@ -1,0 +1,90 @@
+"""The comparison's pictures: success against compute, final errors, one task side by
+side (PNG and GIF) and the rho sweep."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from logpush_env.animation import write_gif  # noqa: E402
+from logpush_env.functional import default_goal  # noqa: E402
+from logpush_env.params import preset as preset_params  # noqa: E402
+from logpush_env.rendering import Renderer, block_pose, draw_trajectory  # noqa: E402
+
+
+def compute_per_task(row: dict) -> float:
+    """Seconds of compute behind one task: planning time, or training time plus inference."""
+    if row["planning_s_per_task"] is not None:
+        return row["planning_s_per_task"]
+    return (row["training_s"] or 0.0) + 1e-6 * row["inference_us_per_step"] * (row["steps_to_success_mean"] or 300)
+
+
+def plot_all(out: Path, preset: str, summary, results, sweep_rows, trajectories, base_rho) -> dict:
+    params = preset_params(preset)
+    files = {}
+    fig, ax = plt.subplots(figsize=(5.5, 4))
+    for row in summary:
+        x = compute_per_task(row)
+        ax.scatter(x, row["success_rate"], s=50)
+        ax.annotate(row["method"], (x, row["success_rate"]), textcoords="offset points", xytext=(4, 4), fontsize=8)
+    ax.set_xscale("log")
+    ax.set_xlabel("compute per task (s): planning, or training + inference")
+    ax.set_ylabel("success rate")
+    ax.set_ylim(-0.05, 1.05)
+    ax.set_title(f"{preset}: success against compute")
+    files["success_vs_compute"] = _save(fig, out / "success_vs_compute.png")
+
+    names = [row["method"] for row in summary]
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    at_base = [[r for r in results if r["method"] == n and r["exec_rho"] == base_rho] for n in names]
+    axes[0].boxplot([[1e3 * r["final_pos_error_m"] for r in rows] for rows in at_base])
+    axes[0].set_ylabel("final position error (mm)")
+    axes[0].set_yscale("log")
+    axes[1].boxplot([[np.degrees(r["final_angle_error_rad"]) for r in rows] for rows in at_base])
+    axes[1].set_ylabel("final angle error (deg)")
+    for ax in axes:
+        ax.set_xticks(range(1, len(names) + 1), names, rotation=30, ha="right", fontsize=8)
+    fig.suptitle(f"{preset}: final errors at rho = {base_rho:g}")
+    files["final_errors"] = _save(fig, out / "final_errors.png")
+
+    fig, ax = plt.subplots(figsize=(5.5, 4))
+    for name in names:
+        points = sorted((r["exec_rho"], r["success_rate"]) for r in sweep_rows if r["method"] == name)
+        ax.plot(*zip(*points), marker="o", label=name)
+    ax.set_xscale("log")
+    ax.set_xlabel("execution rho (N m)")
+    ax.set_ylabel("success rate")
+    ax.axvline(base_rho, color="k", lw=0.5, ls=":")
+    ax.legend(fontsize=7)
+    ax.set_title(f"{preset}: planned / trained at rho = {base_rho:g}")
+    files["rho_sweep"] = _save(fig, out / "rho_sweep.png")
+
+    rl = [row for row in summary if row["planning_s_per_task"] is None]
+    pair = ["planner MPC"] + ([max(rl, key=lambda r: r["success_rate"])["method"]] if rl else [])
+    pair = [p for p in pair if p in trajectories]
+    goal = np.asarray(default_goal(params))
+    fig, axes = plt.subplots(1, len(pair), figsize=(4.5 * len(pair), 4.5), squeeze=False)
+    for ax, name in zip(axes[0], pair):
+        draw_trajectory(ax, params, trajectories[name], goal=goal, title=f"{name}: {len(trajectories[name]) - 1} steps")
+    files["side_by_side"] = _save(fig, out / "side_by_side.png")
+    renderer = Renderer(256)
+    length = max(len(trajectories[p]) for p in pair)
+    frames = []
+    for t in range(length):
+        tiles = []
+        for name in pair:
+            q = trajectories[name][min(t, len(trajectories[name]) - 1)]
+            tiles.append(renderer.render(params, block_pose(params, q), q[:2], goal))
+        frames.append(np.concatenate(tiles, axis=1))
+    files["side_by_side_gif"] = write_gif(frames, out / "side_by_side.gif")
+    return files
+
+
+def _save(fig, path: Path) -> Path:
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return path

@@ -1,0 +1,47 @@
+"""``logpush compare --quick`` end to end with the smallest settings."""
+import csv
+import json
+
+import pytest
+from PIL import Image
+
+from agents.compare import RESULT_KEYS, SUMMARY_KEYS, compare
+from logpush_env.cli import main
+
+
+def read_csv(path):
+    with open(path, newline="") as f:
+        reader = csv.DictReader(f)
+        return reader.fieldnames, list(reader)
+
+
+def test_quick_compare_writes_every_file_with_the_right_columns(tmp_path, capsys):
+    main(["compare", "--preset", "box", "--quick", "--tasks", "1", "--timesteps", "256", "--sweep", "1e-3",
+          "--max-steps", "25", "--horizon", "25", "--no-progress", "--out", str(tmp_path)])
+    summary = json.loads(capsys.readouterr().out)
+    methods = ["planner open-loop", "planner MPC", "ppo", "ppo+curriculum", "sac", "sac+curriculum"]
+    assert [row["method"] for row in summary["summary"]] == methods
+    columns, rows = read_csv(tmp_path / "results.csv")
+    assert tuple(columns) == RESULT_KEYS
+    assert len(rows) == len(methods) * 2  # one task at the standard rho and at the swept one
+    assert {float(r["exec_rho"]) for r in rows} == {1e-4, 1e-3}
+    columns, rows = read_csv(tmp_path / "summary.csv")
+    assert tuple(columns) == SUMMARY_KEYS and [r["method"] for r in rows] == methods
+    assert all(0.0 <= float(r["success_rate"]) <= 1.0 for r in rows)
+    assert all(r["note"].startswith("quick") for r in rows if not r["method"].startswith("planner"))
+    columns, rows = read_csv(tmp_path / "rho_sweep.csv")
+    assert tuple(columns) == ("method", "exec_rho", "success_rate") and len(rows) == len(methods) * 2
+    table = (tmp_path / "summary.md").read_text()
+    assert "| method | success_rate |" in table and table.count("\n| ") >= len(methods)
+    for name in ("success_vs_compute", "final_errors", "rho_sweep", "side_by_side"):
+        with Image.open(tmp_path / f"{name}.png") as image:
+            assert image.format == "PNG"
+    with Image.open(tmp_path / "side_by_side.gif") as gif:
+        assert gif.format == "GIF" and gif.n_frames > 1
+
+
+@pytest.mark.parametrize("kwargs, match", [({"preset": "hex"}, "unknown preset"), ({"tasks": -1}, "tasks"),
+                                           ({"sweep": (0.0,)}, "sweep")])
+def test_bad_compare_arguments_are_refused(tmp_path, kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        compare(**{"preset": "box", "quick": True, "out": tmp_path, **kwargs})
