@@ -9,6 +9,7 @@ variants ``vmap`` the same functions over copies.
 """
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import NamedTuple
 
 import jax
@@ -42,16 +43,21 @@ class Layout(NamedTuple):
     #             is_success | forces (2 per pair) | iterations, residual, converged
     @property
     def out_slices(self):
-        s, o = self.n_state, self.n_obs
-        names = ["state", "obs", "reward", "terminated", "coverage", "pos_error", "angle_error", "is_success"]
-        sizes = [s, o, 1, 1, 1, 1, 1, 1]
-        names += ["contact_forces", "solver_iterations", "solver_residual", "solver_converged"]
-        sizes += [2 * self.n_pairs, 1, 1, 1]
-        out, start = {}, 0
-        for name, size in zip(names, sizes):
-            out[name] = slice(start, start + size)
-            start += size
-        return out
+        return _out_slices(self)
+
+
+@lru_cache(maxsize=None)
+def _out_slices(layout: Layout) -> dict:
+    """Name -> slice of an output row (computed once per layout)."""
+    names = ["state", "obs", "reward", "terminated", "coverage", "pos_error", "angle_error", "is_success"]
+    sizes = [layout.n_state, layout.n_obs, 1, 1, 1, 1, 1, 1]
+    names += ["contact_forces", "solver_iterations", "solver_residual", "solver_converged"]
+    sizes += [2 * layout.n_pairs, 1, 1, 1]
+    out, start = {}, 0
+    for name, size in zip(names, sizes):
+        out[name] = slice(start, start + size)
+        start += size
+    return out
 
 
 def param_vector(params: ModelParams) -> np.ndarray:
@@ -67,7 +73,7 @@ class Kernel:
         self.config = config
         n_obs = int(F.observe(template, config, F.reset_state(template, jnp.zeros(template.nq), jnp.zeros(3))).shape[0])
         self.layout = Layout(template.nq, template.n_rows, template.n_pairs, n_obs)
-        self.step = jax.jit(self._step)
+        self.step = jax.jit(self._step_packed)
         self.reset = jax.jit(self._reset)
         self.restart = jax.jit(self._restart)
         self.step_batch = jax.jit(self._step_batch)
@@ -95,6 +101,12 @@ class Kernel:
         q, goal = F.sample_task(params, key, self.config.random_goal)
         state = F.reset_state(params, q, goal)
         return self._pack_state(state), self._task_row(params, state)
+
+    def _step_packed(self, packed):
+        """One copy from one input array (params vector | flat state | action): a single
+        host-to-device transfer per call, which is most of a small call's overhead."""
+        n, m = len(PARAM_FIELDS), self.layout.n_state
+        return self._step(packed[:n], packed[n : n + m], packed[n + m :])
 
     def _step_batch(self, vector, states, actions):
         """Step all copies: (next flat states (N, n_state), output rows (N, ...))."""

@@ -161,7 +161,7 @@ class LogPushEnv(gym.Env):
             raise ValueError(f"action must have shape (2,), got shape {action.shape}: {action!r}")
         if not np.all(np.isfinite(action)):
             raise ValueError(f"action must be finite, got {action!r}")
-        row = np.asarray(self._kernel.step(self._vector, self._state, action))
+        row = np.asarray(self._kernel.step(np.concatenate([self._vector, self._state, action])))
         out = self._kernel.layout.out_slices
         self._state = row[out["state"]]
         self._forces = row[out["contact_forces"]].reshape(-1, 2)
