@@ -12,6 +12,8 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import subprocess
+import sys
 import time
 
 import gymnasium as gym
@@ -51,17 +53,32 @@ def best(measure, repeats):
     return max(measure() for _ in range(repeats))
 
 
+def sync_dispatch_rate(env_id: str, steps: int, repeats: int) -> float:
+    """The single env with JAX's asynchronous CPU dispatch turned off (a process-wide
+    JAX setting, so it is measured in a child process)."""
+    cmd = [sys.executable, __file__, "--env", env_id, "--steps", str(steps), "--repeats", str(repeats), "--single-sync"]
+    return float(subprocess.run(cmd, check=True, capture_output=True, text=True).stdout.strip().splitlines()[-1])
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--env", default="logpush_env/PushT-v0")
     parser.add_argument("--steps", type=int, default=3000, help="single-env steps per measurement")
     parser.add_argument("--sizes", type=int, nargs="+", default=[1, 64, 1024, 4096])
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--single-sync", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    if args.single_sync:  # child process of sync_dispatch_rate
+        import jax
+
+        jax.config.update("jax_cpu_enable_async_dispatch", False)
+        print(best(lambda: single_env_rate(gym.make(args.env), args.steps), args.repeats))
+        return
 
     rows = []
     ours = best(lambda: single_env_rate(gym.make(args.env), args.steps), args.repeats)
     rows.append((f"{args.env} single (gymnasium.make)", 1, ours))
+    rows.append((f"{args.env} single, JAX sync CPU dispatch", 1, sync_dispatch_rate(args.env, args.steps, args.repeats)))
     reference = None
     try:
         os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
