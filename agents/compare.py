@@ -113,14 +113,14 @@ def run_episode(env, controller, seed: int, max_steps: int):
 
 
 def rl_methods(preset: str, quick: bool, models: Path, out: Path, timesteps: int, progress: bool):
-    """The four RL agents: trained on the spot (quick) or loaded from ``models/<preset>_<algo>[_curriculum]``."""
+    """The four RL agents: trained on the spot (quick) or loaded from ``models/<preset>_<algo>_{none,curriculum}``."""
     from .train import train
 
     env_id = PRESET_ENV[preset]
     methods = []
     for algo, curriculum in RL_METHODS:
         name = f"{algo}{'+curriculum' if curriculum else ''}"
-        folder = (out / "quick_models" if quick else models) / f"{preset}_{algo}{'_curriculum' if curriculum else ''}"
+        folder = (out / "quick_models" if quick else models) / f"{preset}_{algo}_{'curriculum' if curriculum else 'none'}"
         if quick:
             run = train(algo, env_id, timesteps, folder, rho_start=CURRICULUM_START if curriculum else None,
                         n_eval_tasks=2, eval_freq=timesteps, progress=progress)

@@ -16,7 +16,7 @@ from .dynamics import step as physics_step
 from .ops import JAX_OPS
 from .params import GOAL_ANGLE, ModelParams
 
-REWARD_TYPES = ("dense", "coverage")
+REWARD_TYPES = ("dense", "progress", "coverage")
 LENGTH_SCALE = 0.1  # m, the dense reward's position scale
 SUCCESS_BONUS = 10.0
 APPROACH_WEIGHT = 0.2
@@ -99,29 +99,41 @@ def observe(params: ModelParams, config: Config, state: State) -> jax.Array:
     return jnp.concatenate(parts).astype(jnp.float32)
 
 
+def pose_errors(params: ModelParams, state: State):
+    """Position error (m) and angle error (rad, in [0, pi]) of the block to the goal."""
+    pose = block_pose(params, state.q)
+    diff = pose[2] - state.goal[2]
+    return jnp.linalg.norm(pose[:2] - state.goal[:2]), jnp.abs(jnp.arctan2(jnp.sin(diff), jnp.cos(diff)))
+
+
 def task_metrics(params: ModelParams, config: Config, state: State):
     """Coverage, position error (m), angle error (rad, in [0, pi]) and success."""
-    pose = block_pose(params, state.q)
-    cover = coverage(params.boxes, pose, state.goal)
-    pos_error = jnp.linalg.norm(pose[:2] - state.goal[:2])
-    diff = pose[2] - state.goal[2]
-    angle_error = jnp.abs(jnp.arctan2(jnp.sin(diff), jnp.cos(diff)))
+    cover = coverage(params.boxes, block_pose(params, state.q), state.goal)
+    pos_error, angle_error = pose_errors(params, state)
     return cover, pos_error, angle_error, cover >= config.success_threshold
 
 
-def reward(params: ModelParams, config: Config, state: State, metrics):
-    """``dense``: -pos_error/0.1 m - angle_error/pi - 0.2 * (pusher-block gap)/0.1 m,
-    plus 10 on success.  ``coverage``: gym-pusht's clip(coverage / threshold, 0, 1)."""
-    cover, pos_error, angle_error, success = metrics
+def distance_to_go(params: ModelParams, state: State):
+    """pos_error/0.1 m + angle_error/pi + 0.2 * (pusher-block gap)/0.1 m: what the dense
+    rewards shrink (dimensionless)."""
+    pos_error, angle_error = pose_errors(params, state)
+    approach = jnp.maximum(min_gap(params, state.q), 0.0)
+    return pos_error / LENGTH_SCALE + angle_error / math.pi + APPROACH_WEIGHT * approach / LENGTH_SCALE
+
+
+def reward(params: ModelParams, config: Config, prev: State, state: State, metrics):
+    """The reward of the step from ``prev`` to ``state``.
+
+    ``dense``: -distance_to_go(state), plus 10 on success.  ``progress``: the decrease
+    of distance_to_go over the step (potential-based shaping, so staying still earns
+    nothing and the best policies are those of the sparse task), plus 10 on success.
+    ``coverage``: gym-pusht's clip(coverage / threshold, 0, 1)."""
+    cover, _, _, success = metrics
     if config.reward_type == "coverage":
         return jnp.clip(cover / config.success_threshold, 0.0, 1.0)
-    approach = jnp.maximum(min_gap(params, state.q), 0.0)
-    return (
-        -pos_error / LENGTH_SCALE
-        - angle_error / math.pi
-        - APPROACH_WEIGHT * approach / LENGTH_SCALE
-        + SUCCESS_BONUS * success
-    )
+    if config.reward_type == "progress":
+        return distance_to_go(params, prev) - distance_to_go(params, state) + SUCCESS_BONUS * success
+    return -distance_to_go(params, state) + SUCCESS_BONUS * success
 
 
 def command(params: ModelParams, q, action):
@@ -157,4 +169,4 @@ def env_step(params: ModelParams, config: Config, state: State, action):
         solver_residual=result.residual,
         solver_converged=result.converged,
     )
-    return nxt, observe(params, config, nxt), reward(params, config, nxt, metrics), metrics[3], info
+    return nxt, observe(params, config, nxt), reward(params, config, state, nxt, metrics), metrics[3], info

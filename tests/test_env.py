@@ -199,3 +199,21 @@ def test_bad_model_parameters_are_refused():
         logpush_env.preset("pusht", stiffness=3.0)
     with pytest.raises(ValueError, match="unknown preset 'hex'"):
         logpush_env.preset("hex")
+
+
+def test_progress_reward_is_the_decrease_of_the_distance_to_go():
+    from logpush_env.functional import LENGTH_SCALE
+
+    env = gym.make("logpush_env/PushBox-v0", reward_type="progress")
+    env.reset(seed=0, options={"reset_to_state": [0.3, 0.3, -0.1, 0.0], "goal": [0.1, 0.0]})
+    _, still, *_ = env.step(np.zeros(2))
+    assert abs(still) < 1e-4  # nothing moves: (almost) nothing earned
+    env.reset(seed=0, options={"reset_to_state": [-0.18, 0.0, -0.1, 0.0], "goal": [0.1, 0.0]})
+    rewards, infos = [], []
+    for _ in range(10):
+        _, r, _, _, info = env.step(np.array([1.0, 0.0]))  # push the box straight at the goal
+        rewards.append(r)
+        infos.append(info)
+    assert all(r > 0 for r in rewards)
+    travelled = 0.2 - infos[-1]["pos_error"]
+    assert sum(rewards) == pytest.approx(travelled / LENGTH_SCALE + 0.2 * 0.005 / LENGTH_SCALE, abs=0.02)

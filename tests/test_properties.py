@@ -42,7 +42,7 @@ def test_every_step_is_finite_and_converges(jit_step, name, block, rel, theta, a
 @pytest.mark.parametrize("name", sorted(PRESETS))
 @pytest.mark.parametrize("rho", [1e-2, 1e-4, 1e-6])
 def test_converged_fraction_over_many_random_states(batch_step, name, rho):
-    """20,000 random states a preset and rho, about a third of them penetrating."""
+    """20,000 random states a preset and rho, a quarter (box) to 44% (T) of them penetrating."""
     params = PRESETS[name].replace(rho=rho)
     rng = np.random.default_rng(hash((name, rho)) % 2**32)
     n = 20_000
