@@ -24,16 +24,28 @@ def shifted_guess(result: PlanResult, start: int, horizon: int):
 class MPCController:
     """Shrinking-horizon MPC: the first plan runs the full rho schedule over
     ``options.horizon`` steps; every ``replan_every`` steps it re-plans from the env's
-    current state with one round at the final rho, warm-started from the shifted tail
-    of its last plan, over the steps left of the horizon (at least ``min_horizon``,
-    so it keeps acting after the horizon).  ``act(obs) -> action``; ``reset()``
-    forgets the plan.  ``plans`` holds this episode's ``PlanResult`` s."""
+    current state over the steps left of the horizon (at least ``min_horizon``, so it
+    keeps acting after the horizon): one round at the final rho warm-started from the
+    shifted tail of its last plan and, with ``fresh`` (default), also the full schedule
+    from a fresh heuristic guess; it keeps the converged candidate of lower cost (both
+    solve the same final problem, so their costs compare).  Why fresh: a warm start
+    stays in the basin of its first plan; on the development tasks the fresh candidate
+    got the pusher out of a stalled first plan (box, push-T without rotation: 9/10 ->
+    10/10 successes at replan_every=10) for about twice the planning time.  Why 10
+    steps: push-T 9/10 -> 10/10 against 20.  ``act(obs) -> action``; ``reset()``
+    forgets the plan.  ``plans`` holds this episode's chosen ``PlanResult`` s, their
+    ``wall_time_s`` including the candidates not kept."""
 
-    def __init__(self, env, replan_every: int = 20, min_horizon: int = 20, options: Optional[PlanOptions] = None, **changes):
+    def __init__(
+        self, env, replan_every: int = 10, min_horizon: int = 20, fresh: bool = True, options: Optional[PlanOptions] = None, **changes
+    ):
         for name, value in (("replan_every", replan_every), ("min_horizon", min_horizon)):
             if not isinstance(value, int) or value < 1:
                 raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+        if not isinstance(fresh, bool):
+            raise ValueError(f"fresh must be True or False, got {fresh!r}")
         self.env = env
+        self.fresh = fresh
         self.options = make_options(options, **changes)
         self.replan_every = replan_every
         self.min_horizon = min_horizon
@@ -68,6 +80,10 @@ class MPCController:
             horizon = max(self.options.horizon - self._steps, self.min_horizon)
             rho = self.options.final_rho or self.env.unwrapped.rho
             guess = shifted_guess(self._plan, self._index, horizon)
-            result = plan(self.env, q, guess=guess, options=self.options.replace(horizon=horizon, schedule=(rho,)))
+            candidates = [plan(self.env, q, guess=guess, options=self.options.replace(horizon=horizon, schedule=(rho,)))]
+            if self.fresh:
+                candidates.append(plan(self.env, q, options=self.options.replace(horizon=horizon)))
+            result = min([c for c in candidates if c.success] or candidates, key=lambda c: c.rounds[-1].cost)
+            result.wall_time_s = sum(c.wall_time_s for c in candidates)
         self.plans.append(result)  # a failed solve still returns finite actions (its last iterate or guess)
         self._plan, self._index = result, 0

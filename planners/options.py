@@ -21,7 +21,9 @@ class PlanOptions:
     w_position: weight of the block position error, per (``length_scale`` m)^2, per step.
     w_angle: weight of the block angle error, per rad^2, per step.
     w_control: weight of the control effort, per (u / u_max)^2, per step.
-    w_terminal: multiplies the tracking weights at the last state.
+    w_terminal: multiplies the tracking weights at the last state (100: success needs the
+        block within a few mm, where 10 left it short; MPC on the development tasks:
+        box 9/10, push-T without rotation 9/10 (from 7/10), push-T 9/10 (from 7/10)).
     length_scale: m, the position error's unit in the cost.
     max_iter: IPOPT iteration cap of the first round; ``max_iter_later`` of the others.
     tol: IPOPT's tolerance (constraints are in m and rad).
@@ -30,6 +32,17 @@ class PlanOptions:
     initial_guess: ``rollout`` (heuristic push simulated by the env's step) or ``zeros``.
     final_rho: the last round's rho, N m (default None: the env's rho).  Set it to plan
         with one rho and execute in an env with another.
+    smoothing: m, the contact geometry's smoothing length (``ModelParams.smoothing``) in
+        every round but the last (0: exact).  Default 5 mm: on the exact geometry the
+        last round converged in 4/10 push-T development tasks (line search stalls at
+        face and corner switches); smoothed, in 10/10.
+    final_smoothing: m, the last round's smoothing (None: the env's, so the plan is the
+        env's own dynamics and replays exactly in it).  Default 0.5 mm: IPOPT converges
+        (10/10 push-T development tasks, 9/10 box, 10/10 push-T without rotation; exact:
+        4/10 push-T) and the gap differs from the exact one by about 0.01 mm at contact,
+        so MPC executes it on the exact env.  Keep it above about 0.15 mm: below
+        (half the T's bar length) / 709 the geometry's sigmoid overflows and its
+        derivatives are NaN.
     solver_options: extra options for the solver (a dict, e.g. ``{"mu_strategy": "adaptive"}``
         for IPOPT), passed through.
     verbose: IPOPT's print level (0 = quiet).
@@ -40,7 +53,7 @@ class PlanOptions:
     w_position: float = 1.0
     w_angle: float = 1.0
     w_control: float = 0.1
-    w_terminal: float = 10.0
+    w_terminal: float = 100.0
     length_scale: float = 0.1
     max_iter: int = 300
     max_iter_later: int = 200
@@ -49,6 +62,8 @@ class PlanOptions:
     sigma_bound: float = 30.0
     initial_guess: str = "rollout"
     final_rho: Optional[float] = None
+    smoothing: float = 0.005
+    final_smoothing: Optional[float] = 0.0005
     solver_options: Tuple[Tuple[str, object], ...] = ()
     verbose: int = 0
 
@@ -75,6 +90,12 @@ class PlanOptions:
             isinstance(self.final_rho, (int, float)) and math.isfinite(self.final_rho) and self.final_rho > 0
         ):
             raise ValueError(f"final_rho must be a finite number > 0 or None, got {self.final_rho!r}")
+        for name in ("smoothing", "final_smoothing"):
+            value = getattr(self, name)
+            if not (value is None and name == "final_smoothing") and not (
+                isinstance(value, (int, float)) and math.isfinite(value) and value >= 0
+            ):
+                raise ValueError(f"{name} must be a finite length >= 0 (m), got {value!r}")
         object.__setattr__(self, "schedule", check_schedule(self.schedule))
         extra = dict(self.solver_options)  # stored as sorted pairs, so options stay hashable
         object.__setattr__(self, "solver_options", tuple(sorted(extra.items())))

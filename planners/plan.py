@@ -18,17 +18,21 @@ from .transcription import build
 
 @dataclass
 class RoundStats:
-    """One IPOPT round: rho (N m), iterations, final cost, constraint violation (max |g|
-    residual, m), solve time (s), IPOPT's status, and the per-iteration history
-    (``cost``, ``violation`` lists) for convergence plots."""
+    """One IPOPT round: rho (N m), smoothing (m), iterations, final cost, constraint
+    violation (max |g| residual, m), solve time (s), the solver's status, success (IPOPT's
+    ``Solve_Succeeded``; fatrop's success flag), acceptable (IPOPT stopped at its
+    acceptable tolerances instead: counted apart, not as success), and the
+    per-iteration history (``cost``, ``violation`` lists) for convergence plots."""
 
     rho: float
+    smoothing: float
     iterations: int
     cost: float
     violation: float
     time_s: float
     status: str
     success: bool
+    acceptable: bool = False
     history: dict = field(default_factory=dict, repr=False)
 
 
@@ -86,8 +90,10 @@ def plan(env, start=None, goal=None, guess=None, options: Optional[PlanOptions] 
         goal = base.goal if base.config.random_goal else default_goal(params)
     goal = target_goal(params, start, goal)
     schedule = rounds(opts.schedule, float(params.rho if opts.final_rho is None else opts.final_rho))
+    final_smoothing = params.smoothing if opts.final_smoothing is None else opts.final_smoothing
+    smoothing = [opts.smoothing] * (len(schedule) - 1) + [final_smoothing]
     if guess is None:
-        first = params.replace(rho=schedule[0])
+        first = params.replace(rho=schedule[0], smoothing=smoothing[0])
         if opts.initial_guess == "rollout":
             guess = heuristic_guess(first, start, goal, opts.horizon, opts.sigma_bound)
         else:
@@ -101,7 +107,7 @@ def plan(env, start=None, goal=None, guess=None, options: Optional[PlanOptions] 
     stats: List[RoundStats] = []
     status, success = "not run", False
     for i, rho in enumerate(schedule):
-        problem = build(params, opts, opts.max_iter if i == 0 else opts.max_iter_later)
+        problem = build(params.replace(smoothing=smoothing[i]), opts, opts.max_iter if i == 0 else opts.max_iter_later)
         layout = problem.layout
         if i > 0:
             sigma = shift_sigma(sigma, schedule[i - 1], rho)
@@ -116,23 +122,27 @@ def plan(env, start=None, goal=None, guess=None, options: Optional[PlanOptions] 
             sol = problem.solver(**args)
         except RuntimeError as error:  # CasADi raises on evaluation errors (NaN, inf)
             status, success = f"error: {error}", False
-            stats.append(RoundStats(rho, 0, math.nan, math.nan, time.perf_counter() - tic, status, False))
+            stats.append(RoundStats(rho, smoothing[i], 0, math.nan, math.nan, time.perf_counter() - tic, status, False))
             break
         info = problem.solver.stats()
         x = np.asarray(sol["x"]).ravel()
         g = np.asarray(sol["g"]).ravel()
         violation = float(np.max(np.maximum(problem.lbg - g, 0) + np.maximum(g - problem.ubg, 0)))
-        status, success = str(info.get("return_status", "unknown")), bool(info.get("success", False))
+        status = str(info.get("return_status", "unknown"))
+        acceptable = status == "Solved_To_Acceptable_Level"
+        success = bool(info.get("success", False)) and not acceptable
         history = info.get("iterations", {})
         stats.append(
             RoundStats(
                 rho=rho,
+                smoothing=smoothing[i],
                 iterations=int(info.get("iter_count", 0)),
                 cost=float(sol["f"]),
                 violation=violation,
                 time_s=time.perf_counter() - tic,
                 status=status,
                 success=success,
+                acceptable=acceptable,
                 history={"cost": list(history.get("obj", [])), "violation": list(history.get("inf_pr", []))},
             )
         )

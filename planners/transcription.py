@@ -76,7 +76,9 @@ class Problem(NamedTuple):
 def build(params, options, max_iter: int) -> Problem:
     """The NLP of ``options.horizon`` steps for the model ``params`` (its rho is ignored:
     rho is a parameter) with an iteration cap.  Cached on what shapes the problem."""
-    shaping = options.replace(schedule=(1.0,), initial_guess="rollout", max_iter=max_iter, max_iter_later=1)
+    shaping = options.replace(
+        schedule=(1.0,), initial_guess="rollout", max_iter=max_iter, max_iter_later=1, final_rho=None, smoothing=0.0, final_smoothing=None
+    )
     return _build(params.replace(rho=1.0), shaping)
 
 
