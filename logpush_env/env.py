@@ -106,18 +106,11 @@ class LogPushEnv(gym.Env):
             return np.asarray(state_obs)
         if self.obs_type == "pixels":
             return self._draw(PIXELS)
+        from .rendering import block_polygon, block_pose
+
         q = self.q
-        vertices = self._block_outline(q)
+        vertices = block_polygon(self.params.boxes, block_pose(self.params, q))
         return {"environment_state": vertices.ravel(), "agent_pos": q[:2].copy()}
-
-    def _block_pose(self, q):
-        theta = q[4] if self.params.rotation else self.params.fixed_angle
-        return np.array([q[2], q[3], theta])
-
-    def _block_outline(self, q):
-        from .rendering import block_polygon
-
-        return block_polygon(self.params.boxes, self._block_pose(q))
 
     # --- rho -----------------------------------------------------------------------
     def set_rho(self, rho: float) -> None:
@@ -225,13 +218,13 @@ class LogPushEnv(gym.Env):
 
     # --- rendering -----------------------------------------------------------------
     def _draw(self, size):
-        from .rendering import Renderer
+        from .rendering import Renderer, block_pose
 
         if size not in self._renderers:
             self._renderers[size] = Renderer(size)
         q = self.q
         forces = self._forces if self.draw_forces else None
-        return self._renderers[size].render(self.params, self._block_pose(q), q[:2], self.goal, forces)
+        return self._renderers[size].render(self.params, block_pose(self.params, q), q[:2], self.goal, forces)
 
     def render(self):
         if self.render_mode is None:
