@@ -99,12 +99,12 @@ def animate(args) -> dict:
         actions = rng.uniform(-1, 1, (args.steps, 2))
         options = None
     else:
-        from .scripted import push_start
+        from .scripted import push_actions, push_start
 
         params = env.unwrapped.params
         angle = 0.0 if params.rotation else params.fixed_angle
         options = {"reset_to_state": push_start(params, angle, offset=args.offset)}
-        actions = np.tile([-np.sin(angle), np.cos(angle)], (args.steps, 1))
+        actions = push_actions(angle, args.steps)
     out = Path(args.out)
     path, info = record_episode(env, out / f"episode_{args.preset}.gif", actions=actions, seed=args.seed, options=options)
     return {"gif": str(path), "final_coverage": info["coverage"], "steps": len(actions)}

@@ -54,11 +54,14 @@ def rollout(params: ModelParams, q0, controls) -> Rollout:
     return Rollout(np.array(states), np.array(forces), np.array(its), np.array(conv), np.array(gaps))
 
 
+def push_actions(angle: float, steps: int) -> np.ndarray:
+    """Full-speed env actions (steps, 2) along the +y axis of a block turned by ``angle``."""
+    return np.tile([-math.sin(angle), math.cos(angle)], (steps, 1))
+
+
 def straight_push(params: ModelParams, steps: int = 40, angle: float = 0.0, offset: float = 0.0, **start) -> Rollout:
     """Drive the pusher at full speed along the block's +y axis for ``steps`` steps
     (``angle`` is the block's start angle; without rotation its fixed angle is used)."""
     angle = angle if params.rotation else params.fixed_angle
     q0 = push_start(params, angle, offset, **start)
-    direction = np.array([-math.sin(angle), math.cos(angle)])
-    controls = np.tile(direction * float(params.u_max), (steps, 1))
-    return rollout(params, q0, controls)
+    return rollout(params, q0, push_actions(angle, steps) * float(params.u_max))
