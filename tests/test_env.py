@@ -217,3 +217,16 @@ def test_progress_reward_is_the_decrease_of_the_distance_to_go():
     assert all(r > 0 for r in rewards)
     travelled = 0.2 - infos[-1]["pos_error"]
     assert sum(rewards) == pytest.approx(travelled / LENGTH_SCALE + 0.2 * 0.005 / LENGTH_SCALE, abs=0.02)
+
+
+def test_human_render_mode_draws_into_a_matplotlib_window():
+    import matplotlib
+
+    matplotlib.use("Agg")  # no screen here: the window is drawn off-screen
+    env = gym.make("logpush_env/PushBox-v0", render_mode="human")
+    env.reset(seed=0)
+    env.step(np.zeros(2))
+    image = env.unwrapped._image.get_array()
+    assert image.shape == (512, 512, 3)
+    env.close()
+    assert env.unwrapped._window is None
