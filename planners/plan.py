@@ -71,7 +71,8 @@ def target_goal(params, start, goal) -> np.ndarray:
 
 
 def plan(env, start=None, goal=None, guess=None, options: Optional[PlanOptions] = None, **changes) -> PlanResult:
-    """Plan ``options.horizon`` steps in ``env`` (its model and, by default, its rho) from ``start``
+    """Plan ``options.horizon`` steps in ``env`` (its model, on the smoothed geometry of
+    ``options.smoothing`` / ``final_smoothing``, and by default its rho) from ``start``
     (nq,; default: the env's current q) to ``goal`` (x, y[, theta]; default: the env's goal).
 
     ``guess``: (states (N+1, nq), controls (N, 2), sigma (N, n_rows)) to warm-start

@@ -6,12 +6,20 @@ import pytest
 import logpush_env  # noqa: F401  (registers the ids)
 from logpush_env.dynamics import step
 from logpush_env.scripted import push_start
-from planners import MPCController, plan
+from planners import MPCController, PlanOptions, plan
 
 
 @pytest.fixture(scope="module")
 def box_env():
     env = gym.make("logpush_env/PushBox-v0")
+    yield env
+    env.close()
+
+
+@pytest.fixture(scope="module")
+def smoothed_box_env():
+    """The box env on the geometry of the planner's default final round."""
+    env = gym.make("logpush_env/PushBox-v0", smoothing=PlanOptions().final_smoothing)
     yield env
     env.close()
 
@@ -33,6 +41,7 @@ def test_small_problem_solves_to_ipopt_success(straight_plan):
     start, goal, result = straight_plan
     assert result.success, result.status
     assert result.status == "Solve_Succeeded"
+    assert [r.smoothing for r in result.rounds] == [PlanOptions().smoothing, PlanOptions().final_smoothing]
     assert all(r.violation < 1e-6 for r in result.rounds)
     before = np.linalg.norm(start[2:4] - goal[:2])
     after = np.linalg.norm(result.states[-1, 2:4] - goal[:2])
@@ -49,18 +58,30 @@ def test_plan_shapes_and_units(box_env, straight_plan):
 
 def test_each_planned_step_is_the_env_step(box_env, straight_plan):
     _, _, result = straight_plan
-    params = box_env.unwrapped.params
+    params = box_env.unwrapped.params.replace(smoothing=result.rounds[-1].smoothing)
     for k in range(len(result.actions)):
         nxt = step(params, result.states[k], result.controls[k]).q_next
         np.testing.assert_allclose(np.asarray(nxt), result.states[k + 1], atol=1e-7)
 
 
-def test_plan_replays_in_the_env(box_env, straight_plan):
-    start, goal, result = straight_plan
-    box_env.reset(options={"reset_to_state": start, "goal": goal})
+def assert_replays(env, start, goal, result):
+    env.reset(options={"reset_to_state": start, "goal": goal})
     for k, action in enumerate(result.actions):
-        box_env.step(action)
-        np.testing.assert_allclose(box_env.unwrapped.q, result.states[k + 1], atol=1e-6)
+        env.step(action)
+        np.testing.assert_allclose(env.unwrapped.q, result.states[k + 1], atol=1e-6)
+
+
+def test_smoothed_plan_replays_in_the_same_smoothed_env(smoothed_box_env, straight_plan):
+    start, goal, result = straight_plan
+    assert_replays(smoothed_box_env, start, goal, result)
+
+
+def test_plan_on_the_env_geometry_replays_in_the_exact_env(box_env):
+    start, goal = straight_task(box_env)
+    result = plan(box_env, start, goal, horizon=12, final_smoothing=None)
+    assert result.success, result.status
+    assert result.rounds[-1].smoothing == 0.0
+    assert_replays(box_env, start, goal, result)
 
 
 def test_rho_continuation_lowers_rho_round_by_round(box_env):
@@ -68,6 +89,7 @@ def test_rho_continuation_lowers_rho_round_by_round(box_env):
     result = plan(box_env, start, goal, horizon=8, schedule=(1e-2, 1e-3))
     rhos = [r.rho for r in result.rounds]
     assert rhos == [1e-2, 1e-3, box_env.unwrapped.rho]
+    assert [r.smoothing for r in result.rounds] == [0.005, 0.005, 0.0005]  # smooth early rounds, the final smoothing last
     assert all(r.iterations > 0 for r in result.rounds)
 
 
@@ -79,6 +101,8 @@ def test_rho_continuation_lowers_rho_round_by_round(box_env):
         (dict(schedule=(1e-4, 1e-3)), "0.001"),
         (dict(schedule=(1e-3, -1.0)), "-1.0"),
         (dict(w_position=float("nan")), "nan"),
+        (dict(smoothing=-0.001), "-0.001"),
+        (dict(final_smoothing=float("inf")), "inf"),
         (dict(horizn=10), "horizn"),
     ],
 )
@@ -100,9 +124,10 @@ def test_failure_is_reported_not_raised(box_env):
     assert result.actions.shape == (8, 2) and np.all(np.isfinite(result.actions))
 
 
-def test_mpc_runs_as_a_policy_and_reset_forgets(box_env):
+@pytest.mark.parametrize("fresh", [False, True])
+def test_mpc_runs_as_a_policy_and_reset_forgets(box_env, fresh):
     start, goal = straight_task(box_env)
-    controller = MPCController(box_env, replan_every=3, min_horizon=4, horizon=8)
+    controller = MPCController(box_env, replan_every=3, min_horizon=4, fresh=fresh, horizon=8)
     obs, _ = box_env.reset(options={"reset_to_state": start, "goal": goal})
     for _ in range(5):
         action = controller.act(obs)
@@ -110,14 +135,17 @@ def test_mpc_runs_as_a_policy_and_reset_forgets(box_env):
         obs, *_ = box_env.step(action)
     assert len(controller.plans) == 2  # planned at step 0, re-planned at step 3
     assert controller.plans[1].actions.shape == (5, 2)  # shrinking horizon: 8 - 3 steps left
-    assert [r.rho for r in controller.plans[1].rounds] == [box_env.unwrapped.rho]
+    assert controller.plans[1].rounds[-1].rho == box_env.unwrapped.rho
+    if not fresh:  # the warm re-plan: one round at the final rho
+        assert len(controller.plans[1].rounds) == 1
     controller.reset()
     assert controller.plans == []
 
 
-def test_mpc_rejects_bad_replan_interval(box_env):
-    with pytest.raises(ValueError, match="0"):
-        MPCController(box_env, replan_every=0)
+@pytest.mark.parametrize("options, bad", [(dict(replan_every=0), "0"), (dict(fresh="yes"), "yes")])
+def test_mpc_rejects_bad_options(box_env, options, bad):
+    with pytest.raises(ValueError, match=bad):
+        MPCController(box_env, **options)
 
 
 def test_fatrop_finds_the_same_plan(box_env, straight_plan):
