@@ -79,17 +79,20 @@ def disk_box(ops, px, py, bx, by, cos_t, sin_t, box, radius, blocked=(None,) * 4
     ly = -sin_t * dx + cos_t * dy - cy
     ex, ey = ops.abs(lx) - hx, ops.abs(ly) - hy
 
+    inside = ops.maximum(ex, ey) <= 0
     sx = ops.where(lx >= 0, 1.0, -1.0)
     sy = ops.where(ly >= 0, 1.0, -1.0)
+    # the outside branch is evaluated inside too (then discarded): a safe square root there
+    # keeps its derivatives, which multiply zero, finite
     if smoothing:
         ox, oy = softplus(ops, ex, smoothing), softplus(ops, ey, smoothing)
-        d_out = ops.sqrt(ox * ox + oy * oy)
-        slope_x = 1.0 / (1.0 + ops.exp(-ex / smoothing))  # d softplus / d e
-        slope_y = 1.0 / (1.0 + ops.exp(-ey / smoothing))
+        d_out = ops.sqrt(ops.where(inside, 1.0, ox * ox + oy * oy))
+        slope_x = 0.5 * (1.0 + ops.tanh(ex / (2.0 * smoothing)))  # d softplus / d e, overflow-free
+        slope_y = 0.5 * (1.0 + ops.tanh(ey / (2.0 * smoothing)))
         n_out_x, n_out_y = sx * ox * slope_x / d_out, sy * oy * slope_y / d_out
     else:
         ox, oy = ops.maximum(ex, 0.0), ops.maximum(ey, 0.0)
-        d_out = ops.sqrt(ox * ox + oy * oy + _EPS)
+        d_out = ops.sqrt(ops.where(inside, 1.0, ox * ox + oy * oy + _EPS))
         n_out_x, n_out_y = sx * ox / d_out, sy * oy / d_out
 
     depths = (lx - hx, -lx - hx, ly - hy, -ly - hy)
@@ -107,7 +110,6 @@ def disk_box(ops, px, py, bx, by, cos_t, sin_t, box, radius, blocked=(None,) * 4
             n_in_x = ops.where(better, fnx, n_in_x)
             n_in_y = ops.where(better, fny, n_in_y)
 
-    inside = ops.maximum(ex, ey) <= 0
     dist = ops.where(inside, d_in, d_out)
     nlx = ops.where(inside, n_in_x, n_out_x)
     nly = ops.where(inside, n_in_y, n_out_y)

@@ -160,3 +160,14 @@ def test_smoothing_makes_the_curvature_continuous_around_a_corner():
 def test_bad_smoothing_is_refused():
     with pytest.raises(ValueError, match="smoothing"):
         preset("pusht", smoothing=-0.001)
+
+
+@pytest.mark.parametrize("smoothing", [0.0, 1e-5])  # e / smoothing reaches -1e4 inside the bar
+def test_distance_and_its_derivatives_stay_finite_deep_inside(smoothing):
+    params = preset("pusht", smoothing=smoothing)
+    phi = jax.jit(lambda q: jnp.stack([c.phi for c in block_contacts(JAX_OPS, params, [q[i] for i in range(5)])]))
+    for q in ([0.09, 0.04, 0.0, 0.0, 0.0], [0.0, -0.1, 0.0, 0.0, 0.2], [0.3, 0.3, 0.0, 0.0, 1.0]):
+        q = jnp.asarray(q)
+        assert np.all(np.isfinite(np.asarray(phi(q))))
+        assert np.all(np.isfinite(np.asarray(jax.jacfwd(phi)(q))))
+        assert np.all(np.isfinite(np.asarray(jax.hessian(lambda x: phi(x).sum())(q))))
