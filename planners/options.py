@@ -40,9 +40,8 @@ class PlanOptions:
         env's own dynamics and replays exactly in it).  Default 0.5 mm: IPOPT converges
         (10/10 push-T development tasks, 9/10 box, 10/10 push-T without rotation; exact:
         4/10 push-T) and the gap differs from the exact one by about 0.01 mm at contact,
-        so MPC executes it on the exact env.  Very small values (0.1 mm) did not
-        converge (0/10 development tasks): the smoothed geometry is then nearly as
-        kinked as the exact one.
+        so MPC executes it on the exact env.  0.1 mm failed (0/10) with NaN derivatives
+        before an overflow in the geometry was fixed; it has not been measured since.
     solver_options: extra options for the solver (a dict, e.g. ``{"mu_strategy": "adaptive"}``
         for IPOPT), passed through.
     verbose: IPOPT's print level (0 = quiet).
