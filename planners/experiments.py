@@ -11,7 +11,8 @@ import numpy as np
 
 import logpush_env  # noqa: F401  (registers the ids)
 from logpush_env.functional import default_goal
-from logpush_env.rendering import block_pose, draw_scene, draw_trajectory
+from logpush_env.animation import write_gif
+from logpush_env.rendering import Renderer, block_pose, draw_trajectory
 from logpush_env.scripted import push_start
 
 from .evaluation import replay
@@ -47,18 +48,9 @@ def _figure(fig, path):
 
 
 def save_gif(params, states, goal, path, fps: int = 10) -> None:
-    """An animation of ``states`` (T+1, nq) with the goal outline (pillow writer)."""
-    import matplotlib.pyplot as plt
-    from matplotlib.animation import FuncAnimation, PillowWriter
-
-    fig, ax = plt.subplots(figsize=(3.5, 3.5))
-
-    def frame(i):
-        ax.clear()
-        draw_scene(ax, params, block_pose(params, states[i]), states[i, :2], goal, title=f"step {i}")
-
-    FuncAnimation(fig, frame, frames=len(states)).save(path, writer=PillowWriter(fps=fps))
-    plt.close(fig)
+    """An animation of ``states`` (T+1, nq) with the goal outline."""
+    renderer = Renderer(256)
+    write_gif([renderer.render(params, block_pose(params, q), q[:2], goal) for q in states], path, fps)
 
 
 def summarize(result, episode) -> dict:
