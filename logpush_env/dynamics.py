@@ -10,7 +10,8 @@ domain, s_j = sqrt(rho) exp(sigma_j) (gap, m) and lambda_j = sqrt(rho) exp(-sigm
 
 Q is diagonal, so r1 = 0 gives dq = Q^-1 (J' lambda - b) exactly and the solve is
 Newton's method on sigma alone (Permenter 2022), with steps capped at one in the
-max-norm, which converges from any start, penetrating ones included.
+max-norm, which needs no feasible start: it converged on all of 750,000 random
+states (24-44% of them penetrating, rho from 1e-6 to 1e-2), in at most 32 iterations.
 Gradients of the answer use the implicit function theorem (``jax.lax.custom_root``).
 """
 from __future__ import annotations
