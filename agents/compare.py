@@ -37,6 +37,10 @@ from .suites import standard_suite
 
 PRESET_ENV = {p: env_id for env_id, p in ENV_IDS.items()}
 RL_METHODS = (("ppo", False), ("ppo", True), ("sac", False), ("sac", True))
+PLANNER_NAMES = ("planner open-loop", "planner MPC")
+RL_NAMES = tuple(f"{algo}{'+curriculum' if curriculum else ''}" for algo, curriculum in RL_METHODS)
+METHOD_NAMES = PLANNER_NAMES + RL_NAMES
+METHOD_GROUPS = {"all": METHOD_NAMES, "planner": PLANNER_NAMES, "rl": RL_NAMES}
 RESULT_KEYS = ("method", "exec_rho", "seed", "success", "steps_to_success", "steps", "final_coverage",
                "final_pos_error_m", "final_angle_error_rad", "compute_s")
 SUMMARY_KEYS = ("method", "success_rate", "final_coverage_mean", "pos_error_mean_mm", "angle_error_mean_deg",
@@ -112,14 +116,26 @@ def run_episode(env, controller, seed: int, max_steps: int):
     return row, np.array(states)
 
 
-def rl_methods(preset: str, quick: bool, models: Path, out: Path, timesteps: int, progress: bool):
-    """The four RL agents: trained on the spot (quick) or loaded from ``models/<preset>_<algo>_{none,curriculum}``."""
+def select_methods(names) -> tuple:
+    """Method names from names and group names (``all``, ``planner``, ``rl``), in table order."""
+    chosen = set()
+    for name in names:
+        if name not in METHOD_GROUPS and name not in METHOD_NAMES:
+            raise ValueError(f"unknown method {name!r}; choose from {list(METHOD_GROUPS) + list(METHOD_NAMES)}")
+        chosen.update(METHOD_GROUPS.get(name, (name,)))
+    return tuple(n for n in METHOD_NAMES if n in chosen)
+
+
+def rl_methods(preset: str, quick: bool, models: Path, out: Path, timesteps: int, progress: bool, names):
+    """The RL agents among ``names``: trained on the spot (quick) or loaded from
+    ``models/<preset>_<algo>_{none,curriculum}``."""
     from .train import train
 
     env_id = PRESET_ENV[preset]
     methods = []
-    for algo, curriculum in RL_METHODS:
-        name = f"{algo}{'+curriculum' if curriculum else ''}"
+    for (algo, curriculum), name in zip(RL_METHODS, RL_NAMES):
+        if name not in names:
+            continue
         folder = (out / "quick_models" if quick else models) / f"{preset}_{algo}_{'curriculum' if curriculum else 'none'}"
         if quick:
             run = train(algo, env_id, timesteps, folder, rho_start=CURRICULUM_START if curriculum else None,
@@ -136,15 +152,16 @@ def rl_methods(preset: str, quick: bool, models: Path, out: Path, timesteps: int
     return methods
 
 
-def planner_methods(plan_rho: float, horizon: Optional[int]):
-    """Open-loop and MPC, planning at ``plan_rho`` whatever the env's rho."""
+def planner_methods(plan_rho: float, horizon: Optional[int], names):
+    """Open-loop and MPC (those among ``names``), planning at ``plan_rho`` whatever the env's rho."""
     from planners import MPCController
 
     options = {"final_rho": plan_rho, **({"horizon": horizon} if horizon else {})}
-    return [
-        Method("planner open-loop", lambda env: OpenLoopPlanner(env, **options), True),
-        Method("planner MPC", lambda env: MPCController(env, **options), True),
-    ]
+    makers = {
+        "planner open-loop": lambda env: OpenLoopPlanner(env, **options),
+        "planner MPC": lambda env: MPCController(env, **options),
+    }
+    return [Method(name, makers[name], True) for name in PLANNER_NAMES if name in names]
 
 
 def summarize(method: Method, rows, inference_steps: int) -> dict:
@@ -187,10 +204,26 @@ def markdown_table(rows, keys) -> str:
     return "\n".join(lines) + "\n"
 
 
+def previous_run(out: Path, keep) -> tuple:
+    """Results, summary rows and first-task trajectories of the methods in ``keep`` from an
+    earlier run written to ``out`` (nothing when there is none)."""
+    if not (out / "run.json").is_file():
+        return [], [], {}
+    run = json.loads((out / "run.json").read_text())
+    with np.load(out / "trajectories.npz") as stored:
+        trajectories = {name: stored[name] for name in stored.files if name in keep}
+    results = [r for r in run["results"] if r["method"] in keep]
+    return results, [r for r in run["summary"] if r["method"] in keep], trajectories
+
+
 def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare", models="models",
             tasks: Optional[int] = None, timesteps: Optional[int] = None, sweep=None, max_steps: Optional[int] = None,
-            horizon: Optional[int] = None, progress: bool = True) -> dict:
-    """Run the comparison and write its files into ``out``; returns the summary rows and paths."""
+            horizon: Optional[int] = None, methods=("all",), append: bool = False, progress: bool = True) -> dict:
+    """Run the comparison and write its files into ``out``; returns the summary rows and paths.
+
+    ``methods``: method and group names (see ``select_methods``).  ``append``: keep the
+    other methods' results of an earlier run in ``out`` (same preset, tasks and sweep),
+    e.g. to re-run the RL agents after retraining without planning again."""
     if preset not in PRESET_ENV:
         raise ValueError(f"unknown preset {preset!r}; choose one of {sorted(PRESET_ENV)}")
     mode = QUICK if quick else FULL
@@ -202,16 +235,21 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
             raise ValueError(f"{name} must be >= 1, got {value!r}")
     if any(not float(r) > 0 for r in sweep):
         raise ValueError(f"rho sweep values must be > 0, got {sweep!r}")
+    names = select_methods(methods)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     env_id = PRESET_ENV[preset]
     base_rho = float(preset_params(preset).rho)
     seeds = standard_suite(env_id, "test", tasks).seeds
-    methods = planner_methods(base_rho, horizon) + rl_methods(
-        preset, quick, Path(models), out, int(timesteps or mode["timesteps"] or 0), progress
-    )
     rhos = (base_rho,) + tuple(r for r in sweep if not np.isclose(r, base_rho))
-    results, trajectories, summary = [], {}, []
+    settings = {"preset": preset, "quick": quick, "tasks": tasks, "rhos": list(rhos), "max_steps": max_steps}
+    kept = tuple(n for n in METHOD_NAMES if n not in names) if append else ()
+    results, summary, trajectories = previous_run(out, kept)
+    if results and json.loads((out / "run.json").read_text())["settings"] != settings:
+        raise ValueError(f"append: the earlier run in {str(out)!r} has other settings than {settings}")
+    methods = planner_methods(base_rho, horizon, names) + rl_methods(
+        preset, quick, Path(models), out, int(timesteps or mode["timesteps"] or 0), progress, names
+    )
     with tqdm(total=len(methods) * len(rhos) * len(seeds), desc="compare", unit="episode", disable=not progress) as bar:
         for method in methods:
             for rho in rhos:
@@ -228,6 +266,12 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
                 results += [{"method": method.name, "exec_rho": rho, **r} for r in rows]
                 if rho == base_rho:
                     summary.append(summarize(method, rows, steps))
+    order = {name: i for i, name in enumerate(METHOD_NAMES)}
+    summary.sort(key=lambda row: order[row["method"]])
+    results.sort(key=lambda row: order[row["method"]])
+    done = [row["method"] for row in summary]
+    (out / "run.json").write_text(json.dumps({"settings": settings, "summary": summary, "results": results}))
+    np.savez(out / "trajectories.npz", **trajectories)
     files = {
         "results": write_csv(out / "results.csv", results, RESULT_KEYS),
         "summary_csv": write_csv(out / "summary.csv", summary, SUMMARY_KEYS),
@@ -236,9 +280,9 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
     (out / "summary.md").write_text(f"# {title}\n\n" + markdown_table(summary, SUMMARY_KEYS))
     files["summary_md"] = out / "summary.md"
     sweep_rows = [
-        {"method": m.name, "exec_rho": rho,
-         "success_rate": float(np.mean([r["success"] for r in results if r["method"] == m.name and r["exec_rho"] == rho]))}
-        for m in methods for rho in rhos
+        {"method": name, "exec_rho": rho,
+         "success_rate": float(np.mean([r["success"] for r in results if r["method"] == name and r["exec_rho"] == rho]))}
+        for name in done for rho in rhos
     ]
     files["rho_sweep_csv"] = write_csv(out / "rho_sweep.csv", sweep_rows, ("method", "exec_rho", "success_rate"))
     from .compare_plots import plot_all
@@ -250,7 +294,7 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
 
 def _run(args) -> dict:
     return compare(args.preset, args.quick, args.out, args.models, args.tasks, args.timesteps, args.sweep,
-                   args.max_steps, args.horizon, progress=not args.no_progress)
+                   args.max_steps, args.horizon, args.methods, args.append, progress=not args.no_progress)
 
 
 def add_subcommands(subparsers) -> None:
@@ -265,5 +309,7 @@ def add_subcommands(subparsers) -> None:
     cmd.add_argument("--sweep", type=float, nargs="+", default=None, help="execution rhos of the sweep, N m")
     cmd.add_argument("--max-steps", type=int, default=None, help="episode cap (quick 150, full 300)")
     cmd.add_argument("--horizon", type=int, default=None, help="planner horizon (the planner's default)")
+    cmd.add_argument("--methods", nargs="+", default=["all"], help=f"methods or groups: {list(METHOD_GROUPS)} or names")
+    cmd.add_argument("--append", action="store_true", help="keep the other methods' results of an earlier run in --out")
     cmd.add_argument("--no-progress", action="store_true")
     cmd.set_defaults(func=_run)

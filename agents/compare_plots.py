@@ -66,18 +66,25 @@ def plot_all(out: Path, preset: str, summary, results, sweep_rows, trajectories,
     rl = [row for row in summary if row["planning_s_per_task"] is None]
     pair = ["planner MPC"] + ([max(rl, key=lambda r: r["success_rate"])["method"]] if rl else [])
     pair = [p for p in pair if p in trajectories]
+    if pair:  # nothing to draw when no controller ran
+        files.update(side_by_side(out, params, [(name, trajectories[name]) for name in pair]))
+    return files
+
+
+def side_by_side(out: Path, params, runs) -> dict:
+    """The same task by several controllers: trajectories (PNG) and an animation (GIF);
+    ``runs`` = [(name, states (T+1, nq)), ...]."""
     goal = np.asarray(default_goal(params))
-    fig, axes = plt.subplots(1, len(pair), figsize=(4.5 * len(pair), 4.5), squeeze=False)
-    for ax, name in zip(axes[0], pair):
-        draw_trajectory(ax, params, trajectories[name], goal=goal, title=f"{name}: {len(trajectories[name]) - 1} steps")
-    files["side_by_side"] = _save(fig, out / "side_by_side.png")
+    fig, axes = plt.subplots(1, len(runs), figsize=(4.5 * len(runs), 4.5), squeeze=False)
+    for ax, (name, states) in zip(axes[0], runs):
+        draw_trajectory(ax, params, states, goal=goal, title=f"{name}: {len(states) - 1} steps")
+    files = {"side_by_side": _save(fig, out / "side_by_side.png")}
     renderer = Renderer(256)
-    length = max(len(trajectories[p]) for p in pair)
     frames = []
-    for t in range(length):
+    for t in range(max(len(states) for _, states in runs)):
         tiles = []
-        for name in pair:
-            q = trajectories[name][min(t, len(trajectories[name]) - 1)]
+        for _, states in runs:
+            q = states[min(t, len(states) - 1)]
             tiles.append(renderer.render(params, block_pose(params, q), q[:2], goal))
         frames.append(np.concatenate(tiles, axis=1))
     files["side_by_side_gif"] = write_gif(frames, out / "side_by_side.gif")

@@ -16,11 +16,17 @@ def read_csv(path):
 
 
 def test_quick_compare_writes_every_file_with_the_right_columns(tmp_path, capsys):
-    main(["compare", "--preset", "box", "--quick", "--tasks", "1", "--timesteps", "256", "--sweep", "1e-3",
-          "--max-steps", "25", "--horizon", "25", "--no-progress", "--out", str(tmp_path)])
+    """The planner first, then the RL agents appended to the same folder."""
+    args = ["compare", "--preset", "box", "--quick", "--tasks", "1", "--timesteps", "256", "--sweep", "1e-3",
+            "--max-steps", "25", "--horizon", "25", "--no-progress", "--out", str(tmp_path)]
+    main(args + ["--methods", "planner"])
+    first = json.loads(capsys.readouterr().out)
+    assert [row["method"] for row in first["summary"]] == ["planner open-loop", "planner MPC"]
+    main(args + ["--methods", "rl", "--append"])
     summary = json.loads(capsys.readouterr().out)
     methods = ["planner open-loop", "planner MPC", "ppo", "ppo+curriculum", "sac", "sac+curriculum"]
     assert [row["method"] for row in summary["summary"]] == methods
+    assert summary["summary"][:2] == first["summary"]
     columns, rows = read_csv(tmp_path / "results.csv")
     assert tuple(columns) == RESULT_KEYS
     assert len(rows) == len(methods) * 2  # one task at the standard rho and at the swept one
@@ -41,7 +47,7 @@ def test_quick_compare_writes_every_file_with_the_right_columns(tmp_path, capsys
 
 
 @pytest.mark.parametrize("kwargs, match", [({"preset": "hex"}, "unknown preset"), ({"tasks": -1}, "tasks"),
-                                           ({"sweep": (0.0,)}, "sweep")])
+                                           ({"sweep": (0.0,)}, "sweep"), ({"methods": ("dqn",)}, "unknown method")])
 def test_bad_compare_arguments_are_refused(tmp_path, kwargs, match):
     with pytest.raises(ValueError, match=match):
         compare(**{"preset": "box", "quick": True, "out": tmp_path, **kwargs})
