@@ -1,8 +1,10 @@
 """Hyperparameter presets per algorithm and env id, in the spirit of rl-zoo's YAML files.
 
-Each preset holds the keyword arguments of the SB3 algorithm plus three keys of
-our own: ``n_envs`` (copies of the env), ``policy`` and ``normalize``
-(``VecNormalize`` keywords, or None for no normalization).  Override any key
+Each preset holds the keyword arguments of the SB3 algorithm plus four keys of
+our own: ``n_envs`` (copies of the env), ``policy``, ``normalize``
+(``VecNormalize`` keywords, or None for no normalization) and ``reward_type``
+(the training env's reward, one of the env's ``REWARD_TYPES``; success and the
+tasks do not depend on it, and evaluation only counts success and errors).  Override any key
 with ``--hp key=value`` on the command line (the value is a Python literal).
 """
 from __future__ import annotations
@@ -16,16 +18,22 @@ from stable_baselines3 import PPO, SAC
 from logpush_env.registration import ENV_IDS
 
 ALGORITHMS = {"ppo": PPO, "sac": SAC}
-OWN_KEYS = ("n_envs", "policy", "normalize")
+OWN_KEYS = ("n_envs", "policy", "normalize", "reward_type")
 
+# PPO, chosen on the box preset (progress reward, seed 0, validation success at rho 1e-4):
+# 64 x 64 steps per update, batch 1024, lr 3e-4 reached 9% after 1M steps (with lr 1e-3 and
+# log_std_init 0: 8%); 64 x 128 steps, batch 2048, lr 5e-4 reached 98% at 1.05M and 100% at
+# 1.2M, at 19.0k instead of 10.0k steps/s (half the gradient steps per env step).  The dense reward
+# reached 0% on every preset (a local optimum: the pusher parks away from the block).
 _PPO = dict(
     policy="MlpPolicy",
     n_envs=64,
+    reward_type="progress",
     normalize=dict(norm_obs=True, norm_reward=True, gamma=0.99),
-    n_steps=64,  # 64 x 64 = 4096 steps per update
-    batch_size=1024,
+    n_steps=128,  # 64 x 128 = 8192 steps per update, 4 minibatches x 10 epochs
+    batch_size=2048,
     n_epochs=10,
-    learning_rate=3e-4,
+    learning_rate=5e-4,
     gamma=0.99,
     gae_lambda=0.95,
     clip_range=0.2,
@@ -35,6 +43,7 @@ _PPO = dict(
 _SAC = dict(
     policy="MlpPolicy",
     n_envs=8,
+    reward_type="progress",
     normalize=dict(norm_obs=True, norm_reward=False),
     learning_rate=1e-3,
     buffer_size=300_000,
@@ -48,11 +57,7 @@ _SAC = dict(
 )
 
 PRESETS = {
-    "ppo": {
-        "logpush_env/PushBox-v0": _PPO,
-        "logpush_env/PushTNoRot-v0": _PPO,
-        "logpush_env/PushT-v0": dict(_PPO, n_steps=128),
-    },
+    "ppo": {env_id: _PPO for env_id in ENV_IDS},
     "sac": {env_id: _SAC for env_id in ENV_IDS},
 }
 

@@ -40,9 +40,10 @@ def _positive_int(name: str, value) -> int:
     return int(value)
 
 
-def make_training_env(env_id: str, n_envs: int, rho, seed: int, normalize: dict | None):
-    """The adapter with ``n_envs`` copies (seeds ``seed + i``), wrapped in VecNormalize if asked."""
-    env = LogPushSB3VecEnv(env_id, n_envs, rho=rho, seed=seed)
+def make_training_env(env_id: str, n_envs: int, rho, seed: int, normalize: dict | None, reward_type: str):
+    """The adapter with ``n_envs`` copies (seeds ``seed + i``) and ``reward_type``, wrapped in
+    VecNormalize if asked."""
+    env = LogPushSB3VecEnv(env_id, n_envs, rho=rho, seed=seed, reward_type=reward_type)
     return VecNormalize(env, **normalize) if normalize else env
 
 
@@ -76,7 +77,8 @@ def train(algo: str, env_id: str, timesteps: int, out, n_envs: int | None = None
     out.mkdir(parents=True, exist_ok=True)
 
     kwargs = {k: v for k, v in hp.items() if k not in OWN_KEYS}
-    env = make_training_env(env_id, hp["n_envs"], curriculum.start if curriculum else rho, seed, hp["normalize"])
+    env = make_training_env(env_id, hp["n_envs"], curriculum.start if curriculum else rho, seed, hp["normalize"],
+                            hp["reward_type"])
     target_rho = float(curriculum.end) if curriculum else env.get_attr("rho")[0]
     model = ALGORITHMS[algo](hp["policy"], env, seed=seed, verbose=0, device="cpu", **kwargs)
     model.set_logger(configure(str(out), ["csv", "tensorboard"]))

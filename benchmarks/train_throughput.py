@@ -1,5 +1,5 @@
 """PPO training throughput: the batched SB3 adapter against SB3's DummyVecEnv over
-single Gymnasium envs, same PPO hyperparameters and copies, side by side.
+single Gymnasium envs, same PPO preset (hyperparameters, copies, training reward), side by side.
 
     python benchmarks/train_throughput.py [--envs ID ...] [--n-envs K] [--timesteps N]
 
@@ -21,16 +21,16 @@ from agents.hyperparams import OWN_KEYS, hyperparams
 from agents.vec_env import LogPushSB3VecEnv
 
 
-def make_env(kind: str, env_id: str, n_envs: int):
+def make_env(kind: str, env_id: str, n_envs: int, reward_type: str):
     if kind == "batched (adapter)":
-        return LogPushSB3VecEnv(env_id, n_envs, seed=0)
-    return DummyVecEnv([lambda: gym.make(env_id) for _ in range(n_envs)])
+        return LogPushSB3VecEnv(env_id, n_envs, seed=0, reward_type=reward_type)
+    return DummyVecEnv([lambda: gym.make(env_id, reward_type=reward_type) for _ in range(n_envs)])
 
 
 def steps_per_second(kind: str, env_id: str, n_envs: int, timesteps: int) -> tuple[float, int, float]:
     """(wall s, env steps, steps/s) of PPO's learn on ``timesteps`` steps after one warm-up update."""
     hp = hyperparams("ppo", env_id)
-    env = VecNormalize(make_env(kind, env_id, n_envs), **hp["normalize"])
+    env = VecNormalize(make_env(kind, env_id, n_envs, hp["reward_type"]), **hp["normalize"])
     model = PPO(hp["policy"], env, seed=0, device="cpu", **{k: v for k, v in hp.items() if k not in OWN_KEYS})
     model.learn(hp["n_steps"] * n_envs)
     done = model.num_timesteps

@@ -15,7 +15,7 @@ from agents.evaluate import run_suite
 from agents.hyperparams import hyperparams, parse_overrides
 from agents.policy import SB3Agent
 from agents.suites import get_suite, standard_suite
-from agents.train import train
+from agents.train import make_training_env, train
 from agents.vec_env import LogPushSB3VecEnv
 
 BOX = "logpush_env/PushBox-v0"
@@ -99,6 +99,7 @@ def test_train_with_curriculum_saves_loads_and_evaluates(tmp_path):
     run = json.loads((out / "run.json").read_text())
     assert run["curriculum"] == {"start": 1e-2, "end": 1e-4, "fraction": 0.5}
     assert run["hyperparams"]["n_steps"] == 32 and run["versions"]["stable_baselines3"]
+    assert run["hyperparams"]["reward_type"] == "progress"
     rhos = [float(r["train_rho"]) for r in csv.DictReader((out / "evaluations.csv").open())]
     assert rhos[0] < 1e-2 and rhos[0] > rhos[1] and rhos[-1] == pytest.approx(1e-4)
 
@@ -152,6 +153,7 @@ def test_suites():
         (dict(overrides={"learning_rat": 1e-3}), "'learning_rat'"),
         (dict(rho=0.0), "rho must be a finite number > 0, got 0.0"),
         (dict(rho_start=1e-5), "1e-05"),
+        (dict(overrides={"reward_type": "sparse"}), "reward_type 'sparse'"),
     ],
 )
 def test_bad_training_arguments_name_the_value(tmp_path, kwargs, bad):
@@ -159,6 +161,17 @@ def test_bad_training_arguments_name_the_value(tmp_path, kwargs, bad):
     with pytest.raises(ValueError, match=bad.replace("(", r"\(").replace(".", r"\.")):
         train(**args)
     assert not (tmp_path / "bad" / "model.zip").exists()
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_training_env_gets_the_presets_reward(algo):
+    """The presets train on the progress reward: standing still earns (almost) nothing,
+    where the env's default dense reward would be about -2 per step."""
+    hp = hyperparams(algo, BOX)
+    env = make_training_env(BOX, 4, None, 0, None, hp["reward_type"])
+    env.reset()
+    _, rewards, _, _ = env.step(np.zeros((4, 2)))
+    assert hp["reward_type"] == "progress" and np.all(np.abs(rewards) < 0.05)
 
 
 def test_hyperparameter_overrides():
