@@ -23,8 +23,9 @@ OWN_KEYS = ("n_envs", "policy", "normalize", "reward_type")
 # PPO, chosen on the box preset (progress reward, seed 0, validation success at rho 1e-4):
 # 64 x 64 steps per update, batch 1024, lr 3e-4 reached 9% after 1M steps (with lr 1e-3 and
 # log_std_init 0: 8%); 64 x 128 steps, batch 2048, lr 5e-4 reached 98% at 1.05M and 100% at
-# 1.2M, at 19.0k instead of 10.0k steps/s (half the gradient steps per env step).  The dense reward
-# reached 0% on every preset (a local optimum: the pusher parks away from the block).
+# 1.2M, at 19.0k instead of 10.0k steps/s (half the gradient steps per env step).  With seed 1
+# it took off later: 70% at 3M.  The dense reward reached 0% on every preset (a local
+# optimum: the pusher parks away from the block).
 _PPO = dict(
     policy="MlpPolicy",
     n_envs=64,
