@@ -40,7 +40,7 @@ class LogPushEnv(gym.Env):
     Observation types: ``state`` (see ``functional.observe``),
     ``environment_state_agent_pos`` (block outline vertices in the world, in order
     around the outline, and the pusher position) and ``pixels`` (96x96 RGB).
-    Reward: ``dense`` (default) or ``coverage`` (gym-pusht's), see ``functional.reward``.
+    Reward: ``progress`` (default), ``dense`` or ``coverage`` (gym-pusht's), see ``functional.reward``.
     Terminates when coverage >= ``success_threshold``.  ``smoothing`` (m, default 0:
     exact) rounds the contact geometry, see ``ModelParams``.
     """
@@ -52,7 +52,7 @@ class LogPushEnv(gym.Env):
         preset_name: str = "pusht",
         rho: float | None = None,
         obs_type: str = "state",
-        reward_type: str = "dense",
+        reward_type: str = "progress",
         random_goal: bool = False,
         success_threshold: float = 0.95,
         render_mode: str | None = None,

@@ -16,7 +16,7 @@ from .dynamics import step as physics_step
 from .ops import JAX_OPS
 from .params import GOAL_ANGLE, ModelParams
 
-REWARD_TYPES = ("dense", "progress", "coverage")
+REWARD_TYPES = ("progress", "dense", "coverage")  # the first is the default
 LENGTH_SCALE = 0.1  # m, the dense reward's position scale
 SUCCESS_BONUS = 10.0
 APPROACH_WEIGHT = 0.2
@@ -30,7 +30,7 @@ _CANDIDATES = 16
 class Config(NamedTuple):
     """Static choices of an env (hashable, so jit specialises on them)."""
 
-    reward_type: str = "dense"
+    reward_type: str = "progress"
     random_goal: bool = False
     success_threshold: float = 0.95
 
