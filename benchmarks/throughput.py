@@ -53,10 +53,10 @@ def best(measure, repeats):
     return max(measure() for _ in range(repeats))
 
 
-def sync_dispatch_rate(env_id: str, steps: int, repeats: int) -> float:
-    """The single env with JAX's asynchronous CPU dispatch turned off (a process-wide
-    JAX setting, so it is measured in a child process)."""
-    cmd = [sys.executable, __file__, "--env", env_id, "--steps", str(steps), "--repeats", str(repeats), "--single-sync"]
+def async_dispatch_rate(env_id: str, steps: int, repeats: int) -> float:
+    """The single env with JAX's asynchronous CPU dispatch, which importing logpush_env
+    turns off (a process-wide setting read once, so it is measured in a child process)."""
+    cmd = [sys.executable, __file__, "--env", env_id, "--steps", str(steps), "--repeats", str(repeats), "--single-async"]
     return float(subprocess.run(cmd, check=True, capture_output=True, text=True).stdout.strip().splitlines()[-1])
 
 
@@ -66,28 +66,31 @@ def main(argv=None):
     parser.add_argument("--steps", type=int, default=3000, help="single-env steps per measurement")
     parser.add_argument("--sizes", type=int, nargs="+", default=[1, 64, 1024, 4096])
     parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--single-sync", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("--single-async", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
-    if args.single_sync:  # child process of sync_dispatch_rate
+    if args.single_async:  # child process of async_dispatch_rate
         import jax
 
-        jax.config.update("jax_cpu_enable_async_dispatch", False)
+        jax.config.update("jax_cpu_enable_async_dispatch", True)
         print(best(lambda: single_env_rate(gym.make(args.env), args.steps), args.repeats))
         return
 
-    rows = []
-    ours = best(lambda: single_env_rate(gym.make(args.env), args.steps), args.repeats)
-    rows.append((f"{args.env} single (gymnasium.make)", 1, ours))
-    rows.append((f"{args.env} single, JAX sync CPU dispatch", 1, sync_dispatch_rate(args.env, args.steps, args.repeats)))
-    reference = None
+    rows, ours, reference = [], 0.0, None
     try:
         os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
         import gym_pusht  # noqa: F401
 
-        reference = best(lambda: single_env_rate(gym.make("gym_pusht/PushT-v0", obs_type="state"), args.steps), args.repeats)
-        rows.append(("gym_pusht/PushT-v0 single (state obs)", 1, reference))
+        reference = 0.0
     except ImportError:
         print("gym-pusht is not installed (pip install -e .[bench]): no reference column")
+    for _ in range(args.repeats):  # alternate the two envs, keep the best of each
+        ours = max(ours, single_env_rate(gym.make(args.env), args.steps))
+        if reference is not None:
+            reference = max(reference, single_env_rate(gym.make("gym_pusht/PushT-v0", obs_type="state"), args.steps))
+    rows.append((f"{args.env} single (gymnasium.make)", 1, ours))
+    rows.append((f"{args.env} single, JAX async CPU dispatch", 1, async_dispatch_rate(args.env, args.steps, args.repeats)))
+    if reference is not None:
+        rows.append(("gym_pusht/PushT-v0 single (state obs)", 1, reference))
     for n in args.sizes:
         calls = max(10, min(500, 200_000 // n))
         rows.append((f"{args.env} vector env", n, best(lambda: vector_env_rate(args.env, n, calls), args.repeats)))

@@ -158,18 +158,23 @@ class LogPushEnv(gym.Env):
         out = self._kernel.layout.out_slices
         self._state = row[out["state"]]
         self._forces = row[out["contact_forces"]].reshape(-1, 2)
-        cover, pos_error, angle_error, success = row[out["coverage"].start : out["is_success"].stop]
+        i = out["coverage"].start  # coverage, pos_error, angle_error, is_success, ..., then the solver's three
+        j = out["solver_iterations"].start
         info = {
-            **self._task_info((cover, pos_error, angle_error, success)),
+            "coverage": float(row[i]),
+            "pos_error": float(row[i + 1]),
+            "angle_error": float(row[i + 2]),
+            "is_success": bool(row[i + 3]),
+            "rho": self.rho,
             "contact_forces": self._forces,
-            "solver_iterations": int(row[out["solver_iterations"]][0]),
-            "solver_residual": float(row[out["solver_residual"]][0]),
-            "solver_converged": bool(row[out["solver_converged"]][0]),
+            "solver_iterations": int(row[j]),
+            "solver_residual": float(row[j + 1]),
+            "solver_converged": bool(row[j + 2]),
         }
         if self.render_mode == "human":
             self.render()
         obs = self._observation(row[out["obs"]].astype(np.float32))
-        return obs, float(row[out["reward"]][0]), bool(row[out["terminated"]][0]), False, info
+        return obs, float(row[out["reward"].start]), bool(row[out["terminated"].start]), False, info
 
     def _task_info(self, metrics):
         cover, pos_error, angle_error, success = metrics
