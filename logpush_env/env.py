@@ -158,14 +158,9 @@ class LogPushEnv(gym.Env):
         out = self._kernel.layout.out_slices
         self._state = row[out["state"]]
         self._forces = row[out["contact_forces"]].reshape(-1, 2)
-        i = out["coverage"].start  # coverage, pos_error, angle_error, is_success, ..., then the solver's three
-        j = out["solver_iterations"].start
+        j = out["solver_iterations"].start  # then the solver's residual and convergence
         info = {
-            "coverage": float(row[i]),
-            "pos_error": float(row[i + 1]),
-            "angle_error": float(row[i + 2]),
-            "is_success": bool(row[i + 3]),
-            "rho": self.rho,
+            **self._task_info(row[out["coverage"].start : out["is_success"].stop]),
             "contact_forces": self._forces,
             "solver_iterations": int(row[j]),
             "solver_residual": float(row[j + 1]),

@@ -11,7 +11,7 @@ import jax
 import jax.numpy as jnp
 
 from .coverage import coverage
-from .dynamics import constraint_rows
+from .dynamics import constraint_rows, problem_data
 from .dynamics import step as physics_step
 from .ops import JAX_OPS
 from .params import GOAL_ANGLE, ModelParams
@@ -144,10 +144,10 @@ def command(params: ModelParams, q, action):
     return jnp.clip(q[:2] + u, -bound, bound) - q[:2]
 
 
-def contact_forces(params: ModelParams, q, lam):
-    """Force of each pair on the block (n_pairs, 2), N, world frame."""
-    _, rows = constraint_rows(JAX_OPS, params, [q[i] for i in range(params.nq)])
-    J = jnp.stack([jnp.stack(r) for r in rows])
+def contact_forces(params: ModelParams, q, u, lam):
+    """Force of each pair on the block (n_pairs, 2), N, world frame, for the step from
+    ``q`` with command ``u`` whose row forces are ``lam``."""
+    J = problem_data(params, q, u)[3]  # the step's own Jacobian (XLA computes it once)
     per_row = J[:, 2:4] * lam[:, None]  # generalised force on the block position, per row
     per_pair = per_row.reshape(params.n_pairs, -1, 2).sum(axis=1)
     return per_pair
@@ -164,7 +164,7 @@ def env_step(params: ModelParams, config: Config, state: State, action):
         pos_error=metrics[1],
         angle_error=metrics[2],
         is_success=metrics[3],
-        contact_forces=contact_forces(params, state.q, result.lam),
+        contact_forces=contact_forces(params, state.q, u, result.lam),
         solver_iterations=result.iterations,
         solver_residual=result.residual,
         solver_converged=result.converged,
