@@ -4,8 +4,9 @@ A suite is an env id and a list of seeds: task ``k`` is the env reset with
 ``seeds[k]`` (``gymnasium.make(suite.env_id).reset(seed=seeds[k])``), at the
 env's rho unless ``suite.rho`` says otherwise.  Standard suites are named
 ``"<preset>/<split>"`` (``box/test``, ``pusht_norot/validation``, ...): seeds
-``SPLIT_SEEDS[split] + k`` for ``k < n_tasks``.  Training seeds are small
-integers, far below these.
+``SPLIT_SEEDS[split] + k`` for ``k < n_tasks``; the ``demos`` split holds the tasks of
+planner demonstrations (imitation data), disjoint from ``test`` and ``validation``.
+Training seeds are small integers, far below these.
 """
 from __future__ import annotations
 
@@ -13,8 +14,9 @@ from typing import NamedTuple, Optional, Tuple
 
 from logpush_env.registration import ENV_IDS
 
-SPLIT_SEEDS = {"test": 1_000_000, "validation": 2_000_000}
-SPLIT_TASKS = {"test": 100, "validation": 64}
+SPLIT_SEEDS = {"test": 1_000_000, "validation": 2_000_000, "demos": 3_000_000}
+SPLIT_TASKS = {"test": 100, "validation": 64, "demos": 200}
+SPLIT_SPACING = 1_000_000  # at most this many tasks per split, so the splits stay disjoint
 PRESET_ENV = {preset: env_id for env_id, preset in ENV_IDS.items()}
 
 
@@ -38,8 +40,8 @@ def get_suite(name: str, n_tasks: int | None = None) -> Suite:
             f"and split in {sorted(SPLIT_SEEDS)}"
         )
     n = SPLIT_TASKS[split] if n_tasks is None else int(n_tasks)
-    if n < 1:
-        raise ValueError(f"n_tasks must be >= 1, got {n_tasks!r}")
+    if not 1 <= n <= SPLIT_SPACING:
+        raise ValueError(f"n_tasks must be in [1, {SPLIT_SPACING}] (splits are disjoint), got {n_tasks!r}")
     start = SPLIT_SEEDS[split]
     return Suite(f"{ENV_IDS[env_id]}/{split}", env_id, tuple(range(start, start + n)))
 

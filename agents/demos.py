@@ -1,0 +1,160 @@
+"""Planner demonstrations: ``logpush demos --preset P --episodes N``.
+
+Episode k is the task of the ``demos`` split (``<preset>/demos``, seeds 3,000,000 + k,
+disjoint from the test and validation suites), solved by a planner controller
+(``planners.make_controller``; default ``ipopt``, the receding-horizon IPOPT MPC) and
+executed in the standard env at ``rho`` (default 1e-6 N m, near-hard contact) for at
+most ``max_steps`` steps.  Jobs (one per episode) go through the shared executor
+(in-process, or Ray workers).  ``out`` receives:
+
+- ``demos.zarr``: the successful episodes (``agents.datasets`` layout);
+- ``failed.zarr``: the failed ones, same layout, never mixed in (only when there are any);
+- ``demos.json``: counts, success rate, planning and wall times, episodes per minute.
+"""
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+from logpush_env.env import check_rho
+
+from .datasets import ZarrWriter, episode_arrays, full_state
+from .suites import PRESET_ENV, get_suite
+
+PLANNERS = ("ipopt", "ilqr", "mppi")
+DEFAULT_RHO = 1e-6  # N m: near-hard contact
+DEMOS_FILE, FAILED_FILE, SUMMARY_FILE = "demos.zarr", "failed.zarr", "demos.json"
+
+
+def make_controller(planner: str, env, **options):
+    """The planner's receding-horizon controller on ``env`` (``reset()``, ``act(obs)``,
+    ``planning_time_s``)."""
+    import planners
+
+    if planner not in PLANNERS:
+        raise ValueError(f"unknown planner {planner!r}; choose one of {list(PLANNERS)}")
+    if hasattr(planners, "make_controller"):
+        return planners.make_controller(planner, env, **options)
+    if planner != "ipopt":
+        raise ValueError(f"planner {planner!r} is not available in this version of planners; use 'ipopt'")
+    return planners.MPCController(env, **options)
+
+
+def solve_episode(env_id: str, seed: int, rho: float, planner: str, max_steps: int, images: bool,
+                  options: dict) -> dict:
+    """One demonstration: the env reset with ``seed`` at ``rho`` (N m), driven by the
+    planner until success or ``max_steps``.  Returns the step fields (``steps``), the
+    episode fields of the dataset, and its wall time (s)."""
+    start = time.perf_counter()
+    env = gym.make(env_id, rho=rho, max_episode_steps=max_steps)
+    controller = make_controller(planner, env, **options)
+    obs, info = env.reset(seed=seed)
+    controller.reset()
+    qs, actions = [env.unwrapped.q], []
+    terminated = truncated = False
+    while not (terminated or truncated):
+        action = np.asarray(controller.act(obs), np.float64)
+        obs, _, terminated, truncated, info = env.step(action)
+        actions.append(action)
+        qs.append(env.unwrapped.q)
+    params, qs = env.unwrapped.params, np.array(qs)
+    return {
+        "steps": episode_arrays(params, qs, np.array(actions), env.unwrapped.goal, images),
+        "seed": int(seed),
+        "goal": env.unwrapped.goal,
+        "final_state": full_state(params, qs[-1:])[0],
+        "success": bool(info["is_success"]),
+        "planning_time_s": float(controller.planning_time_s),
+        "wall_time_s": time.perf_counter() - start,
+    }
+
+
+def make_demos(preset: str, episodes: int, out, planner: str = "ipopt", rho: float = DEFAULT_RHO,
+               max_steps: int = 300, images: bool = True, options: dict | None = None, executor: str = "local",
+               workers: int | None = None, address: str | None = None, progress: bool = True) -> dict:
+    """Make ``episodes`` demonstrations of ``preset`` (the first tasks of its demos split)
+    and write them into ``out`` (see the module docstring); returns the summary."""
+    from .executor import check_executor, run_jobs
+
+    if preset not in PRESET_ENV:
+        raise ValueError(f"unknown preset {preset!r}; choose one of {sorted(PRESET_ENV)}")
+    if isinstance(episodes, bool) or not isinstance(episodes, (int, np.integer)) or episodes < 1:
+        raise ValueError(f"episodes must be an integer >= 1, got {episodes!r}")
+    if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
+        raise ValueError(f"max_steps must be an integer >= 1, got {max_steps!r}")
+    if planner not in PLANNERS:
+        raise ValueError(f"unknown planner {planner!r}; choose one of {list(PLANNERS)}")
+    rho = check_rho(rho)
+    check_executor(executor, workers, address)
+    suite = get_suite(f"{preset}/demos", int(episodes))
+    options = dict(options or {})
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    jobs = [dict(env_id=suite.env_id, seed=seed, rho=rho, planner=planner, max_steps=int(max_steps), images=images,
+                 options=options) for seed in suite.seeds]
+    start = time.perf_counter()
+    results = run_jobs(solve_episode, jobs, executor=executor, workers=workers, address=address, progress=progress,
+                       desc=f"demos {preset}")
+    wall = time.perf_counter() - start
+    attrs = {"env_id": suite.env_id, "preset": preset, "rho": rho, "planner": planner, "planner_options": options,
+             "max_steps": int(max_steps), "split": suite.name, "units": "SI: m, rad; actions in [-1, 1] (x u_max m)"}
+    files = {}
+    for name, kept in ((DEMOS_FILE, True), (FAILED_FILE, False)):
+        chosen = [r for r in results if r["success"] == kept]
+        if not chosen and not kept:
+            continue
+        writer = ZarrWriter(out / name, {**attrs, "successful": kept}, images)
+        for r in chosen:
+            writer.append(r["steps"], **{k: r[k] for k in ("seed", "goal", "final_state", "success", "planning_time_s")})
+        files[name] = str(writer.close())
+    successes = sum(r["success"] for r in results)
+    summary = {
+        **attrs,
+        "episodes": len(results),
+        "successes": successes,
+        "failures": len(results) - successes,
+        "success_rate": successes / len(results),
+        "failed_seeds": [r["seed"] for r in results if not r["success"]],
+        "steps_kept": int(sum(len(r["steps"]["action"]) for r in results if r["success"])),
+        "planning_time_s": float(sum(r["planning_time_s"] for r in results)),
+        "wall_time_s": wall,
+        "episodes_per_minute": 60.0 * len(results) / wall,
+        "executor": executor,
+        "workers": workers,
+        "images": images,
+        "files": files,
+    }
+    (out / SUMMARY_FILE).write_text(json.dumps(summary, indent=2))
+    return summary
+
+
+def _run(args) -> dict:
+    from .hyperparams import parse_overrides
+
+    return make_demos(args.preset, args.episodes, args.out, planner=args.planner, rho=args.rho,
+                      max_steps=args.max_steps, images=not args.no_images, options=parse_overrides(args.option),
+                      executor=args.executor, workers=args.workers, address=args.address,
+                      progress=not args.no_progress)
+
+
+def add_subcommands(subparsers) -> None:
+    """Add ``demos`` to an argparse subparsers object."""
+    cmd = subparsers.add_parser("demos", help="planner demonstrations as a zarr replay buffer (imitation data)")
+    cmd.add_argument("--preset", required=True, choices=sorted(PRESET_ENV))
+    cmd.add_argument("--episodes", type=int, required=True, help="first tasks of the preset's demos split")
+    cmd.add_argument("--planner", default="ipopt", choices=PLANNERS, help="planner controller (ipopt: the IPOPT MPC)")
+    cmd.add_argument("--rho", type=float, default=DEFAULT_RHO, help=f"execution rho, N m (default {DEFAULT_RHO:g})")
+    cmd.add_argument("--max-steps", type=int, default=300, help="episode cap (300)")
+    cmd.add_argument("--out", default="logpush_out/demos", help="output directory")
+    cmd.add_argument("--no-images", action="store_true", help="leave out data/img")
+    cmd.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
+                     help="a planner controller option (Python literal), repeatable")
+    cmd.add_argument("--executor", default="local", help="local (one after another) or ray")
+    cmd.add_argument("--workers", type=int, default=None, help="CPUs of the local Ray instance (all cores)")
+    cmd.add_argument("--address", default=None, help="an existing Ray cluster, HOST:PORT or ray://HOST:PORT")
+    cmd.add_argument("--no-progress", action="store_true")
+    cmd.set_defaults(func=_run)

@@ -1,0 +1,111 @@
+"""Planner demonstrations in the zarr replay-buffer layout: round trip, replay, bad input."""
+import json
+
+import numpy as np
+import pytest
+
+pytest.importorskip("zarr")
+
+from agents.datasets import EPISODE_FIELDS, ZarrWriter, read_zarr, replay  # noqa: E402
+from agents.demos import make_demos, solve_episode  # noqa: E402
+from agents.suites import get_suite  # noqa: E402
+from logpush_env.params import preset  # noqa: E402
+from logpush_env.rendering import block_polygon  # noqa: E402
+
+BOX = "logpush_env/PushBox-v0"
+RHO = 1e-6
+
+
+@pytest.fixture(scope="module")
+def episodes():
+    """Two box demonstrations by the IPOPT MPC at near-hard contact (capped at 60 steps)."""
+    seeds = get_suite("box/demos", 2).seeds
+    return [solve_episode(BOX, seed, RHO, "ipopt", 60, True, {}) for seed in seeds]
+
+
+@pytest.fixture(scope="module")
+def dataset(episodes, tmp_path_factory):
+    writer = ZarrWriter(tmp_path_factory.mktemp("demos") / "demos.zarr", {"env_id": BOX, "rho": RHO}, images=True)
+    for e in episodes:
+        writer.append(e["steps"], **{k: e[k] for k in EPISODE_FIELDS})
+    return writer.close()
+
+
+def test_demos_split_is_disjoint_from_the_evaluation_suites():
+    demos = set(get_suite("pusht/demos").seeds)
+    assert len(demos) == 200
+    assert not demos & set(get_suite("pusht/test").seeds) and not demos & set(get_suite("pusht/validation").seeds)
+    with pytest.raises(ValueError, match="n_tasks"):
+        get_suite("box/demos", 1_000_001)
+
+
+def test_two_episodes_round_trip_through_zarr(episodes, dataset):
+    data = read_zarr(dataset)
+    assert data.n_episodes == 2
+    lengths = [len(e["steps"]["action"]) for e in episodes]
+    np.testing.assert_array_equal(data.meta["episode_ends"], np.cumsum(lengths))
+    for i, e in enumerate(episodes):
+        for name, value in e["steps"].items():
+            np.testing.assert_array_equal(data.episode(i)[name], value)
+        assert data.meta["seed"][i] == e["seed"] and data.meta["success"][i] == e["success"]
+        np.testing.assert_array_equal(data.meta["final_state"][i], e["final_state"])
+    assert data.data["img"].shape == (sum(lengths), 96, 96, 3) and data.data["img"].dtype == np.uint8
+    assert data.data["state"].shape == (sum(lengths), 5) and data.data["keypoint"].shape == (sum(lengths), 4, 2)
+    assert "img" not in read_zarr(dataset, images=False).data
+
+
+def test_replay_reproduces_the_states(dataset):
+    data = read_zarr(dataset, images=False)
+    for i in range(data.n_episodes):
+        states = replay(data, i)
+        np.testing.assert_allclose(states[:-1], data.episode(i)["state"], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(states[-1], data.meta["final_state"][i], rtol=0, atol=1e-12)
+        assert np.abs(states[-1] - states[0]).max() > 0.01  # the episode did move something
+
+
+def test_keypoints_are_the_block_outline_and_targets_are_reached_in_free_space(dataset):
+    params = preset("box")
+    data = read_zarr(dataset, images=False)
+    state, keypoint = data.data["state"], data.data["keypoint"]
+    for t in (0, len(state) // 2, len(state) - 1):
+        outline = block_polygon(params.boxes, state[t, 2:])
+        assert np.abs(np.sort(keypoint[t], axis=0) - np.sort(outline, axis=0)).max() < 1e-12
+    ep = data.episode(0)
+    moved = np.linalg.norm(ep["state"][1:, 2:4] - ep["state"][:-1, 2:4], axis=1)
+    free = np.flatnonzero(moved < 1e-7)  # steps where the block (and so the contact force) stayed ~0
+    assert len(free) > 0
+    np.testing.assert_allclose(ep["state"][free + 1, :2], ep["target"][free], atol=1e-5)
+
+
+def test_make_demos_keeps_failures_apart(tmp_path):
+    summary = make_demos("box", 1, tmp_path, rho=RHO, max_steps=3, images=False, progress=False)
+    assert summary["episodes"] == 1 and summary["failures"] == 1 and summary["failed_seeds"] == [3_000_000]
+    assert read_zarr(tmp_path / "demos.zarr").n_episodes == 0
+    failed = read_zarr(tmp_path / "failed.zarr")
+    assert failed.n_episodes == 1 and not failed.meta["success"][0] and len(failed.data["action"]) == 3
+    assert json.loads((tmp_path / "demos.json").read_text())["success_rate"] == 0.0
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(preset="hexagon"), "preset"),
+    (dict(episodes=0), "episodes"),
+    (dict(planner="rrt"), "planner"),
+    (dict(rho=-1.0), "rho"),
+    (dict(max_steps=0), "max_steps"),
+    (dict(executor="threads"), "executor"),
+])
+def test_make_demos_bad_arguments(kwargs, match, tmp_path):
+    args = {**dict(preset="box", episodes=1, out=tmp_path, progress=False), **kwargs}
+    with pytest.raises(ValueError, match=match):
+        make_demos(**args)
+
+
+def test_reader_bad_input(dataset, tmp_path):
+    with pytest.raises(ValueError, match="no dataset"):
+        read_zarr(tmp_path / "missing.zarr")
+    with pytest.raises(ValueError, match="episode index"):
+        read_zarr(dataset, images=False).episode(2)
+    writer = ZarrWriter(tmp_path / "x.zarr", {}, images=False)
+    with pytest.raises(ValueError, match="step fields"):
+        writer.append({"action": np.zeros((2, 2))}, seed=0, goal=np.zeros(3), final_state=np.zeros(5),
+                      success=True, planning_time_s=0.0)
