@@ -7,6 +7,10 @@ from .hyperparams import parse_overrides
 
 
 def _train(args) -> dict:
+    if args.algo == "bc":
+        from .imitation import train_bc
+
+        return train_bc(args.dataset, args.out, seed=args.seed, progress=not args.no_progress, **parse_overrides(args.hp))
     from .train import train
 
     return train(args.algo, args.env, args.timesteps, args.out, n_envs=args.n_envs, seed=args.seed, rho=args.rho,
@@ -16,6 +20,12 @@ def _train(args) -> dict:
 
 
 def _evaluate(args) -> dict:
+    from .imitation import is_bc_model
+
+    if is_bc_model(args.model):
+        from .imitation import evaluate_bc
+
+        return {k: v for k, v in evaluate_bc(args.model, args.n_tasks, args.rho, not args.no_progress).items() if k != "rows"}
     from .evaluate import evaluate_model
 
     return evaluate_model(args.model, suite=args.suite, n_tasks=args.n_tasks, rho=args.rho, out=args.csv,
@@ -26,14 +36,15 @@ def add_subcommands(subparsers) -> None:
     """Add ``train`` and ``evaluate`` to an argparse subparsers object (each sets ``func``,
     which takes the Namespace and returns a JSON-able summary)."""
     tr = subparsers.add_parser("train", help="train an SB3 baseline (PPO or SAC) on the batched env")
-    tr.add_argument("--algo", required=True, help="ppo or sac")
+    tr.add_argument("--algo", required=True, help="ppo, sac, or bc (behaviour cloning of a --dataset)")
+    tr.add_argument("--dataset", default=None, help="bc: a `logpush demos` output directory or its demos.zarr")
     tr.add_argument("--env", default="logpush_env/PushT-v0", help=f"env id, one of {sorted(ENV_IDS)}")
     tr.add_argument("--rho", type=float, default=None, help="barrier weight to train and evaluate at, N m (preset's)")
     tr.add_argument("--rho-start", type=float, default=None,
                     help="turn on the rho curriculum: start at this rho (N m) and lower it to --rho")
     tr.add_argument("--curriculum-fraction", type=float, default=0.5,
                     help="share of training over which the curriculum lowers rho (default 0.5)")
-    tr.add_argument("--timesteps", type=int, required=True, help="env steps, all copies together")
+    tr.add_argument("--timesteps", type=int, default=None, help="ppo, sac: env steps, all copies together")
     tr.add_argument("--n-envs", type=int, default=None, help="copies of the env (the preset's)")
     tr.add_argument("--seed", type=int, default=0)
     tr.add_argument("--out", required=True, help="output directory")
@@ -53,3 +64,7 @@ def add_subcommands(subparsers) -> None:
     ev.add_argument("--csv", default=None, help="per-task CSV path (MODEL/eval_<suite>.csv)")
     ev.add_argument("--no-progress", action="store_true", help="no progress bar")
     ev.set_defaults(func=_evaluate)
+
+    from .demos import add_subcommands as add_demos
+
+    add_demos(subparsers)

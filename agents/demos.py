@@ -143,6 +143,8 @@ def _run(args) -> dict:
 
 def add_subcommands(subparsers) -> None:
     """Add ``demos`` to an argparse subparsers object."""
+    from .executor import add_executor_arguments
+
     cmd = subparsers.add_parser("demos", help="planner demonstrations as a zarr replay buffer (imitation data)")
     cmd.add_argument("--preset", required=True, choices=sorted(PRESET_ENV))
     cmd.add_argument("--episodes", type=int, required=True, help="first tasks of the preset's demos split")
@@ -153,8 +155,6 @@ def add_subcommands(subparsers) -> None:
     cmd.add_argument("--no-images", action="store_true", help="leave out data/img")
     cmd.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
                      help="a planner controller option (Python literal), repeatable")
-    cmd.add_argument("--executor", default="local", help="local (one after another) or ray")
-    cmd.add_argument("--workers", type=int, default=None, help="CPUs of the local Ray instance (all cores)")
-    cmd.add_argument("--address", default=None, help="an existing Ray cluster, HOST:PORT or ray://HOST:PORT")
     cmd.add_argument("--no-progress", action="store_true")
+    add_executor_arguments(cmd, "the episodes")
     cmd.set_defaults(func=_run)
