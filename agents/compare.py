@@ -1,20 +1,23 @@
 """Planner vs RL on the same seeded tasks, in the same env, with the same metrics.
 
 ``logpush compare --preset pusht [--quick] [--out DIR]`` runs the planner (open loop and
-MPC) and the RL agents (PPO, SAC; with and without the rho curriculum) on the standard
-test suite of the preset's env, one single env per episode, and writes:
+MPC), the RL agents (PPO, SAC; with and without the rho curriculum) and behaviour cloning
+of the planner's demonstrations (``bc``) on the standard test suite of the preset's env,
+one single env per episode, and writes:
 
 - ``results.csv``: one row per (method, execution rho, task);
 - ``summary.md`` / ``summary.csv``: success rate, mean final coverage, position and angle
   error, steps to success, compute (planner: planning wall time per task; RL: training
-  wall time and env steps, plus inference time per step), at the env's standard rho;
+  wall time and env steps, plus inference time per step; bc: the demonstrations' planning
+  time plus training time, and the demonstration steps), at the env's standard rho;
 - ``success_vs_compute.png``, ``final_errors.png``, ``side_by_side.png`` and ``.gif``
   (the first task solved by the planner's MPC and by the best RL agent);
 - ``rho_sweep.csv`` / ``rho_sweep.png``: success as the execution rho changes while the
   planner plans, and the agents were trained, at the standard rho.
 
-``--quick`` uses a few tasks and trains tiny RL models on the spot (labelled ``quick``);
-the full mode loads the models stored by ``logpush train`` under ``--models``.
+``--quick`` uses a few tasks and trains tiny RL models (and BC on two demonstrations) on the
+spot (labelled ``quick``); the full mode loads the models stored by ``logpush train`` under
+``--models``.
 """
 from __future__ import annotations
 
@@ -39,8 +42,9 @@ PRESET_ENV = {p: env_id for env_id, p in ENV_IDS.items()}
 RL_METHODS = (("ppo", False), ("ppo", True), ("sac", False), ("sac", True))
 PLANNER_NAMES = ("planner open-loop", "planner MPC")
 RL_NAMES = tuple(f"{algo}{'+curriculum' if curriculum else ''}" for algo, curriculum in RL_METHODS)
-METHOD_NAMES = PLANNER_NAMES + RL_NAMES
-METHOD_GROUPS = {"all": METHOD_NAMES, "planner": PLANNER_NAMES, "rl": RL_NAMES}
+IMITATION_NAMES = ("bc",)
+METHOD_NAMES = PLANNER_NAMES + RL_NAMES + IMITATION_NAMES
+METHOD_GROUPS = {"all": METHOD_NAMES, "planner": PLANNER_NAMES, "rl": RL_NAMES, "imitation": IMITATION_NAMES}
 RESULT_KEYS = ("method", "exec_rho", "seed", "success", "steps_to_success", "steps", "final_coverage",
                "final_pos_error_m", "final_angle_error_rad", "compute_s")
 SUMMARY_KEYS = ("method", "success_rate", "final_coverage_mean", "pos_error_mean_mm", "angle_error_mean_deg",
@@ -48,6 +52,7 @@ SUMMARY_KEYS = ("method", "success_rate", "final_coverage_mean", "pos_error_mean
                 "inference_us_per_step", "note")
 CURRICULUM_START = 1e-2  # N m: the RL curriculum's first rho
 QUICK = dict(tasks=3, timesteps=4096, sweep=(1e-3, 1e-5), max_steps=150)
+QUICK_DEMOS = 2  # planner demonstrations behind the quick mode's BC
 FULL = dict(tasks=20, timesteps=None, sweep=(1e-2, 1e-3, 1e-4, 1e-5, 1e-6), max_steps=300)
 
 
@@ -152,6 +157,37 @@ def rl_methods(preset: str, quick: bool, models: Path, out: Path, timesteps: int
     return methods
 
 
+def imitation_methods(preset: str, quick: bool, models: Path, out: Path, progress: bool, names):
+    """Behaviour cloning of the planner (when among ``names``): trained on the spot on
+    QUICK_DEMOS planner demonstrations (quick) or loaded from ``models/<preset>_bc``.  Its
+    compute is the planning time of the demonstrations plus the training time."""
+    from .imitation import BCAgent, is_bc_model, train_bc
+
+    if "bc" not in names:
+        return []
+    folder = (out / "quick_models" if quick else models) / f"{preset}_bc"
+    if quick:
+        from .demos import make_demos
+
+        made = make_demos(preset, QUICK_DEMOS, out / "quick_demos", max_steps=QUICK["max_steps"], images=False,
+                          progress=progress)
+        if not made["successes"]:
+            print(f"skipping bc: none of the {QUICK_DEMOS} quick demonstrations succeeded")
+            return []
+        run = train_bc(out / "quick_demos", folder, epochs=50, progress=progress)
+        note = f"quick: {QUICK_DEMOS} demos and training on the spot"
+    elif is_bc_model(folder):
+        run = json.loads((folder / "run.json").read_text())
+        note = f"stored model {folder.name}"
+    else:
+        print(f"skipping bc: no trained model in {folder} (make demos with `logpush demos`, then `logpush train --algo bc`)")
+        return []
+    note += f"; {run['episodes']} demos, planning {run['dataset_planning_time_s']:.0f} s + training {run['wall_time_s']:.0f} s"
+    agent = BCAgent.load(folder)
+    compute = run["wall_time_s"] + run["dataset_planning_time_s"]
+    return [Method("bc", lambda env, agent=agent: agent, False, compute, run["samples"], note)]
+
+
 def planner_methods(plan_rho: float, horizon: Optional[int], names):
     """Open-loop and MPC (those among ``names``), planning at ``plan_rho`` whatever the env's rho."""
     from planners import MPCController
@@ -249,7 +285,7 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
         raise ValueError(f"append: the earlier run in {str(out)!r} has other settings than {settings}")
     methods = planner_methods(base_rho, horizon, names) + rl_methods(
         preset, quick, Path(models), out, int(timesteps or mode["timesteps"] or 0), progress, names
-    )
+    ) + imitation_methods(preset, quick, Path(models), out, progress, names)
     with tqdm(total=len(methods) * len(rhos) * len(seeds), desc="compare", unit="episode", disable=not progress) as bar:
         for method in methods:
             for rho in rhos:

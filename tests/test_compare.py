@@ -16,15 +16,17 @@ def read_csv(path):
 
 
 def test_quick_compare_writes_every_file_with_the_right_columns(tmp_path, capsys):
-    """The planner first, then the RL agents appended to the same folder."""
+    """The planner first, then the RL agents and behaviour cloning appended to the same folder."""
     args = ["compare", "--preset", "box", "--quick", "--tasks", "1", "--timesteps", "256", "--sweep", "1e-3",
             "--max-steps", "25", "--horizon", "25", "--no-progress", "--out", str(tmp_path)]
     main(args + ["--methods", "planner"])
     first = json.loads(capsys.readouterr().out)
     assert [row["method"] for row in first["summary"]] == ["planner open-loop", "planner MPC"]
     main(args + ["--methods", "rl", "--append"])
+    capsys.readouterr()
+    main(args + ["--methods", "imitation", "--append"])
     summary = json.loads(capsys.readouterr().out)
-    methods = ["planner open-loop", "planner MPC", "ppo", "ppo+curriculum", "sac", "sac+curriculum"]
+    methods = ["planner open-loop", "planner MPC", "ppo", "ppo+curriculum", "sac", "sac+curriculum", "bc"]
     assert [row["method"] for row in summary["summary"]] == methods
     assert summary["summary"][:2] == first["summary"]
     columns, rows = read_csv(tmp_path / "results.csv")
