@@ -21,7 +21,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 from logpush_env.env import LogPushEnv
 from logpush_env.registration import ENV_IDS, MAX_EPISODE_STEPS
-from logpush_env.vector_env import TASK_KEYS, BatchedEnv
+from logpush_env.vector_env import TASK_KEYS, BatchedEnv, copy_of, select
 
 
 def preset_of(env_id: str) -> str:
@@ -32,18 +32,20 @@ def preset_of(env_id: str) -> str:
 
 
 class LogPushSB3VecEnv(VecEnv):
-    """``num_envs`` copies of a LogPush env id for SB3 (state observations, float32).
+    """``num_envs`` copies of a LogPush env id for SB3.
 
     rho: log-barrier weight, N m (the preset's by default), shared by all copies
-    and changed with ``set_rho``.  ``env_kwargs``: ``LogPushEnv``'s reward_type,
-    random_goal, success_threshold.
+    and changed with ``set_rho``.  ``env_kwargs``: ``LogPushEnv``'s obs_type
+    (``state``: float32 vectors, ``MlpPolicy``; ``pixels``: 96x96x3 uint8 frames,
+    ``CnnPolicy``; ``environment_state_agent_pos``: a dict, ``MultiInputPolicy``),
+    reward_type, random_goal, success_threshold.
     """
 
     def __init__(self, env_id: str, num_envs: int, rho=None, seed: int | None = None,
                  max_episode_steps: int = MAX_EPISODE_STEPS, **env_kwargs):
         single = LogPushEnv(preset_of(env_id), rho=rho, **env_kwargs)  # validates, gives the spaces
         self.env_id = env_id
-        self.batch = BatchedEnv(single.params, single.config, num_envs, max_episode_steps)
+        self.batch = BatchedEnv(single.params, single.config, num_envs, max_episode_steps, single.obs_type)
         self.render_mode = None
         super().__init__(self.batch.num_envs, single.observation_space, single.action_space)
         self.last_step: dict = {}
@@ -90,12 +92,12 @@ class LogPushSB3VecEnv(VecEnv):
             now = round(time.perf_counter() - self._start, 6)
             for j, i in enumerate(ended):
                 infos[i] = {
-                    "terminal_observation": obs[i],
+                    "terminal_observation": copy_of(obs, i),
                     "TimeLimit.truncated": bool(out["truncated"][i]),
                     "episode": {"r": float(self._returns[i]), "l": int(lengths[j]), "t": now},
                     **{k: out[k][i].item() for k in TASK_KEYS},
                 }
-            obs = np.where(dones[:, None], reset_obs, obs)
+            obs = select(dones, reset_obs, obs)
             self._returns[ended] = 0.0
         return obs, reward, dones, infos
 

@@ -3,9 +3,11 @@
 Passing a pytree of parameters and getting a dict of outputs costs more host
 time than the physics of one step, so these kernels take and return flat
 arrays: the numeric parameters (``PARAM_FIELDS``), the env state
-(q, sigma, goal) and one output row per copy.  ``Kernel`` is built once per
-(static model, config) and shared by every env that uses them; the batched
-variants ``vmap`` the same functions over copies.
+(q, sigma, goal) and one output row per copy, plus the observation of the
+chosen type when it is not the state vector (a 96x96 frame from ``raster``, or
+the block outline), computed in the same call.  ``Kernel`` is built once per
+(static model, config, observation type) and shared by every env that uses
+them; the batched variants ``vmap`` the same functions over copies.
 """
 from __future__ import annotations
 
@@ -17,8 +19,11 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import functional as F
+from .coverage import outline, to_world
 from .params import ModelParams
+from .raster import PIXELS, canvas, scene_frame
 
+OBS_TYPES = ("state", "environment_state_agent_pos", "pixels")
 PARAM_FIELDS = ("h", "k_a", "mass", "inertia", "mu", "rho", "pusher_radius", "u_max")
 
 
@@ -66,11 +71,19 @@ def param_vector(params: ModelParams) -> np.ndarray:
 
 
 class Kernel:
-    """Jitted single and batched reset/step for one static model and config."""
+    """Jitted single and batched reset/step for one static model, config and observation
+    type.  Every call returns, beside the state and output rows, ``extra``: the
+    observation when it is not the state vector (``pixels``: frames (..., 96, 96, 3)
+    uint8; ``environment_state_agent_pos``: the block outline's vertices in the world,
+    (..., 2 n_vertices), m), else None."""
 
-    def __init__(self, template: ModelParams, config: F.Config):
+    def __init__(self, template: ModelParams, config: F.Config, obs_type: str = "state"):
+        if obs_type not in OBS_TYPES:
+            raise ValueError(f"unknown obs_type {obs_type!r}; choose one of {OBS_TYPES}")
         self.template = template
         self.config = config
+        self.obs_type = obs_type
+        self.canvas = canvas(template, PIXELS) if obs_type == "pixels" else None
         n_obs = int(F.observe(template, config, F.reset_state(template, jnp.zeros(template.nq), jnp.zeros(3))).shape[0])
         self.layout = Layout(template.nq, template.n_rows, template.n_pairs, n_obs)
         self.step = jax.jit(self._step_packed)
@@ -89,18 +102,27 @@ class Kernel:
         q, sigma, goal = self.layout.unpack_state(flat)
         return F.State(q=q, sigma=sigma, goal=goal)
 
+    def _extra(self, params, state: F.State):
+        """The observation of this kernel's type when it is not the state vector, else None."""
+        if self.obs_type == "pixels":
+            return scene_frame(self.canvas, params, state.q, state.goal)
+        if self.obs_type == "environment_state_agent_pos":
+            return to_world(jnp.asarray(outline(params.boxes)), F.block_pose(params, state.q)).ravel()
+        return None
+
     def _restart(self, vector, q, goal):
-        """(flat state, obs row) of an episode starting at q with goal."""
+        """(flat state, obs row, extra) of an episode starting at q with goal."""
         params = self.params(vector)
         state = F.reset_state(params, q, goal)
-        return self._pack_state(state), self._task_row(params, state)
+        return self._pack_state(state), self._task_row(params, state), self._extra(params, state)
 
     def _reset(self, vector, key):
-        """A sampled task: (flat state, reset row = obs | coverage, pos_error, angle_error, is_success)."""
+        """A sampled task: (flat state, reset row = obs | coverage, pos_error, angle_error,
+        is_success, extra)."""
         params = self.params(vector)
         q, goal = F.sample_task(params, key, self.config.random_goal)
         state = F.reset_state(params, q, goal)
-        return self._pack_state(state), self._task_row(params, state)
+        return self._pack_state(state), self._task_row(params, state), self._extra(params, state)
 
     def _step_packed(self, packed):
         """One copy from one input array (params vector | flat state | action): a single
@@ -109,17 +131,18 @@ class Kernel:
         return self._step(packed[:n], packed[n : n + m], packed[n + m :])
 
     def _step_batch(self, vector, states, actions):
-        """Step all copies: (next flat states (N, n_state), output rows (N, ...))."""
-        rows = jax.vmap(self._step, in_axes=(None, 0, 0))(vector, states, actions)
-        return rows[:, : self.layout.n_state], rows
+        """Step all copies: (next flat states (N, n_state), output rows (N, ...), extras)."""
+        rows, extra = jax.vmap(self._step, in_axes=(None, 0, 0))(vector, states, actions)
+        return rows[:, : self.layout.n_state], rows, extra
 
     def _reset_batch(self, vector, keys, states, mask):
         """Sample new tasks for the copies where ``mask``; the others keep their state.
-        Each copy's key is split as the single env's is: (keys, states, reset rows)."""
+        Each copy's key is split as the single env's is: (keys, states, reset rows, extras);
+        rows and extras of the unmasked copies are meaningless."""
         split = jax.vmap(jax.random.split)(keys)
-        fresh, rows = jax.vmap(self._reset, in_axes=(None, 0))(vector, split[:, 1])
+        fresh, rows, extra = jax.vmap(self._reset, in_axes=(None, 0))(vector, split[:, 1])
         keys = jnp.where(mask[:, None], split[:, 0], keys)
-        return keys, jnp.where(mask[:, None], fresh, states), rows
+        return keys, jnp.where(mask[:, None], fresh, states), rows, extra
 
     def _task_row(self, params, state):
         metrics = F.task_metrics(params, self.config, state)
@@ -142,15 +165,17 @@ class Kernel:
                 ]
             )
         )
-        return jnp.concatenate(parts)
+        return jnp.concatenate(parts), self._extra(params, nxt)
 
 
 _KERNELS: dict = {}
 
 
-def kernel(template: ModelParams, config: F.Config) -> Kernel:
-    """The kernel shared by all envs of one static model and config (numeric fields are arguments)."""
-    key = (jax.tree_util.tree_structure(template), config)
+def kernel(template: ModelParams, config: F.Config, obs_type: str = "state") -> Kernel:
+    """The kernel shared by all envs of one static model, config and observation type
+    (numeric fields are arguments; a frame's layout also depends on the pusher radius)."""
+    frame = canvas(template, PIXELS) if obs_type == "pixels" else None
+    key = (jax.tree_util.tree_structure(template), config, obs_type, frame)
     if key not in _KERNELS:
-        _KERNELS[key] = Kernel(template, config)
+        _KERNELS[key] = Kernel(template, config, obs_type)
     return _KERNELS[key]

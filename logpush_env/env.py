@@ -9,14 +9,13 @@ import numpy as np
 from gymnasium import spaces
 
 from . import functional as F
-from .compiled import kernel, param_vector
+from .compiled import OBS_TYPES, kernel, param_vector
 from .coverage import outline
 from .params import PRESETS, preset
+from .processes import check_not_forked
+from .raster import PIXELS
 
-OBS_TYPES = ("state", "environment_state_agent_pos", "pixels")
 RESET_OPTIONS = ("reset_to_state", "goal", "rho")
-PIXELS = 96
-
 
 
 def check_rho(rho) -> float:
@@ -39,7 +38,8 @@ class LogPushEnv(gym.Env):
     commanded pusher position is kept inside the workspace.  ``h = 0.1 s`` (10 Hz).
     Observation types: ``state`` (see ``functional.observe``),
     ``environment_state_agent_pos`` (block outline vertices in the world, in order
-    around the outline, and the pusher position) and ``pixels`` (96x96 RGB).
+    around the outline, and the pusher position) and ``pixels`` (96x96 RGB uint8, drawn by
+    ``raster`` in the same jitted call as the physics).
     Reward: ``progress`` (default), ``dense`` or ``coverage`` (gym-pusht's), see ``functional.reward``.
     Terminates when coverage >= ``success_threshold``.  ``smoothing`` (m, default 0:
     exact) rounds the contact geometry, see ``ModelParams``.
@@ -59,6 +59,7 @@ class LogPushEnv(gym.Env):
         draw_forces: bool = False,
         smoothing: float = 0.0,
     ):
+        check_not_forked()
         if preset_name not in PRESETS:
             raise ValueError(f"unknown preset {preset_name!r}; choose one of {PRESETS}")
         if obs_type not in OBS_TYPES:
@@ -74,7 +75,7 @@ class LogPushEnv(gym.Env):
             overrides["rho"] = check_rho(rho)
         self.params = preset(preset_name, **overrides)
         self.config = F.Config(reward_type, bool(random_goal), float(success_threshold))
-        self._kernel = kernel(self.params, self.config)
+        self._kernel = kernel(self.params, self.config, obs_type)
         self._vector = param_vector(self.params)
         self.obs_type = obs_type
         self.render_mode = render_mode
@@ -101,16 +102,13 @@ class LogPushEnv(gym.Env):
         high = np.array([w, w] + pose + (pose if self.config.random_goal else []), np.float32)
         return spaces.Box(-high, high, dtype=np.float32)
 
-    def _observation(self, state_obs):
+    def _observation(self, state_obs, extra):
+        """The observation of ``obs_type`` from the kernel's state observation and extra output."""
         if self.obs_type == "state":
             return np.asarray(state_obs)
         if self.obs_type == "pixels":
-            return self._draw(PIXELS)
-        from .rendering import block_polygon, block_pose
-
-        q = self.q
-        vertices = block_polygon(self.params.boxes, block_pose(self.params, q))
-        return {"environment_state": vertices.ravel(), "agent_pos": q[:2].copy()}
+            return np.asarray(extra)
+        return {"environment_state": np.asarray(extra), "agent_pos": self.q[:2]}
 
     # --- rho -----------------------------------------------------------------------
     def set_rho(self, rho: float) -> None:
@@ -134,19 +132,19 @@ class LogPushEnv(gym.Env):
         if seed is not None or self._key is None:
             self._key = jax.random.PRNGKey(int(self.np_random.integers(2**31)) if seed is None else int(seed))
         self._key, sub = jax.random.split(self._key)
-        state, row = self._kernel.reset(self._vector, sub)
+        state, row, extra = self._kernel.reset(self._vector, sub)
         if "reset_to_state" in options or "goal" in options:
             q, _, goal = self._kernel.layout.unpack_state(np.asarray(state))
             q = self._checked_state(options["reset_to_state"]) if "reset_to_state" in options else q
             goal = self._checked_goal(options["goal"]) if "goal" in options else goal
-            state, row = self._kernel.restart(self._vector, q, goal)
+            state, row, extra = self._kernel.restart(self._vector, q, goal)
         self._state, row = np.asarray(state), np.asarray(row)
         self._forces = np.zeros((self.params.n_pairs, 2))
         n_obs = self._kernel.layout.n_obs
         info = self._task_info(row[n_obs:])
         if self.render_mode == "human":
             self.render()
-        return self._observation(row[:n_obs].astype(np.float32)), info
+        return self._observation(row[:n_obs].astype(np.float32), extra), info
 
     def step(self, action):
         action = np.asarray(action, dtype=np.float64)
@@ -154,7 +152,8 @@ class LogPushEnv(gym.Env):
             raise ValueError(f"action must have shape (2,), got shape {action.shape}: {action!r}")
         if not np.all(np.isfinite(action)):
             raise ValueError(f"action must be finite, got {action!r}")
-        row = np.asarray(self._kernel.step(np.concatenate([self._vector, self._state, action])))
+        row, extra = self._kernel.step(np.concatenate([self._vector, self._state, action]))
+        row = np.asarray(row)
         out = self._kernel.layout.out_slices
         self._state = row[out["state"]]
         self._forces = row[out["contact_forces"]].reshape(-1, 2)
@@ -168,7 +167,7 @@ class LogPushEnv(gym.Env):
         }
         if self.render_mode == "human":
             self.render()
-        obs = self._observation(row[out["obs"]].astype(np.float32))
+        obs = self._observation(row[out["obs"]].astype(np.float32), extra)
         return obs, float(row[out["reward"].start]), bool(row[out["terminated"].start]), False, info
 
     def _task_info(self, metrics):
@@ -215,6 +214,20 @@ class LogPushEnv(gym.Env):
         if fixed is not None and not math.isclose(goal[2], fixed, abs_tol=1e-9):
             raise ValueError(f"goal angle must be the block's fixed angle {fixed} without rotation, got {goal[2]}")
         return goal
+
+    # --- pickling ------------------------------------------------------------------
+    def __getstate__(self):
+        """Everything but the compiled kernel and the matplotlib objects (rebuilt on load)."""
+        state = {k: v for k, v in self.__dict__.items() if k not in ("_kernel", "_renderers", "_window", "_image")}
+        state["_key"] = None if self._key is None else np.asarray(self._key)
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self._kernel = kernel(self.params, self.config, self.obs_type)
+        self._renderers = {}
+        if self._key is not None:
+            self._key = jax.numpy.asarray(self._key)
 
     # --- rendering -----------------------------------------------------------------
     def _draw(self, size):

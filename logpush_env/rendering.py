@@ -7,10 +7,17 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Polygon
 
 from .coverage import outline
+from .style import (
+    BACKGROUND_COLOR,
+    BLOCK_COLOR,
+    EDGE_COLOR,
+    EDGE_WIDTH,
+    FRAME_INCHES,
+    GOAL_COLOR,
+    GOAL_WIDTH,
+    PUSHER_COLOR,
+)
 
-BLOCK_COLOR = "#5b7fb5"
-GOAL_COLOR = "#3a9d5d"
-PUSHER_COLOR = "#d9534f"
 FORCE_SCALE = 0.05  # m of arrow per N
 
 
@@ -32,9 +39,9 @@ def draw_scene(ax, params, block, pusher, goal=None, forces=None, title=None):
     ax.set_xticks([])
     ax.set_yticks([])
     if goal is not None:
-        ax.add_patch(Polygon(block_polygon(params.boxes, goal), closed=True, fill=False, ec=GOAL_COLOR, lw=2, ls="--"))
-    ax.add_patch(Polygon(block_polygon(params.boxes, block), closed=True, fc=BLOCK_COLOR, ec="k", lw=1))
-    ax.add_patch(Circle(pusher, float(params.pusher_radius), fc=PUSHER_COLOR, ec="k", lw=1))
+        ax.add_patch(Polygon(block_polygon(params.boxes, goal), closed=True, fill=False, ec=GOAL_COLOR, lw=GOAL_WIDTH, ls="--"))
+    ax.add_patch(Polygon(block_polygon(params.boxes, block), closed=True, fc=BLOCK_COLOR, ec=EDGE_COLOR, lw=EDGE_WIDTH))
+    ax.add_patch(Circle(pusher, float(params.pusher_radius), fc=PUSHER_COLOR, ec=EDGE_COLOR, lw=EDGE_WIDTH))
     if forces is not None:
         for f in np.asarray(forces):
             if np.linalg.norm(f) * FORCE_SCALE > 1e-3:
@@ -48,14 +55,16 @@ class Renderer:
 
     def __init__(self, size: int = 512):
         self.size = size
-        self.figure = Figure(figsize=(4, 4), dpi=size / 4)
+        self.figure = Figure(figsize=(FRAME_INCHES, FRAME_INCHES), dpi=size / FRAME_INCHES)
         self.canvas = FigureCanvasAgg(self.figure)
         self.axes = self.figure.add_axes([0, 0, 1, 1])
 
     def render(self, params, block, pusher, goal=None, forces=None) -> np.ndarray:
         self.axes.clear()
-        self.axes.set_facecolor("#f4f1ea")
+        self.axes.set_facecolor(BACKGROUND_COLOR)
         draw_scene(self.axes, params, block, pusher, goal, forces)
+        for spine in self.axes.spines.values():  # the frame is the workspace itself, unframed
+            spine.set_visible(False)
         self.canvas.draw()
         return np.asarray(self.canvas.buffer_rgba())[..., :3].copy()
 

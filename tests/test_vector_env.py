@@ -33,6 +33,44 @@ def test_vector_env_matches_single_envs_step_for_step(env_id):
     assert ended >= 2 * n
 
 
+@pytest.mark.parametrize("obs_type", ["pixels", "environment_state_agent_pos"])
+def test_every_observation_type_matches_single_envs_through_autoresets(obs_type):
+    n = 2
+    native = gym.make_vec("logpush_env/PushT-v0", num_envs=n, obs_type=obs_type, max_episode_steps=15)
+    reference = gym.make_vec("logpush_env/PushT-v0", num_envs=n, vectorization_mode="sync", obs_type=obs_type,
+                             max_episode_steps=15)
+    assert native.observation_space == reference.observation_space
+    seeds = [5, None]  # a list of per-copy seeds, None drawn at random
+    obs_a, _ = native.reset(seed=seeds)
+    obs_b, _ = reference.reset(seed=[5, 123])
+    assert native.observation_space.contains(obs_a)
+    first = lambda obs: obs[0] if obs_type == "pixels" else {k: v[0] for k, v in obs.items()}  # noqa: E731
+    np.testing.assert_equal(first(obs_a), first(obs_b))
+    native.reset(seed=[5, 123])
+    rng = np.random.default_rng(1)
+    for t in range(35):  # two autoresets per copy
+        actions = rng.uniform(-1, 1, (n, 2))
+        a, b = native.step(actions)[0], reference.step(actions)[0]
+        if obs_type == "pixels":
+            assert a.dtype == np.uint8 and a.shape == (n, 96, 96, 3)
+            assert np.abs(a.astype(int) - b.astype(int)).max() <= 1, f"frames differ at step {t}"
+        else:
+            for key in a:
+                np.testing.assert_allclose(a[key], b[key], atol=1e-9, err_msg=f"{key} at step {t}")
+
+
+def test_a_list_of_seeds_gives_each_copy_its_own_task():
+    env = gym.make_vec("logpush_env/PushBox-v0", num_envs=3)
+    obs, _ = env.reset(seed=[7, 3, 7])
+    single = gym.make("logpush_env/PushBox-v0")
+    np.testing.assert_allclose(obs[1], single.reset(seed=3)[0], atol=1e-7)
+    np.testing.assert_allclose(obs[0], obs[2])
+    assert not np.allclose(obs[0], obs[1])
+    again, _ = env.reset(seed=7)  # an int: copy i gets 7 + i
+    np.testing.assert_allclose(again[0], obs[0])
+    np.testing.assert_allclose(again[1], single.reset(seed=8)[0], atol=1e-7)
+
+
 def test_vector_env_spaces_and_rho():
     env = gym.make_vec("logpush_env/PushT-v0", num_envs=5, rho=1e-3)
     obs, info = env.reset(seed=0)
@@ -53,5 +91,8 @@ def test_vector_env_refuses_bad_input():
         env.step(np.zeros((3, 2)))
     with pytest.raises(ValueError, match="num_envs"):
         gym.make_vec("logpush_env/PushT-v0", num_envs=0)
-    with pytest.raises(ValueError, match="obs_type"):
-        gym.make_vec("logpush_env/PushT-v0", num_envs=2, obs_type="pixels")
+    with pytest.raises(ValueError, match="obs_type 'bogus'"):
+        gym.make_vec("logpush_env/PushT-v0", num_envs=2, obs_type="bogus")
+    for bad in ([1, 2, 3], [1, -2], [1, 2.5], "12"):
+        with pytest.raises(ValueError, match="per-copy seeds"):
+            env.reset(seed=bad)
