@@ -66,9 +66,14 @@ def follow(points, start, u_max: float, steps: int) -> np.ndarray:
     return np.array(controls)
 
 
+def heuristic_controls(params, q0, goal, horizon: int) -> np.ndarray:
+    """Controls (N, 2), m, of the heuristic push (the shooting planners' initial guess)."""
+    return follow(waypoints(params, q0, goal), q0[:2], float(params.u_max), horizon)
+
+
 def heuristic_guess(params, q0, goal, horizon: int, sigma_bound: float):
     """(states (N+1, nq), controls (N, 2) m, sigma (N, n_rows)) of the heuristic push at ``params.rho``."""
-    controls = follow(waypoints(params, q0, goal), q0[:2], float(params.u_max), horizon)
+    controls = heuristic_controls(params, q0, goal, horizon)
     run = rollout(params, q0, controls)
     return run.states, controls, sigma_of_forces(params.rho, run.forces, sigma_bound)
 

@@ -1,10 +1,12 @@
 """Receding-horizon execution of the planner, as a policy for an ordinary reset/step loop."""
 from __future__ import annotations
 
-from typing import List, Optional
+from typing import Optional
 
 import numpy as np
 
+from .controller import RecedingHorizonController
+from .checks import check_int
 from .options import PlanOptions, make_options
 from .plan import PlanResult, plan
 
@@ -21,7 +23,7 @@ def shifted_guess(result: PlanResult, start: int, horizon: int):
     return states[: horizon + 1], controls[:horizon], sigma[:horizon]
 
 
-class MPCController:
+class MPCController(RecedingHorizonController):
     """Shrinking-horizon MPC: the first plan runs the full rho schedule over
     ``options.horizon`` steps; every ``replan_every`` steps it re-plans from the env's
     current state over the steps left of the horizon (at least ``min_horizon``, so it
@@ -39,40 +41,15 @@ class MPCController:
     def __init__(
         self, env, replan_every: int = 10, min_horizon: int = 20, fresh: bool = True, options: Optional[PlanOptions] = None, **changes
     ):
-        for name, value in (("replan_every", replan_every), ("min_horizon", min_horizon)):
-            if not isinstance(value, int) or value < 1:
-                raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+        check_int("min_horizon", min_horizon)
         if not isinstance(fresh, bool):
             raise ValueError(f"fresh must be True or False, got {fresh!r}")
-        self.env = env
         self.fresh = fresh
         self.options = make_options(options, **changes)
-        self.replan_every = replan_every
         self.min_horizon = min_horizon
-        self.reset()
+        super().__init__(env, replan_every)
 
-    def reset(self) -> None:
-        """Forget the plan (call at the start of every episode)."""
-        self.plans: List[PlanResult] = []
-        self._plan: Optional[PlanResult] = None
-        self._index = 0  # steps taken from the current plan
-        self._steps = 0  # steps taken this episode
-
-    @property
-    def planning_time_s(self) -> float:
-        return sum(p.wall_time_s for p in self.plans)
-
-    def act(self, obs=None) -> np.ndarray:
-        """The next action (2,), in the env's action units; ``obs`` is not needed (the
-        controller reads the env's state)."""
-        if self._plan is None or self._index >= min(self.replan_every, len(self._plan.actions)):
-            self._replan()
-        action = self._plan.actions[self._index]
-        self._index += 1
-        self._steps += 1
-        return action
-
-    def _replan(self) -> None:
+    def _replan(self) -> PlanResult:
         q = self.env.unwrapped.q
         if self._plan is None:
             result = plan(self.env, q, options=self.options)
@@ -85,5 +62,4 @@ class MPCController:
                 candidates.append(plan(self.env, q, options=self.options.replace(horizon=horizon)))
             result = min([c for c in candidates if c.success] or candidates, key=lambda c: c.rounds[-1].cost)
             result.wall_time_s = sum(c.wall_time_s for c in candidates)
-        self.plans.append(result)  # a failed solve still returns finite actions (its last iterate or guess)
-        self._plan, self._index = result, 0
+        return result  # a failed solve still returns finite actions (its last iterate or guess)

@@ -5,14 +5,18 @@ import dataclasses
 import math
 from typing import Optional, Tuple
 
+from .cost import CostWeights
 from .schedule import check_schedule
 
 SOLVERS = ("ipopt", "fatrop")
 
 
 @dataclasses.dataclass(frozen=True)
-class PlanOptions:
+class PlanOptions(CostWeights):
     """Options of ``planners.plan``.
+
+    The cost weights (``w_*``, ``length_scale``) are the fields of ``planners.cost.CostWeights``
+    (the task cost shared with iLQR and MPPI), described here with their defaults.
 
     horizon: number of steps N (each ``params.h`` s long).
     schedule: decreasing rho values (N m), one IPOPT round each, each warm-started from
@@ -21,6 +25,8 @@ class PlanOptions:
     w_position: weight of the block position error, per (``length_scale`` m)^2, per step.
     w_angle: weight of the block angle error, per rad^2, per step.
     w_control: weight of the control effort, per (u / u_max)^2, per step.
+    w_approach: weight of the pusher-block gap, per (``length_scale`` m)^2, per step
+        (default 0: off).  The cost is ``planners.cost``'s, shared with iLQR and MPPI.
     w_terminal: multiplies the tracking weights at the last state (100: success needs the
         block within a few mm, where 10 left it short; MPC on the development tasks:
         box 9/10, push-T without rotation 9/10 (from 7/10), push-T 9/10 (from 7/10)).
@@ -49,11 +55,6 @@ class PlanOptions:
 
     horizon: int = 60
     schedule: Tuple[float, ...] = (1e-3, 1e-4)
-    w_position: float = 1.0
-    w_angle: float = 1.0
-    w_control: float = 0.1
-    w_terminal: float = 100.0
-    length_scale: float = 0.1
     max_iter: int = 300
     max_iter_later: int = 200
     tol: float = 1e-8
@@ -73,11 +74,8 @@ class PlanOptions:
             value = getattr(self, name)
             if not isinstance(value, int) or value < 1:
                 raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
-        for name in ("w_position", "w_angle", "w_control", "w_terminal"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
-                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
-        for name in ("length_scale", "tol", "sigma_bound"):
+        super().__post_init__()  # the cost weights
+        for name in ("tol", "sigma_bound"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
@@ -106,9 +104,15 @@ class PlanOptions:
 
 def make_options(base: Optional[PlanOptions] = None, **changes) -> PlanOptions:
     """``base`` (defaults when None) with ``changes``; unknown names give a ValueError."""
-    base = base or PlanOptions()
-    known = {f.name for f in dataclasses.fields(PlanOptions)}
+    return updated(PlanOptions, base, "planner", **changes)
+
+
+def updated(cls, base, what: str, **changes):
+    """``base`` (the defaults of the dataclass ``cls`` when None) with ``changes``, validated
+    again; unknown names give a ValueError naming them (``what``: whose options)."""
+    base = base or cls()
+    known = {f.name for f in dataclasses.fields(cls)}
     unknown = sorted(set(changes) - known)
     if unknown:
-        raise ValueError(f"unknown planner option(s) {unknown}; known: {sorted(known)}")
+        raise ValueError(f"unknown {what} option(s) {unknown}; known: {sorted(known)}")
     return dataclasses.replace(base, **changes)

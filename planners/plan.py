@@ -70,6 +70,14 @@ def target_goal(params, start, goal) -> np.ndarray:
     return goal
 
 
+def task_goal(env, start) -> np.ndarray:
+    """The goal the planners aim at in ``env`` from ``start``: the env's goal when it samples
+    goals at reset, else the standard one; its angle the copy nearest the start's."""
+    base = env.unwrapped
+    goal = base.goal if base.config.random_goal else default_goal(base.params)
+    return target_goal(base.params, start, goal)
+
+
 def plan(env, start=None, goal=None, guess=None, options: Optional[PlanOptions] = None, **changes) -> PlanResult:
     """Plan ``options.horizon`` steps in ``env`` (its model, on the smoothed geometry of
     ``options.smoothing`` / ``final_smoothing``, and by default its rho) from ``start``
@@ -87,9 +95,7 @@ def plan(env, start=None, goal=None, guess=None, options: Optional[PlanOptions] 
     start = np.asarray(base.q if start is None else start, float)
     if start.shape != (params.nq,) or not np.all(np.isfinite(start)):
         raise ValueError(f"start must be a finite array of shape ({params.nq},), got {start!r}")
-    if goal is None:  # the env's goal: the standard one unless it samples goals at reset
-        goal = base.goal if base.config.random_goal else default_goal(params)
-    goal = target_goal(params, start, goal)
+    goal = task_goal(env, start) if goal is None else target_goal(params, start, goal)
     schedule = rounds(opts.schedule, float(params.rho if opts.final_rho is None else opts.final_rho))
     final_smoothing = params.smoothing if opts.final_smoothing is None else opts.final_smoothing
     smoothing = [opts.smoothing] * (len(schedule) - 1) + [final_smoothing]

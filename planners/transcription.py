@@ -23,6 +23,8 @@ import numpy as np
 from logpush_env.dynamics import cost_terms, kkt_residual
 from logpush_env.ops import casadi_ops
 
+from .cost import running_cost, terminal_cost, weights_of
+
 
 class Layout(NamedTuple):
     """Sizes of the stage-wise decision vector."""
@@ -50,16 +52,6 @@ class Layout(NamedTuple):
         stages = x[: self.horizon * self.stage].reshape(self.horizon, self.stage)
         states = np.vstack([stages[:, : self.nq], x[None, -self.nq :]])
         return states, stages[:, self.nq : self.nq + 2], stages[:, self.nq + 2 :]
-
-
-def tracking_cost(params, options, q, goal):
-    """Goal tracking of the block at ``q``: w_position |p - goal_xy|^2 / length_scale^2
-    (+ w_angle (theta - goal_theta)^2 when the block turns)."""
-    dx, dy = q[2] - goal[0], q[3] - goal[1]
-    cost = options.w_position * (dx * dx + dy * dy) / options.length_scale**2
-    if params.rotation:
-        cost += options.w_angle * (q[4] - goal[2]) ** 2
-    return cost
 
 
 class Problem(NamedTuple):
@@ -94,6 +86,7 @@ def _build(params, options) -> Problem:
     q_of = lambda k: x[N * layout.stage :] if k == N else stage(k)[:nq]  # noqa: E731
 
     bound = params.workspace - params.pusher_radius
+    weights = weights_of(options)
     rows, lbg, running = [], [], 0
     for k in range(N):
         s = stage(k)
@@ -110,9 +103,8 @@ def _build(params, options) -> Problem:
             dynamics = [res[i] / q_diag[i] for i in range(nq)] + res[nq:]
         rows += dynamics + [q[0] + u[0], q[1] + u[1]]  # step residual, then the commanded pusher position
         lbg += [0.0] * len(dynamics) + [-bound, -bound]
-        running += tracking_cost(params, options, q_next, goal)
-        running += options.w_control * (u[0] ** 2 + u[1] ** 2) / params.u_max**2
-    f = running / N + options.w_terminal * tracking_cost(params, options, q_of(N), goal)
+        running += running_cost(ops, params, weights, q_next, u, goal)
+    f = running / N + terminal_cost(params, weights, q_of(N), goal)
     lbg = np.array(lbg)
     ubg = np.where(lbg == 0.0, 0.0, bound)
 

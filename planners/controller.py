@@ -1,0 +1,88 @@
+"""The controller interface shared by the planners, and the receding-horizon loop.
+
+A controller wraps a planner as a policy for an ordinary Gymnasium reset/step loop:
+``act(obs) -> action`` (2,) in the env's action units, ``reset()`` at the start of
+every episode, ``planning_time_s`` (wall time of this episode's plans) and
+``plans`` (this episode's plans, each with ``actions`` and ``wall_time_s``).  It reads
+the env's state from ``env.unwrapped`` (``q``, ``goal``, ``params``), not from ``obs``.
+``act`` plays the current plan and asks for a new one (``_replan``) every
+``replan_every`` steps or when the plan runs out.
+
+``make_controller(name, env, **options)``: ``"ipopt"`` (``MPCController``), ``"ilqr"``
+(``ILQRController``), ``"mppi"`` (``MPPIController``).
+"""
+from __future__ import annotations
+
+from typing import List, NamedTuple
+
+import numpy as np
+
+from .checks import check_int
+
+
+class Plan(NamedTuple):
+    """A shooting planner's plan: actions (N, 2) env units, controls (N, 2) m, cost (the
+    task cost at the planning rho), wall_time_s."""
+
+    actions: np.ndarray
+    controls: np.ndarray
+    cost: float
+    wall_time_s: float
+
+
+class RecedingHorizonController:
+    """The receding-horizon loop; subclasses implement ``_replan() -> plan``."""
+
+    def __init__(self, env, replan_every: int):
+        check_int("replan_every", replan_every)
+        self.env = env
+        self.replan_every = replan_every
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the plans (call at the start of every episode)."""
+        self.plans: List = []
+        self._plan = None
+        self._index = 0  # steps taken from the current plan
+        self._steps = 0  # steps taken this episode
+
+    @property
+    def planning_time_s(self) -> float:
+        """Wall time of this episode's plans, s."""
+        return sum(p.wall_time_s for p in self.plans)
+
+    def act(self, obs=None) -> np.ndarray:
+        """The next action (2,), in the env's action units (``obs`` is not needed)."""
+        if self._plan is None or self._index >= min(self.replan_every, len(self._plan.actions)):
+            result = self._replan()
+            self.plans.append(result)
+            self._plan, self._index = result, 0
+        action = self._plan.actions[self._index]
+        self._index += 1
+        self._steps += 1
+        return action
+
+    def _replan(self):
+        raise NotImplementedError
+
+
+def controller_types() -> dict:
+    """The controller classes by name (imported here: each pulls in its planner)."""
+    from .ilqr import ILQRController
+    from .mpc import MPCController
+    from .mppi import MPPIController
+
+    return {"ipopt": MPCController, "ilqr": ILQRController, "mppi": MPPIController}
+
+
+CONTROLLER_NAMES = ("ipopt", "ilqr", "mppi")
+
+
+def make_controller(name: str, env, **options):
+    """The controller ``name`` (one of ``CONTROLLER_NAMES``) on ``env`` with ``options``
+    (its constructor's keywords and its planner's options); bad names or options raise
+    ValueErrors naming them."""
+    types = controller_types()
+    if name not in types:
+        raise ValueError(f"unknown controller {name!r}; choose one of {CONTROLLER_NAMES}")
+    return types[name](env, **options)

@@ -1,0 +1,173 @@
+"""MPPI (model predictive path integral control) on the step: randomized smoothing.
+
+Each iteration samples K control sequences around the nominal one (Gaussian noise
+of std ``noise * u_max`` per component and step, the first sample noise-free),
+rolls them all out over H steps (``lax.scan`` of the vmapped step, on the model
+rho of its choice), and moves the nominal to their softmax-weighted mean,
+
+    w_i = exp(-(J_i - min J) / (temperature * (mean J - min J)))  (normalised),
+
+so ``temperature`` is relative to the spread of the sample costs (dimensionless)
+and the update does not depend on the cost's scale (Williams et al. 2017; the
+noise-free sample makes it predictive sampling's "keep the best" when the
+temperature is small, Howell et al. 2022).  Between control steps the nominal
+is shifted by one step (``shift``).  Seeded: the same key gives the same plan.
+"""
+from __future__ import annotations
+
+import dataclasses
+import time
+from functools import lru_cache
+from typing import NamedTuple, Optional
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .controller import Plan, RecedingHorizonController
+from .checks import check_int, check_number
+from .cost import CostWeights, trajectory_cost, weights_of
+from .ilqr import rollout
+from .initial_guess import heuristic_controls
+from .options import updated
+from .plan import task_goal
+
+
+@dataclasses.dataclass(frozen=True)
+class MPPIOptions(CostWeights):
+    """Options of ``MPPIController`` and ``planners.mppi.improve``.
+
+    samples: K sequences per iteration.  horizon: H steps.  noise: std of the sampled
+    control perturbation, in units of u_max.  temperature: of the softmax, relative to
+    the spread of the sample costs (see the module docstring).  iterations: per
+    control step; first_iterations: of an episode's first plan.  model_rho: N m, the rho
+    of the internal rollouts (None: the env's).  smoothing: m, the model geometry's
+    smoothing (None: the env's).  seed: of the sampling.  Cost weights as in
+    ``CostWeights`` (default: the IPOPT planner's plus a small approach term).
+    """
+
+    samples: int = 128
+    horizon: int = 25
+    noise: float = 0.5
+    temperature: float = 0.1
+    iterations: int = 2
+    first_iterations: int = 20
+    model_rho: Optional[float] = None
+    smoothing: Optional[float] = None
+    seed: int = 0
+    w_approach: float = 1.0  # the cost weights are CostWeights' fields; this default differs
+
+    def __post_init__(self):
+        check_int("samples", self.samples, 2)
+        check_int("horizon", self.horizon)
+        check_int("iterations", self.iterations)
+        check_int("first_iterations", self.first_iterations)
+        check_int("seed", self.seed, 0)
+        check_number("noise", self.noise)
+        check_number("temperature", self.temperature)
+        check_number("model_rho", self.model_rho, allow_none=True)
+        check_number("smoothing", self.smoothing, strict=False, allow_none=True)
+        super().__post_init__()  # the weights
+
+    @property
+    def weights(self) -> CostWeights:
+        return weights_of(self)
+
+    def replace(self, **changes) -> "MPPIOptions":
+        """A copy with some options changed (validated again)."""
+        return updated(MPPIOptions, self, "MPPI", **changes)
+
+
+class Improvement(NamedTuple):
+    """controls (H, 2) m: the new nominal; cost: its task cost; costs (iterations, K):
+    every sample's cost per iteration (column 0: the nominal the iteration started from)."""
+
+    controls: jax.Array
+    cost: jax.Array
+    costs: jax.Array
+
+
+def iterate(params, weights, samples: int, iterations: int, q0, goal, nominal, key, noise, temperature) -> Improvement:
+    """``iterations`` MPPI updates with ``samples`` sequences of ``nominal`` (H, 2) m from
+    ``q0`` (nq,) toward ``goal`` (3,); ``noise`` in units of u_max."""
+    sigma0 = jnp.zeros(params.n_rows)
+
+    def cost_of(us):
+        states, _ = rollout(params, q0, us, sigma0)
+        return trajectory_cost(params, weights, states, us, goal)
+
+    def one(us, k):
+        eps = noise * params.u_max * jax.random.normal(k, (samples - 1,) + us.shape)
+        candidates = jnp.clip(jnp.concatenate([us[None], us[None] + eps]), -params.u_max, params.u_max)
+        costs = jax.vmap(cost_of)(candidates)
+        costs = jnp.where(jnp.isfinite(costs), costs, jnp.inf)
+        best = jnp.min(costs)
+        spread = jnp.maximum(jnp.mean(jnp.where(jnp.isfinite(costs), costs, best)) - best, 1e-12)
+        w = jax.nn.softmax(-(costs - best) / (temperature * spread))
+        return jnp.tensordot(w, candidates, axes=1), costs
+
+    controls, costs = jax.lax.scan(one, nominal, jax.random.split(key, iterations))
+    return Improvement(controls, cost_of(controls), costs)
+
+
+@lru_cache(maxsize=16)
+def compiled(weights: CostWeights, samples: int, iterations: int):
+    """``iterate`` jitted for one cost, sample count and iteration count."""
+
+    return jax.jit(lambda params, *args: iterate(params, weights, samples, iterations, *args))
+
+
+def improve(params, options: MPPIOptions, q0, goal, nominal, key, iterations: int) -> Improvement:
+    """Run ``iterations`` MPPI updates (jitted once per shape): params of the model
+    (its rho and smoothing already chosen), q0 (nq,), goal (3,), nominal (H, 2) m."""
+    run = compiled(options.weights, options.samples, iterations)
+    out = run(params, jnp.asarray(q0, jnp.float64), jnp.asarray(goal, jnp.float64), jnp.asarray(nominal, jnp.float64),
+              key, float(options.noise), float(options.temperature))
+    return Improvement(np.asarray(out.controls), float(out.cost), np.asarray(out.costs))
+
+
+def shift(controls) -> np.ndarray:
+    """The warm start for the next control step: drop the first control, hold still at the end."""
+    return np.vstack([controls[1:], np.zeros((1, 2))])
+
+
+def model_params(params, options: MPPIOptions):
+    """The env's params with the model rho and smoothing of ``options``."""
+    changes = {}
+    if options.model_rho is not None:
+        changes["rho"] = float(options.model_rho)
+    if options.smoothing is not None:
+        changes["smoothing"] = float(options.smoothing)
+    return params.replace(**changes) if changes else params
+
+
+class MPPIController(RecedingHorizonController):
+    """Receding-horizon MPPI: at every step (``replan_every``, default 1) it runs
+    ``options.iterations`` updates (``first_iterations`` for the first plan, started from
+    the heuristic push) of the nominal sequence shifted by the steps taken, on the model
+    rho ``options.model_rho`` (default: the env's).  Seeded by ``options.seed``: ``reset``
+    restarts the random stream, so an episode replays exactly.  ``options``: an
+    ``MPPIOptions`` and/or its fields as keywords."""
+
+    def __init__(self, env, replan_every: int = 1, options: Optional[MPPIOptions] = None, **changes):
+        self.options = updated(MPPIOptions, options, "MPPI", **changes)
+        super().__init__(env, replan_every)
+
+    def reset(self) -> None:
+        super().reset()
+        self._key = jax.random.PRNGKey(self.options.seed)
+
+    def _replan(self) -> Plan:
+        tic = time.perf_counter()
+        base = self.env.unwrapped
+        q = base.q
+        goal = task_goal(self.env, q)
+        if self._plan is None:
+            nominal, iterations = heuristic_controls(base.params, q, goal, self.options.horizon), self.options.first_iterations
+        else:
+            nominal, iterations = self._plan.controls, self.options.iterations
+            for _ in range(self._index):
+                nominal = shift(nominal)
+        self._key, key = jax.random.split(self._key)
+        out = improve(model_params(base.params, self.options), self.options, q, goal, nominal, key, iterations)
+        return Plan(out.controls / base.params.u_max, out.controls, out.cost, time.perf_counter() - tic)

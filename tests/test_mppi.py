@@ -1,0 +1,61 @@
+"""Tests of MPPI on the step (box preset, a short horizon and few samples: one compile)."""
+import jax
+import numpy as np
+import pytest
+
+import logpush_env  # noqa: F401  (float64)
+from logpush_env.params import preset
+from logpush_env.scripted import push_start
+from planners.mppi import MPPIOptions, improve, model_params, shift
+
+OPTIONS = MPPIOptions(samples=32, horizon=10, noise=0.5)
+ITERATIONS = 4
+
+
+@pytest.fixture(scope="module")
+def task():
+    """The box 5 mm ahead of the pusher, the goal 4 cm further; the nominal stands still."""
+    params = preset("box")
+    start = push_start(params, block=(0.0, -0.1), standoff=0.005)
+    return params, start, np.array([0.0, -0.06, 0.0]), np.zeros((OPTIONS.horizon, 2))
+
+
+@pytest.fixture(scope="module")
+def improved(task):
+    params, start, goal, nominal = task
+    return improve(params, OPTIONS, start, goal, nominal, jax.random.PRNGKey(0), ITERATIONS)
+
+
+def test_mppi_improves_on_its_initial_sequence(improved):
+    initial = improved.costs[0, 0]  # sample 0 of the first iteration: the nominal itself
+    assert improved.cost < 0.5 * initial
+    assert np.all(np.abs(improved.controls) <= preset("box").u_max)
+
+
+def test_mppi_is_reproducible_with_a_seed(task, improved):
+    params, start, goal, nominal = task
+    again = improve(params, OPTIONS, start, goal, nominal, jax.random.PRNGKey(0), ITERATIONS)
+    np.testing.assert_array_equal(again.controls, improved.controls)
+    other = improve(params, OPTIONS, start, goal, nominal, jax.random.PRNGKey(1), ITERATIONS)
+    assert not np.allclose(other.controls, improved.controls)
+
+
+def test_the_model_rho_is_the_option(task):
+    params = task[0]
+    assert model_params(params, OPTIONS).rho == params.rho
+    assert model_params(params, OPTIONS.replace(model_rho=1e-8)).rho == 1e-8
+
+
+def test_shift_drops_the_first_control_and_holds_still_at_the_end():
+    controls = np.arange(8.0).reshape(4, 2)
+    np.testing.assert_array_equal(shift(controls), [[2, 3], [4, 5], [6, 7], [0, 0]])
+
+
+@pytest.mark.parametrize(
+    "changes, bad",
+    [(dict(samples=1), "1"), (dict(noise=0.0), "0.0"), (dict(temperature=-1.0), "-1.0"),
+     (dict(model_rho=float("inf")), "inf"), (dict(horizon=2.0), "2.0"), (dict(sample=3), "sample")],
+)
+def test_bad_options_name_the_bad_value(changes, bad):
+    with pytest.raises(ValueError, match=bad):
+        OPTIONS.replace(**changes)
