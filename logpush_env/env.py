@@ -107,7 +107,7 @@ class LogPushEnv(gym.Env):
         if self.obs_type == "state":
             return np.asarray(state_obs)
         if self.obs_type == "pixels":
-            return np.asarray(extra)
+            return np.array(extra)  # a writable copy of the device buffer
         return {"environment_state": np.asarray(extra), "agent_pos": self.q[:2]}
 
     # --- rho -----------------------------------------------------------------------

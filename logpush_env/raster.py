@@ -10,7 +10,7 @@ shape's boundary across the interval [d - px/2, d + px/2]; its coverage is the
 share of that interval inside the shape (fills) or inside the line's width
 (outlines).  Only what moves is drawn: the goal, the block and the pusher each in
 a fixed-size window of pixels around them (``lax.dynamic_slice`` /
-``dynamic_update_slice``), on a constant background.
+``dynamic_update_slice``), on a constant background; the frame itself stays uint8.
 """
 from __future__ import annotations
 
@@ -159,9 +159,9 @@ def _paint(image, cv: Canvas, centre, radius: float, paint):
     side = cv.window(radius)
     corner = _window_corner(cv, centre, radius, side)
     start = (corner[0], corner[1], jnp.zeros((), jnp.int32))
-    patch = jax.lax.dynamic_slice(image, start, (side, side, 3))
+    patch = jax.lax.dynamic_slice(image, start, (side, side, 3)).astype(jnp.float32) / 255.0
     patch = paint(patch, *_pixel_centres(cv, corner, side))
-    return jax.lax.dynamic_update_slice(image, patch, start)
+    return jax.lax.dynamic_update_slice(image, jnp.round(255.0 * patch).astype(jnp.uint8), start)
 
 
 def _to_block_frame(x, y, pose):
@@ -178,7 +178,8 @@ def draw(cv: Canvas, block, pusher, pusher_radius, goal) -> jax.Array:
     px, pt = cv.pixel, cv.point
     block, goal = jnp.asarray(block, jnp.float32), jnp.asarray(goal, jnp.float32)
     pusher, pusher_radius = jnp.asarray(pusher, jnp.float32), jnp.asarray(pusher_radius, jnp.float32)
-    image = jnp.broadcast_to(jnp.asarray(rgb(BACKGROUND_COLOR), jnp.float32), (cv.size, cv.size, 3))
+    background = np.round(255.0 * np.asarray(rgb(BACKGROUND_COLOR))).astype(np.uint8)
+    image = jnp.broadcast_to(jnp.asarray(background), (cv.size, cv.size, 3))
     reach = _reach(cv.boxes)
     dash, gap = (GOAL_WIDTH * f * pt for f in GOAL_DASHES)
 
@@ -200,7 +201,7 @@ def draw(cv: Canvas, block, pusher, pusher_radius, goal) -> jax.Array:
     image = _paint(image, cv, goal[:2], reach + margin, goal_paint)
     image = _paint(image, cv, block[:2], reach + margin, block_paint)
     image = _paint(image, cv, pusher, cv.pusher_bound + margin, pusher_paint)
-    return jnp.round(255.0 * image).astype(jnp.uint8)
+    return image
 
 
 def scene_frame(cv: Canvas, params, q, goal) -> jax.Array:

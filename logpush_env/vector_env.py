@@ -100,7 +100,7 @@ class BatchedEnv:
         if self.obs_type == "state":
             return state_obs.astype(np.float32)
         if self.obs_type == "pixels":
-            return np.asarray(extra)
+            return np.array(extra)  # a writable copy of the device buffer
         q = self.layout.unpack_state(np.asarray(states))[0]
         return {"environment_state": np.asarray(extra), "agent_pos": q[:, :2].copy()}
 
