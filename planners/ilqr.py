@@ -310,11 +310,12 @@ def solve(params, starts, goals, controls, options: ILQROptions, final_rho: Opti
 
 class ILQRController(RecedingHorizonController):
     """Receding-horizon iLQR: every ``replan_every`` steps it plans ``options.horizon``
-    steps from the env's state, in one batched call, from two starts: the last plan
+    steps from the env's state, in one batched call from two starts: the last plan
     shifted by the steps taken (zero controls appended) and, with ``fresh`` (default),
-    the heuristic push (``initial_guess``); both run the full rho continuation down to
-    the final rho (``final_rho``, default the env's), and it keeps the one of lower
-    cost.  The first plan starts from the heuristic alone.  ``options``: an
+    the heuristic push (``initial_guess``); the first plan starts from the heuristic and
+    from zero controls.  Both run the full rho continuation down to the final rho
+    (``final_rho``, default the env's), and it keeps the plan of lower cost.  Without
+    ``fresh``, one start (the heuristic, then the shifted plan).  ``options``: an
     ``ILQROptions`` and/or its fields as keywords."""
 
     def __init__(self, env, replan_every: int = 5, fresh: bool = True, options: Optional[ILQROptions] = None, **changes):
@@ -328,11 +329,13 @@ class ILQRController(RecedingHorizonController):
         base = self.env.unwrapped
         q, horizon = base.q, self.options.horizon
         goal = task_goal(self.env, q)
-        starts = [heuristic_controls(base.params, q, goal, horizon)]
-        if self._plan is not None:
+        heuristic = heuristic_controls(base.params, q, goal, horizon)
+        if self._plan is None:
+            starts = [heuristic, np.zeros_like(heuristic)]
+        else:
             tail = self._plan.controls[self._index :]
-            warm = np.vstack([tail, np.zeros((horizon - len(tail), 2))])
-            starts = [warm] + (starts if self.fresh else [])
+            starts = [np.vstack([tail, np.zeros((horizon - len(tail), 2))]), heuristic]
+        starts = starts if self.fresh else starts[:1]  # the same batch size every call: one compile
         result = solve(base.params, np.repeat(q[None], len(starts), 0), np.repeat(goal[None], len(starts), 0),
                        np.array(starts), self.options, final_rho=self.options.final_rho or base.rho)
         best = int(np.argmin(result.cost))

@@ -144,13 +144,15 @@ def model_params(params, options: MPPIOptions):
 class MPPIController(RecedingHorizonController):
     """Receding-horizon MPPI: at every step (``replan_every``, default 1) it runs
     ``options.iterations`` updates (``first_iterations`` for the first plan, started from
-    the heuristic push) of the nominal sequence shifted by the steps taken, on the model
+    the heuristic push, rounded up to a multiple of ``iterations``) of the nominal
+    sequence shifted by the steps taken, on the model
     rho ``options.model_rho`` (default: the env's).  Seeded by ``options.seed``: ``reset``
     restarts the random stream, so an episode replays exactly.  ``options``: an
     ``MPPIOptions`` and/or its fields as keywords."""
 
     def __init__(self, env, replan_every: int = 1, options: Optional[MPPIOptions] = None, **changes):
         self.options = updated(MPPIOptions, options, "MPPI", **changes)
+        self._first_calls = -(-self.options.first_iterations // self.options.iterations)
         super().__init__(env, replan_every)
 
     def reset(self) -> None:
@@ -163,11 +165,14 @@ class MPPIController(RecedingHorizonController):
         q = base.q
         goal = task_goal(self.env, q)
         if self._plan is None:
-            nominal, iterations = heuristic_controls(base.params, q, goal, self.options.horizon), self.options.first_iterations
+            nominal, calls = heuristic_controls(base.params, q, goal, self.options.horizon), self._first_calls
         else:
-            nominal, iterations = self._plan.controls, self.options.iterations
+            nominal, calls = self._plan.controls, 1
             for _ in range(self._index):
                 nominal = shift(nominal)
-        self._key, key = jax.random.split(self._key)
-        out = improve(model_params(base.params, self.options), self.options, q, goal, nominal, key, iterations)
+        model = model_params(base.params, self.options)
+        for _ in range(calls):  # the first plan: repeated calls of the same compiled iterations
+            self._key, key = jax.random.split(self._key)
+            out = improve(model, self.options, q, goal, nominal, key, self.options.iterations)
+            nominal = out.controls
         return Plan(out.controls / base.params.u_max, out.controls, out.cost, time.perf_counter() - tic)
