@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import logpush_env
-from logpush_env.vector_env import LogPushVectorEnv
+from logpush_env.vector_env import LogPushVectorEnv, copy_of
 
 
 @pytest.mark.parametrize("env_id", list(logpush_env.ENV_IDS))
@@ -96,3 +96,23 @@ def test_vector_env_refuses_bad_input():
     for bad in ([1, 2, 3], [1, -2], [1, 2.5], "12"):
         with pytest.raises(ValueError, match="per-copy seeds"):
             env.reset(seed=bad)
+
+
+@pytest.mark.parametrize("obs_type", ["pixels", "environment_state_agent_pos"])
+def test_sb3_adapter_serves_every_observation_type(obs_type):
+    from agents.vec_env import LogPushSB3VecEnv
+
+    env = LogPushSB3VecEnv("logpush_env/PushT-v0", 2, seed=5, obs_type=obs_type, max_episode_steps=3)
+    native = gym.make_vec("logpush_env/PushT-v0", num_envs=2, obs_type=obs_type, max_episode_steps=3)
+    obs = env.reset()
+    expected, _ = native.reset(seed=5)
+    assert env.observation_space.contains(copy_of(obs, 0))
+    np.testing.assert_equal(obs, expected)
+    for _ in range(3):
+        obs, _, dones, infos = env.step(np.zeros((2, 2)))
+    assert dones.all()  # the time limit: same-step autoreset, the last frame kept in the info
+    last = native.step(np.zeros((2, 2)))[0]
+    last = native.step(np.zeros((2, 2)))[0]
+    last = native.step(np.zeros((2, 2)))[0]
+    np.testing.assert_equal(infos[1]["terminal_observation"], copy_of(last, 1))
+    np.testing.assert_equal(obs, native.step(np.zeros((2, 2)))[0])  # both start episode 2 alike
