@@ -3,6 +3,7 @@ from __future__ import annotations
 
 from logpush_env.registration import ENV_IDS
 
+from .executor import add_executor_arguments
 from .hyperparams import parse_overrides
 
 
@@ -11,12 +12,18 @@ def _train(args) -> dict:
         from .imitation import train_bc
 
         return train_bc(args.dataset, args.out, seed=args.seed, progress=not args.no_progress, **parse_overrides(args.hp))
+    kwargs = dict(n_envs=args.n_envs, rho=args.rho, rho_start=args.rho_start,
+                  curriculum_fraction=args.curriculum_fraction, overrides=parse_overrides(args.hp),
+                  eval_freq=args.eval_freq, n_eval_tasks=args.eval_tasks, checkpoint_freq=args.checkpoint_freq)
+    if args.seeds is not None:
+        from .sweep import sweep
+
+        return sweep(args.algo, args.env, args.timesteps, args.out, args.seeds, executor=args.executor,
+                     workers=args.workers, address=args.address, progress=not args.no_progress, **kwargs)
     from .train import train
 
-    return train(args.algo, args.env, args.timesteps, args.out, n_envs=args.n_envs, seed=args.seed, rho=args.rho,
-                 rho_start=args.rho_start, curriculum_fraction=args.curriculum_fraction,
-                 overrides=parse_overrides(args.hp), eval_freq=args.eval_freq, n_eval_tasks=args.eval_tasks,
-                 checkpoint_freq=args.checkpoint_freq, progress=not args.no_progress)
+    return train(args.algo, args.env, args.timesteps, args.out, seed=args.seed, progress=not args.no_progress,
+                 **kwargs)
 
 
 def _evaluate(args) -> dict:
@@ -28,8 +35,9 @@ def _evaluate(args) -> dict:
         return {k: v for k, v in evaluate_bc(args.model, args.n_tasks, args.rho, not args.no_progress).items() if k != "rows"}
     from .evaluate import evaluate_model
 
-    return evaluate_model(args.model, suite=args.suite, n_tasks=args.n_tasks, rho=args.rho, out=args.csv,
-                          progress=not args.no_progress)
+    return evaluate_model(args.model, suite=args.suite, n_tasks=args.n_tasks, rho=args.rho, out=args.out,
+                          progress=not args.no_progress, executor=args.executor, workers=args.workers,
+                          address=args.address)
 
 
 def add_subcommands(subparsers) -> None:
@@ -47,6 +55,8 @@ def add_subcommands(subparsers) -> None:
     tr.add_argument("--timesteps", type=int, default=None, help="ppo, sac: env steps, all copies together")
     tr.add_argument("--n-envs", type=int, default=None, help="copies of the env (the preset's)")
     tr.add_argument("--seed", type=int, default=0)
+    tr.add_argument("--seeds", type=int, nargs="*", default=None,
+                    help="a sweep: one run per seed, written to OUT/seed_<k>/ (replaces --seed)")
     tr.add_argument("--out", required=True, help="output directory")
     tr.add_argument("--hp", action="append", default=[], metavar="KEY=VALUE",
                     help="override a hyperparameter (Python literal), repeatable")
@@ -54,15 +64,17 @@ def add_subcommands(subparsers) -> None:
     tr.add_argument("--eval-tasks", type=int, default=None, help="tasks of the validation suite (64)")
     tr.add_argument("--checkpoint-freq", type=int, default=None, help="env steps between checkpoints (none)")
     tr.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_executor_arguments(tr, "a sweep's runs")
     tr.set_defaults(func=_train)
 
-    ev = subparsers.add_parser("evaluate", help="evaluate a trained model on a seeded task suite")
-    ev.add_argument("--model", required=True, help="a `logpush train` output directory")
+    ev = subparsers.add_parser("evaluate", help="evaluate a trained model, or every seed of a sweep, on a seeded task suite")
+    ev.add_argument("--model", required=True, help="a `logpush train` output directory (a sweep: every seed_<k>/)")
     ev.add_argument("--suite", default=None, help="'<preset>/<split>', split test or validation (model env's test)")
     ev.add_argument("--n-tasks", type=int, default=None, help="first tasks of the suite (all)")
     ev.add_argument("--rho", type=float, default=None, help="barrier weight, N m (the model's training rho)")
-    ev.add_argument("--csv", default=None, help="per-task CSV path (MODEL/eval_<suite>.csv)")
+    ev.add_argument("--out", default=None, help="output directory (logpush_out/eval/<model dir name>)")
     ev.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_executor_arguments(ev, "a sweep's seeds")
     ev.set_defaults(func=_evaluate)
 
     from .demos import add_subcommands as add_demos

@@ -3,6 +3,7 @@ per task, a summary and a CSV."""
 from __future__ import annotations
 
 import csv
+import json
 import time
 from pathlib import Path
 
@@ -15,6 +16,7 @@ from .policy import SB3Agent
 from .suites import Suite, get_suite, standard_suite
 from .vec_env import preset_of
 
+DEFAULT_OUT = Path("logpush_out/eval")  # evaluation outputs, per model directory
 ROW_KEYS = ("seed", "success", "steps_to_success", "steps", "return", "final_coverage", "final_pos_error",
             "final_angle_error")
 
@@ -99,17 +101,50 @@ def write_csv(rows: list[dict], path) -> Path:
 
 
 def evaluate_model(model_dir, suite: str | None = None, n_tasks: int | None = None, rho=None, out=None,
-                   progress: bool = True) -> dict:
+                   progress: bool = True, executor: str = "local", workers: int | None = None,
+                   address: str | None = None) -> dict:
     """Evaluate the model saved in ``model_dir`` on ``suite`` (default: the test suite of its
-    env) at ``rho`` (default: the rho it was trained for); writes the per-task CSV to ``out``
-    (default ``model_dir/eval_<preset>_<split>.csv``) and returns the summary."""
+    env) at ``rho`` (default: the rho it was trained for); writes the per-task CSV
+    ``eval_<preset>_<split>.csv`` into ``out`` (default ``logpush_out/eval/<model dir name>``,
+    never into the model directory unless asked) and returns the summary.  On a sweep
+    directory (``seed_<k>/`` runs) see ``evaluate_sweep``."""
+    from .sweep import seed_dirs
+
+    out = Path(out) if out is not None else DEFAULT_OUT / Path(model_dir).resolve().name
+    runs = seed_dirs(model_dir)
+    if runs:
+        return evaluate_sweep(model_dir, runs, suite, n_tasks, rho, out, progress, executor, workers, address)
     agent = SB3Agent.load(model_dir)
     chosen = standard_suite(agent.env_id, "test", n_tasks) if suite is None else get_suite(suite, n_tasks)
     rho = agent.rho if rho is None else rho
     start = time.perf_counter()
     rows = run_suite(agent, chosen, rho=rho, progress=progress)
     wall = time.perf_counter() - start
-    path = Path(out) if out else Path(model_dir) / f"eval_{chosen.name.replace('/', '_')}.csv"
-    write_csv(rows, path)
+    path = write_csv(rows, out / f"eval_{chosen.name.replace('/', '_')}.csv")
     return {"model": str(model_dir), "suite": chosen.name, "env_id": chosen.env_id, "rho": rho,
             **summarize(rows), "wall_time_s": wall, "csv": str(path)}
+
+
+def evaluate_sweep(model_dir, runs, suite, n_tasks, rho, out: Path, progress: bool, executor: str = "local",
+                   workers: int | None = None, address: str | None = None) -> dict:
+    """Every seed's run in ``runs`` on the same suite (each one a job of ``executor``, its CSV
+    in ``out/seed_<k>/``), aggregated over seeds: IQM and mean success with 95% stratified
+    bootstrap intervals (``agents.statistics``), ``out/summary.json`` and
+    ``out/performance_profile.png``."""
+    from .executor import run_jobs
+    from .statistics import interval_estimates, plot_performance_profiles
+
+    jobs = [dict(model_dir=str(run), suite=suite, n_tasks=n_tasks, rho=rho, out=str(out / run.name), progress=False)
+            for run in runs]
+    per_seed = run_jobs(evaluate_model, jobs, executor=executor, workers=workers, address=address,
+                        progress=progress, desc=f"evaluate {Path(model_dir).name}")
+    name = Path(model_dir).resolve().name
+    success = [[r["success_rate"]] for r in per_seed]
+    summary = {"model": str(model_dir), "suite": per_seed[0]["suite"], "env_id": per_seed[0]["env_id"],
+               "rho": per_seed[0]["rho"], "seeds": [int(run.name.split("_")[-1]) for run in runs],
+               "per_seed": per_seed, "success_rate": interval_estimates({name: success})[name]}
+    out.mkdir(parents=True, exist_ok=True)
+    summary["performance_profile"] = str(plot_performance_profiles({name: success}, out / "performance_profile.png",
+                                                                   title=summary["suite"]))
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    return summary

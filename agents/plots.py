@@ -49,10 +49,18 @@ def plot_learning_curves(run_dirs, path) -> Path:
             ax.grid(alpha=0.3)
     for ax in axes[0]:
         ax.legend(fontsize=7)
+    return save_figure(fig, path, dpi=110)
+
+
+def save_figure(fig, path, dpi: int = 110) -> Path:
+    """Lay out ``fig``, write it to ``path`` (parent folders made; the format from the
+    suffix), close it and return the path."""
+    import matplotlib.pyplot as plt
+
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=dpi)
     plt.close(fig)
     return path
 

@@ -106,8 +106,9 @@ def test_train_with_curriculum_saves_loads_and_evaluates(tmp_path):
     agent = SB3Agent.load(out)
     obs = LogPushSB3VecEnv(BOX, 2, seed=0).reset()
     assert agent.act(obs).shape == (2, 2) and agent.act(obs[0]).shape == (2,)
-    result = run_cli("evaluate", "--model", out, "--n-tasks", 3, "--no-progress")
+    result = run_cli("evaluate", "--model", out, "--n-tasks", 3, "--out", tmp_path / "eval", "--no-progress")
     assert result["suite"] == "box/test" and result["n_tasks"] == 3 and 0 <= result["success_rate"] <= 1
+    assert result["csv"] == str(tmp_path / "eval" / "eval_box_test.csv")
     rows = list(csv.DictReader(open(result["csv"])))
     assert [int(r["seed"]) for r in rows] == list(get_suite("box/test").seeds[:3])
 

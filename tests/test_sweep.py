@@ -1,0 +1,140 @@
+"""Seed sweeps through the executor (in-process and local Ray), their evaluation over
+seeds, and the refusal of bad arguments (in subprocesses where a hang is possible)."""
+import importlib.util
+import json
+import socket
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import torch
+from stable_baselines3 import PPO
+from test_agents import run_cli
+
+from agents.executor import check_reachable
+from agents.sweep import check_seeds, seed_dirs, sweep
+
+BOX = "logpush_env/PushBox-v0"
+TINY = dict(n_envs=16, eval_freq=512, n_eval_tasks=2, overrides=dict(n_steps=32, batch_size=256, n_epochs=1))
+HAVE_RAY = importlib.util.find_spec("ray") is not None
+
+torch.set_num_threads(1)
+
+
+def files(folder):
+    return sorted((p.relative_to(folder), p.stat().st_mtime_ns) for p in folder.rglob("*") if p.is_file())
+
+
+def policy_parameters(run_dir):
+    return torch.nn.utils.parameters_to_vector(PPO.load(run_dir / "model.zip", device="cpu").policy.parameters())
+
+
+@pytest.fixture(scope="module")
+def local_sweep(tmp_path_factory):
+    """Two seeds of a tiny PPO run, one after another in this process, through the CLI."""
+    out = tmp_path_factory.mktemp("sweep") / "box_ppo"
+    summary = run_cli("train", "--algo", "ppo", "--env", BOX, "--timesteps", 1024, "--n-envs", 16, "--seeds", 3, 1,
+                      "--eval-freq", 512, "--eval-tasks", 2, "--out", out, "--no-progress",
+                      "--hp", "n_steps=32", "--hp", "batch_size=256", "--hp", "n_epochs=1")
+    return out, summary
+
+
+def test_sweep_writes_one_ordinary_run_per_seed(local_sweep):
+    out, summary = local_sweep
+    assert summary["seeds"] == [3, 1] and summary["executor"] == "local"
+    assert [r["seed"] for r in summary["runs"]] == [3, 1] and all(r["env_steps"] == 1024 for r in summary["runs"])
+    assert json.loads((out / "sweep.json").read_text()) == summary
+    assert seed_dirs(out) == [out / "seed_1", out / "seed_3"]
+    for run in seed_dirs(out):
+        assert json.loads((run / "run.json").read_text())["seed"] == int(run.name[5:])
+        assert (run / "model.zip").is_file() and (run / "vecnormalize.pkl").is_file()
+    assert not torch.equal(policy_parameters(out / "seed_1"), policy_parameters(out / "seed_3"))
+    assert seed_dirs(out / "seed_1") == []  # a single run is not a sweep
+
+
+def test_evaluate_a_sweep_per_seed_and_aggregated(local_sweep, tmp_path):
+    out, _ = local_sweep
+    before = files(out)
+    result = run_cli("evaluate", "--model", out, "--n-tasks", 3, "--out", tmp_path, "--no-progress")
+    assert files(out) == before  # evaluating stored models writes nothing into them
+    assert result["suite"] == "box/test" and result["seeds"] == [1, 3]
+    rates = [r["success_rate"] for r in result["per_seed"]]
+    assert [r["n_tasks"] for r in result["per_seed"]] == [3, 3]
+    assert result["success_rate"]["mean"] == pytest.approx(np.mean(rates))
+    assert result["success_rate"]["n_runs"] == 2
+    for seed in (1, 3):
+        assert (tmp_path / f"seed_{seed}" / "eval_box_test.csv").is_file()
+    assert (tmp_path / "performance_profile.png").is_file()
+    assert json.loads((tmp_path / "summary.json").read_text())["seeds"] == [1, 3]
+
+
+@pytest.mark.skipif(not HAVE_RAY, reason="Ray is not installed (the scale extra)")
+def test_sweep_through_local_ray_matches_the_in_process_runs(local_sweep, tmp_path):
+    """The same two jobs on a local Ray instance (a fresh worker process, 1 CPU: the jobs
+    share its compiled kernels), in a subprocess with a timeout so that a hang fails the
+    test: the same models."""
+    out, _ = local_sweep
+    code = (f"from agents.sweep import sweep; sweep('ppo', {BOX!r}, 1024, {str(tmp_path)!r}, [3, 1], "
+            f"executor='ray', workers=1, progress=False, **{TINY!r})")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=240)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert json.loads((tmp_path / "sweep.json").read_text())["executor"] == "ray"
+    for seed in (1, 3):
+        assert torch.equal(policy_parameters(tmp_path / f"seed_{seed}"), policy_parameters(out / f"seed_{seed}"))
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(seeds=[]), "at least one seed"),
+    (dict(seeds=[0, 2, 0]), r"distinct, got \[0\]"),
+    (dict(seeds=[1, -1]), "-1"),
+    (dict(seeds=[0.5]), "0.5"),
+    (dict(algo="dqn"), "'dqn'"),
+    (dict(env_id="PushHex-v0"), "'PushHex-v0'"),
+    (dict(timesteps=0), "timesteps"),
+    (dict(executor="dask"), "'dask'"),
+    (dict(workers=0), "workers must be an integer >= 1, got 0"),
+    (dict(address="127.0.0.1:1"), "needs executor='ray'"),
+    (dict(overrides={"n_step": 3}), "'n_step'"),
+])
+def test_bad_sweep_arguments_are_refused_before_any_job(tmp_path, kwargs, match):
+    args = {**dict(algo="ppo", env_id=BOX, timesteps=1024, out=tmp_path / "bad", seeds=[0, 1], progress=False),
+            **kwargs}
+    with pytest.raises(ValueError, match=match):
+        sweep(**args)
+    assert not (tmp_path / "bad").exists()
+
+
+def test_no_seeds_on_the_command_line(tmp_path):
+    with pytest.raises(ValueError, match="at least one seed"):
+        run_cli("train", "--algo", "ppo", "--env", BOX, "--timesteps", 64, "--seeds", "--out", tmp_path)
+    assert check_seeds(np.arange(3)) == [0, 1, 2]
+
+
+def closed_port() -> int:
+    """A loopback port that nothing listens on (bound, then released)."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_bad_addresses_are_named():
+    address = f"ray://127.0.0.1:{closed_port()}"
+    with pytest.raises(ValueError, match=f"no Ray cluster answers at '{address}' within 1 s"):
+        check_reachable(address, timeout_s=1.0)
+    with pytest.raises(ValueError, match="HOST:PORT or ray://HOST:PORT, got '127.0.0.1'"):
+        check_reachable("127.0.0.1")
+
+
+@pytest.mark.skipif(not HAVE_RAY, reason="Ray is not installed (the scale extra)")
+def test_an_address_that_does_not_answer_fails_within_seconds(tmp_path):
+    address = f"127.0.0.1:{closed_port()}"
+    code = (f"from agents.sweep import sweep; sweep('ppo', {BOX!r}, 1024, {str(tmp_path)!r}, [0], "
+            f"executor='ray', address={address!r}, progress=False)")
+    start = time.perf_counter()
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert time.perf_counter() - start < 45
+    assert done.returncode != 0 and "ValueError" in done.stderr
+    assert f"no Ray cluster answers at {address!r}" in done.stderr
+    assert not list(tmp_path.iterdir())
