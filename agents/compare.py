@@ -1,7 +1,7 @@
 """Planner vs RL on the same seeded tasks, in the same env, with the same metrics.
 
-``logpush compare --preset pusht [--quick] [--out DIR]`` runs the planner (open loop and
-MPC), the RL agents (PPO, SAC; with and without the rho curriculum) and behaviour cloning
+``logpush compare --preset pusht [--quick] [--out DIR]`` runs the planners (IPOPT open loop
+and MPC; iLQR MPC and MPPI on the differentiable step, group ``shooting``), the RL agents (PPO, SAC; with and without the rho curriculum) and behaviour cloning
 of the planner's demonstrations (``bc``) on the standard test suite of the preset's env,
 one single env per episode, and writes:
 
@@ -40,11 +40,13 @@ from .suites import standard_suite
 
 PRESET_ENV = {p: env_id for env_id, p in ENV_IDS.items()}
 RL_METHODS = (("ppo", False), ("ppo", True), ("sac", False), ("sac", True))
-PLANNER_NAMES = ("planner open-loop", "planner MPC")
+PLANNER_NAMES = ("planner open-loop", "planner MPC")  # IPOPT (the transcription)
+SHOOTING_NAMES = ("iLQR MPC", "MPPI")  # on the differentiable step
 RL_NAMES = tuple(f"{algo}{'+curriculum' if curriculum else ''}" for algo, curriculum in RL_METHODS)
 IMITATION_NAMES = ("bc",)
-METHOD_NAMES = PLANNER_NAMES + RL_NAMES + IMITATION_NAMES
-METHOD_GROUPS = {"all": METHOD_NAMES, "planner": PLANNER_NAMES, "rl": RL_NAMES, "imitation": IMITATION_NAMES}
+METHOD_NAMES = PLANNER_NAMES + SHOOTING_NAMES + RL_NAMES + IMITATION_NAMES
+METHOD_GROUPS = {"all": METHOD_NAMES, "planner": PLANNER_NAMES, "shooting": SHOOTING_NAMES, "rl": RL_NAMES,
+                 "imitation": IMITATION_NAMES}
 RESULT_KEYS = ("method", "exec_rho", "seed", "success", "steps_to_success", "steps", "final_coverage",
                "final_pos_error_m", "final_angle_error_rad", "compute_s")
 SUMMARY_KEYS = ("method", "success_rate", "final_coverage_mean", "pos_error_mean_mm", "angle_error_mean_deg",
@@ -54,30 +56,6 @@ CURRICULUM_START = 1e-2  # N m: the RL curriculum's first rho
 QUICK = dict(tasks=3, timesteps=4096, sweep=(1e-3, 1e-5), max_steps=150)
 QUICK_DEMOS = 2  # planner demonstrations behind the quick mode's BC
 FULL = dict(tasks=20, timesteps=None, sweep=(1e-2, 1e-3, 1e-4, 1e-5, 1e-6), max_steps=300)
-
-
-class OpenLoopPlanner:
-    """Plans once from the env's state at the first ``act``, then plays the plan (zeros after it)."""
-
-    def __init__(self, env, **options):
-        self.env, self.options = env, options
-        self.reset()
-
-    def reset(self):
-        self.result, self.t = None, 0
-
-    @property
-    def planning_time_s(self) -> float:
-        return self.result.wall_time_s if self.result is not None else 0.0
-
-    def act(self, obs):
-        from planners import plan
-
-        if self.result is None:
-            self.result = plan(self.env, self.env.unwrapped.q, **self.options)
-        action = self.result.actions[self.t] if self.t < len(self.result.actions) else np.zeros(2)
-        self.t += 1
-        return action
 
 
 @dataclass
@@ -159,13 +137,13 @@ def rl_methods(preset: str, quick: bool, models: Path, out: Path, timesteps: int
 
 def imitation_methods(preset: str, quick: bool, models: Path, out: Path, progress: bool, names):
     """Behaviour cloning of the planner (when among ``names``): trained on the spot on
-    QUICK_DEMOS planner demonstrations (quick) or loaded from ``models/<preset>_bc``.  Its
+    QUICK_DEMOS planner demonstrations (quick) or loaded from ``models/bc_<preset>``.  Its
     compute is the planning time of the demonstrations plus the training time."""
     from .imitation import BCAgent, is_bc_model, train_bc
 
     if "bc" not in names:
         return []
-    folder = (out / "quick_models" if quick else models) / f"{preset}_bc"
+    folder = (out / "quick_models" if quick else models) / f"bc_{preset}"
     if quick:
         from .demos import make_demos
 
@@ -189,15 +167,19 @@ def imitation_methods(preset: str, quick: bool, models: Path, out: Path, progres
 
 
 def planner_methods(plan_rho: float, horizon: Optional[int], names):
-    """Open-loop and MPC (those among ``names``), planning at ``plan_rho`` whatever the env's rho."""
-    from planners import MPCController
+    """IPOPT open-loop and MPC, iLQR MPC and MPPI (those among ``names``), planning at
+    ``plan_rho`` (MPPI: sampling on the model at it) whatever the env's rho."""
+    from planners import make_controller
+    from planners.controller import OpenLoop
 
-    options = {"final_rho": plan_rho, **({"horizon": horizon} if horizon else {})}
+    steps = {"horizon": horizon} if horizon else {}
     makers = {
-        "planner open-loop": lambda env: OpenLoopPlanner(env, **options),
-        "planner MPC": lambda env: MPCController(env, **options),
+        "planner open-loop": lambda env: OpenLoop(make_controller("ipopt", env, final_rho=plan_rho, **steps)),
+        "planner MPC": lambda env: make_controller("ipopt", env, final_rho=plan_rho, **steps),
+        "iLQR MPC": lambda env: make_controller("ilqr", env, final_rho=plan_rho, **steps),
+        "MPPI": lambda env: make_controller("mppi", env, model_rho=plan_rho, **steps),
     }
-    return [Method(name, makers[name], True) for name in PLANNER_NAMES if name in names]
+    return [Method(name, makers[name], True) for name in PLANNER_NAMES + SHOOTING_NAMES if name in names]
 
 
 def summarize(method: Method, rows, inference_steps: int) -> dict:

@@ -1,11 +1,19 @@
-"""Planner benchmark on the standard seeded task suites: task k of a preset is its env
-reset with seed ``--seed + k`` (``gymnasium.make(env_id).reset(seed=S + k)``); the
-default base seed 1_000_000 is the RL side's ``<preset>/test`` suite, so both are
-scored on the same tasks.  Each task is planned open-loop (once) and run with the MPC
-controller; both are executed in the standard env (exact geometry unless
-``--exec-smoothing``) at the planner's final rho (the env's default) and at a much
-smaller, near-hard-contact rho.  Prints a summary table and writes one CSV row per
-(task, mode, execution rho).
+"""Planner benchmark on the standard seeded task suites: IPOPT (the transcription),
+iLQR and MPPI (shooting on the differentiable step), each as a receding-horizon
+controller (``planners.make_controller``) and, for IPOPT and iLQR, open loop (the
+controller's first plan played to its end, ``planners.controller.OpenLoop``).  Task k
+of a preset is its env reset with seed ``--seed + k``
+(``gymnasium.make(env_id).reset(seed=S + k)``); the default base seed 1_000_000 is the RL
+side's ``<preset>/test`` suite, so both are scored on the same tasks.
+
+Every task runs in three settings (plan rho -> execution rho): the env's rho (1e-4) ->
+the same; 1e-4 -> the near-hard ``--hard-rho`` (the planner's model is smoother than
+the world); and the near-hard rho -> the same (IPOPT and iLQR continue their schedule
+1e-3 -> 1e-4 -> 1e-5 -> 1e-6 down to it; MPPI samples on the near-hard model).  The
+execution env has the exact geometry unless ``--exec-smoothing``.  Prints a summary
+table and writes one CSV row per (task, planner, mode, plan rho, execution rho).  First
+it prints a throughput table: iLQR planning ``--batch`` tasks in one vmapped call
+against IPOPT planning them one by one.
 
     python benchmarks/planner_suite.py --tasks 20 --out planner_suite.csv
 """
@@ -14,6 +22,7 @@ from __future__ import annotations
 import argparse
 import csv
 import math
+import time
 
 import gymnasium as gym
 import numpy as np
@@ -21,85 +30,150 @@ from tqdm import tqdm
 
 import logpush_env  # noqa: F401  (registers the ids)
 from logpush_env.registration import ENV_IDS
-from planners import MPCController, plan
-from planners.evaluation import replay, run_controller
+from planners import ILQROptions, make_controller, plan
+from planners.controller import OpenLoop
+from planners.evaluation import run_controller
+from planners.ilqr import solve
+from planners.initial_guess import heuristic_controls
+from planners.plan import task_goal
 
 IDS = {preset: env_id for env_id, preset in ENV_IDS.items()}
+PLANNERS = ("ipopt", "ilqr", "mppi")
+HARD_SCHEDULE = (1e-3, 1e-4, 1e-5, 1e-6)
 FIELDS = (
-    "preset", "task", "mode", "exec_rho", "success", "coverage", "pos_error_mm", "angle_error_deg",
-    "steps", "iterations", "max_round_iterations", "plan_time_s", "solves", "solves_ok", "solves_acceptable",
+    "preset", "task", "planner", "mode", "plan_rho", "exec_rho", "success", "coverage", "pos_error_mm",
+    "angle_error_deg", "steps", "plans", "plans_ok", "plan_time_s",
 )
+
+
+def planner_options(name: str, plan_rho: float, env_rho: float, horizon) -> dict:
+    """The options of planner ``name`` planning at ``plan_rho`` (its defaults otherwise)."""
+    if name == "mppi":
+        return dict(model_rho=plan_rho)
+    options = dict(final_rho=plan_rho, **({"horizon": horizon} if horizon and name == "ipopt" else {}))
+    if plan_rho < env_rho:
+        options["schedule"] = tuple(r for r in HARD_SCHEDULE if r > plan_rho)
+    return options
 
 
 def run_preset(preset, args):
     """CSV rows (dicts) of every task of one preset."""
     env = gym.make(IDS[preset], **({"smoothing": args.exec_smoothing} if args.exec_smoothing else {}))
-    plan_rho = float(env.unwrapped.rho)
-    options = dict(horizon=args.horizon)
-    controller = MPCController(env, replan_every=args.replan_every, final_rho=plan_rho, **options)
+    env_rho = float(env.unwrapped.rho)
+    settings = ((env_rho, env_rho), (env_rho, args.hard_rho), (args.hard_rho, args.hard_rho))
     rows = []
-    for task in tqdm(range(args.tasks), desc=preset):
-        env.reset(seed=args.seed + task)
-        start, goal = env.unwrapped.q, env.unwrapped.goal
-        result = plan(env, start, goal, final_rho=plan_rho, **options)
-        for exec_rho in (plan_rho, args.hard_rho):
+    for name in args.planners:
+        for plan_rho, exec_rho in settings:
+            options = planner_options(name, plan_rho, env_rho, args.horizon)
+            controllers = {"mpc": make_controller(name, env, **options)}
+            if name != "mppi" and not args.no_open_loop:
+                controllers["open-loop"] = OpenLoop(make_controller(name, env, **options))
             env.unwrapped.set_rho(exec_rho)
-            episode = replay(env, start, goal, result.actions)
-            rows.append(row(preset, task, "open-loop", exec_rho, episode, [result]))
-            episode = run_controller(env, start, goal, controller, args.mpc_steps or 2 * args.horizon)
-            rows.append(row(preset, task, "mpc", exec_rho, episode, controller.plans))
-        env.unwrapped.set_rho(plan_rho)
+            for mode, controller in controllers.items():
+                for task in tqdm(range(args.tasks), desc=f"{preset} {name} {mode} {plan_rho:g}->{exec_rho:g}", leave=False):
+                    env.reset(seed=args.seed + task)
+                    start, goal = env.unwrapped.q, env.unwrapped.goal
+                    episode = run_controller(env, start, goal, controller, args.mpc_steps)
+                    ok = sum(bool(getattr(p, "success", True)) for p in controller.plans)
+                    rows.append(row(preset, task, name, mode, plan_rho, exec_rho, episode, len(controller.plans), ok,
+                                    controller.planning_time_s))
+            env.unwrapped.set_rho(env_rho)
     env.close()
     return rows
 
 
-def row(preset, task, mode, exec_rho, episode, plans):
-    """One CSV row; ``plans``: the PlanResults the episode used (their final rounds' IPOPT
-    status counts: success, and apart from it IPOPT's acceptable-level stops)."""
+def row(preset, task, name, mode, plan_rho, exec_rho, episode, plans, ok, plan_time):
+    """One CSV row; ``plans_ok``: IPOPT's converged solves (shooting plans always count)."""
     info = episode.info
     return dict(
-        preset=preset, task=task, mode=mode, exec_rho=exec_rho, success=bool(info["is_success"]),
-        coverage=round(float(info["coverage"]), 4), pos_error_mm=round(1e3 * info["pos_error"], 2),
-        angle_error_deg=round(math.degrees(info["angle_error"]), 2), steps=episode.steps,
-        iterations=sum(p.iterations for p in plans), max_round_iterations=max(r.iterations for p in plans for r in p.rounds),
-        plan_time_s=round(sum(p.wall_time_s for p in plans), 3),
-        solves=len(plans), solves_ok=sum(p.success for p in plans), solves_acceptable=sum(p.rounds[-1].acceptable for p in plans),
+        preset=preset, task=task, planner=name, mode=mode, plan_rho=plan_rho, exec_rho=exec_rho,
+        success=bool(info["is_success"]), coverage=round(float(info["coverage"]), 4),
+        pos_error_mm=round(1e3 * info["pos_error"], 2), angle_error_deg=round(math.degrees(info["angle_error"]), 2),
+        steps=episode.steps, plans=plans, plans_ok=ok, plan_time_s=round(plan_time, 3),
     )
 
 
 def summary(rows):
-    """Markdown table: one line per (preset, mode, execution rho)."""
+    """Markdown table: one line per (preset, planner, mode, plan rho, execution rho)."""
     head = (
-        "| preset | mode | exec rho | success | coverage (median) | pos err mm (median) | angle err deg (median) "
-        "| IPOPT success (final rounds) | acceptable | iterations per episode (median / max) | max iterations of a round "
-        "| plan time s per episode (median / max) |"
+        "| preset | planner | mode | plan rho | exec rho | success | coverage (median) | pos err mm (median) "
+        "| angle err deg (median) | plans converged | steps (median) | plan time s per episode (median / max) |"
     )
     lines = [head, "|" + "---|" * (head.count("|") - 1)]
-    keys = sorted({(r["preset"], r["mode"], r["exec_rho"]) for r in rows}, key=lambda k: (k[0], k[1], -k[2]))
-    for preset, mode, rho in keys:
-        sel = [r for r in rows if (r["preset"], r["mode"], r["exec_rho"]) == (preset, mode, rho)]
+    order = {p: i for i, p in enumerate(PLANNERS)}
+    keys = sorted({(r["preset"], r["planner"], r["mode"], r["plan_rho"], r["exec_rho"]) for r in rows},
+                  key=lambda k: (k[0], order[k[1]], k[2], -k[4], -k[3]))
+    for key in keys:
+        sel = [r for r in rows if (r["preset"], r["planner"], r["mode"], r["plan_rho"], r["exec_rho"]) == key]
         med = lambda f: float(np.median([r[f] for r in sel]))  # noqa: E731
+        preset, name, mode, plan_rho, exec_rho = key
         lines.append(
-            f"| {preset} | {mode} | {rho:g} | {sum(r['success'] for r in sel)}/{len(sel)} | {med('coverage'):.3f} | "
-            f"{med('pos_error_mm'):.1f} | {med('angle_error_deg'):.1f} | {sum(r['solves_ok'] for r in sel)}/{sum(r['solves'] for r in sel)} | "
-            f"{sum(r['solves_acceptable'] for r in sel)} | {med('iterations'):.0f} / {max(r['iterations'] for r in sel)} | "
-            f"{max(r['max_round_iterations'] for r in sel)} | {med('plan_time_s'):.2f} / {max(r['plan_time_s'] for r in sel):.2f} |"
+            f"| {preset} | {name} | {mode} | {plan_rho:g} | {exec_rho:g} | {sum(r['success'] for r in sel)}/{len(sel)} | "
+            f"{med('coverage'):.3f} | {med('pos_error_mm'):.1f} | {med('angle_error_deg'):.1f} | "
+            f"{sum(r['plans_ok'] for r in sel)}/{sum(r['plans'] for r in sel)} | {med('steps'):.0f} | "
+            f"{med('plan_time_s'):.2f} / {max(r['plan_time_s'] for r in sel):.2f} |"
         )
+    return "\n".join(lines)
+
+
+def batched(preset, args) -> dict:
+    """Planning throughput: iLQR on ``args.batch`` tasks in one call (after a compile
+    call) against IPOPT's ``plan`` one by one on the first ``args.ipopt_tasks`` of them,
+    both open loop over ``args.horizon`` steps at the env's rho from the heuristic guess."""
+    env = gym.make(IDS[preset])
+    base = env.unwrapped
+    starts, goals = [], []
+    for task in range(args.batch):
+        env.reset(seed=args.seed + task)
+        starts.append(base.q)
+        goals.append(task_goal(env, base.q))
+    options = ILQROptions(horizon=args.horizon)
+
+    def ilqr():
+        guesses = [heuristic_controls(base.params, q, g, args.horizon) for q, g in zip(starts, goals)]
+        return solve(base.params, np.array(starts), np.array(goals), np.array(guesses), options)
+
+    ilqr()  # compile
+    tic = time.perf_counter()
+    ilqr()
+    ilqr_s = time.perf_counter() - tic
+    tic = time.perf_counter()
+    ok = sum(plan(env, starts[k], goals[k], horizon=args.horizon).success for k in range(args.ipopt_tasks))
+    ipopt_s = time.perf_counter() - tic
+    env.close()
+    return dict(preset=preset, batch=args.batch, ilqr_s=ilqr_s, ilqr_rate=args.batch / ilqr_s,
+                ipopt_tasks=args.ipopt_tasks, ipopt_ok=ok, ipopt_s=ipopt_s, ipopt_rate=args.ipopt_tasks / ipopt_s)
+
+
+def batched_table(rows) -> str:
+    head = "| preset | iLQR: tasks in one call | s | tasks/s | IPOPT: tasks one by one (converged) | s | tasks/s | ratio |"
+    lines = [head, "|" + "---|" * (head.count("|") - 1)]
+    for r in rows:
+        lines.append(f"| {r['preset']} | {r['batch']} | {r['ilqr_s']:.2f} | {r['ilqr_rate']:.1f} | {r['ipopt_tasks']} ({r['ipopt_ok']}) "
+                     f"| {r['ipopt_s']:.2f} | {r['ipopt_rate']:.2f} | {r['ilqr_rate'] / r['ipopt_rate']:.1f}x |")
     return "\n".join(lines)
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--presets", nargs="+", default=list(IDS), choices=list(IDS))
+    parser.add_argument("--planners", nargs="+", default=list(PLANNERS), choices=PLANNERS)
     parser.add_argument("--tasks", type=int, default=20)
     parser.add_argument("--seed", type=int, default=1_000_000, help="base seed: task k is the env reset with seed + k (the test suite's)")
-    parser.add_argument("--horizon", type=int, default=60)
-    parser.add_argument("--replan-every", type=int, default=10)
-    parser.add_argument("--mpc-steps", type=int, default=None, help="episode cap for MPC (default: 2 x horizon)")
-    parser.add_argument("--hard-rho", type=float, default=1e-6, help="near-hard-contact rho for execution, N m")
+    parser.add_argument("--horizon", type=int, default=60, help="IPOPT's horizon (iLQR and MPPI: their defaults)")
+    parser.add_argument("--mpc-steps", type=int, default=300, help="episode cap (the env's time limit)")
+    parser.add_argument("--hard-rho", type=float, default=1e-6, help="near-hard-contact rho, N m")
     parser.add_argument("--exec-smoothing", type=float, default=0.0, help="smoothing (m) of the execution env; 0: the standard exact env")
+    parser.add_argument("--no-open-loop", action="store_true", help="MPC rows only")
+    parser.add_argument("--batch", type=int, default=64, help="tasks of the batched-iLQR throughput table (0: skip it)")
+    parser.add_argument("--ipopt-tasks", type=int, default=8, help="tasks IPOPT plans one by one for that table")
+    parser.add_argument("--no-suite", action="store_true", help="only the throughput table")
     parser.add_argument("--out", default="planner_suite.csv")
     args = parser.parse_args(argv)
+    if args.batch > 0:
+        print(batched_table([batched(preset, args) for preset in args.presets]), flush=True)
+    if args.no_suite:
+        return
     rows = [r for preset in args.presets for r in run_preset(preset, args)]
     with open(args.out, "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=FIELDS)

@@ -66,6 +66,24 @@ class RecedingHorizonController:
         raise NotImplementedError
 
 
+class OpenLoop(RecedingHorizonController):
+    """The open-loop version of any controller: its first plan from the episode's start,
+    played to its end, then zero actions."""
+
+    def __init__(self, controller):
+        self.controller = controller
+        super().__init__(controller.env, replan_every=1)
+
+    def act(self, obs=None) -> np.ndarray:
+        if self._plan is None:
+            self.controller.reset()
+            self._plan = self.controller._replan()
+            self.plans.append(self._plan)
+        action = self._plan.actions[self._index] if self._index < len(self._plan.actions) else np.zeros(2)
+        self._index += 1
+        return action
+
+
 def controller_types() -> dict:
     """The controller classes by name (imported here: each pulls in its planner)."""
     from .ilqr import ILQRController

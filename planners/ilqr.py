@@ -48,6 +48,7 @@ from .schedule import check_schedule, rounds
 
 ALPHAS = (1.0, 0.5, 0.25, 0.1, 0.03, 0.01)  # forward-pass step sizes, tried at once
 MU_MIN, MU_MAX, MU_UP, MU_DOWN = 1e-8, 1e4, 10.0, 0.3
+GUESSES = ("heuristic", "zeros")  # the controller's fresh initial guess
 
 
 @dataclasses.dataclass(frozen=True)
@@ -312,16 +313,19 @@ class ILQRController(RecedingHorizonController):
     """Receding-horizon iLQR: every ``replan_every`` steps it plans ``options.horizon``
     steps from the env's state, in one batched call from two starts: the last plan
     shifted by the steps taken (zero controls appended) and, with ``fresh`` (default),
-    the heuristic push (``initial_guess``); the first plan starts from the heuristic and
-    from zero controls.  Both run the full rho continuation down to the final rho
-    (``final_rho``, default the env's), and it keeps the plan of lower cost.  Without
-    ``fresh``, one start (the heuristic, then the shifted plan).  ``options``: an
-    ``ILQROptions`` and/or its fields as keywords."""
+    the heuristic push (``initial_guess``; with ``guess="zeros"``, zero controls); the
+    first plan starts from the heuristic and from zero controls.  Both run the full rho
+    continuation down to the final rho (``final_rho``, default the env's), and it keeps
+    the plan of lower cost.  Without ``fresh``, one start (the heuristic, then the
+    shifted plan).  ``options``: an ``ILQROptions`` and/or its fields as keywords."""
 
-    def __init__(self, env, replan_every: int = 5, fresh: bool = True, options: Optional[ILQROptions] = None, **changes):
+    def __init__(self, env, replan_every: int = 5, fresh: bool = True, guess: str = "heuristic",
+                 options: Optional[ILQROptions] = None, **changes):
         if not isinstance(fresh, bool):
             raise ValueError(f"fresh must be True or False, got {fresh!r}")
-        self.fresh = fresh
+        if guess not in GUESSES:
+            raise ValueError(f"unknown guess {guess!r}; choose one of {GUESSES}")
+        self.fresh, self.guess = fresh, guess
         self.options = updated(ILQROptions, options, "iLQR", **changes)
         super().__init__(env, replan_every)
 
@@ -329,12 +333,13 @@ class ILQRController(RecedingHorizonController):
         base = self.env.unwrapped
         q, horizon = base.q, self.options.horizon
         goal = task_goal(self.env, q)
-        heuristic = heuristic_controls(base.params, q, goal, horizon)
+        zeros = np.zeros((horizon, 2))
+        fresh = heuristic_controls(base.params, q, goal, horizon) if self.guess == "heuristic" else zeros
         if self._plan is None:
-            starts = [heuristic, np.zeros_like(heuristic)]
+            starts = [fresh, zeros]
         else:
             tail = self._plan.controls[self._index :]
-            starts = [np.vstack([tail, np.zeros((horizon - len(tail), 2))]), heuristic]
+            starts = [np.vstack([tail, zeros[len(tail) :]]), fresh]
         starts = starts if self.fresh else starts[:1]  # the same batch size every call: one compile
         result = solve(base.params, np.repeat(q[None], len(starts), 0), np.repeat(goal[None], len(starts), 0),
                        np.array(starts), self.options, final_rho=self.options.final_rho or base.rho)

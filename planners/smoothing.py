@@ -16,7 +16,9 @@ and the estimators' variance against the number of samples at one state near con
 (stopping short of it) and one in contact.
 
 Planning (box tasks of the test suite, executed in the env at ``HARD_RHO``, MPC): iLQR on
-the model at each rho, MPPI on the near-hard model at each noise level and on the
+the model at each rho (from the heuristic push); iLQR from zero controls without the
+approach term, so that only the contact model's gradients guide it, one round at a
+starting rho then one at the execution rho (30 iterations in all); MPPI on the near-hard model at each noise level and on the
 smoothed model (the env's default rho), IPOPT for reference: success, the final cost
 (the task's terminal cost at the last state), planning time per episode.
 """
@@ -42,10 +44,10 @@ HARD_RHO = 1e-8  # N m: the near-hard model
 GAP = 0.005  # m: pusher-box gap of the gradient study's state
 BOX_ID = "logpush_env/PushBox-v0"
 QUICK = dict(rhos=(1e-3, 1e-5, HARD_RHO), sigmas=(1e-3, 4e-3), u_points=41, samples=256, counts=(4, 16, 64),
-             repeats=64, tasks=1, ilqr_rhos=(1e-3,), noises=(0.5,), ipopt=False, max_steps=80)
+             repeats=64, tasks=1, ilqr_rhos=(1e-3,), blind_rhos=(), noises=(0.5,), ipopt=False, max_steps=80)
 FULL = dict(rhos=(1e-2, 1e-3, 1e-4, 1e-5, 1e-6, HARD_RHO), sigmas=(5e-4, 1e-3, 2e-3, 4e-3), u_points=121,
             samples=2000, counts=(1, 4, 16, 64, 256, 1024), repeats=256, tasks=8,
-            ilqr_rhos=(1e-2, 1e-3, 1e-4, 1e-5, 1e-6, HARD_RHO), noises=(0.1, 0.25, 0.5, 1.0), ipopt=True, max_steps=150)
+            ilqr_rhos=(1e-2, 1e-3, 1e-4, 1e-5, 1e-6, HARD_RHO), blind_rhos=(1e-2, 1e-3, 1e-4, 1e-6, HARD_RHO), noises=(0.1, 0.25, 0.5, 1.0), ipopt=True, max_steps=150)
 HORIZON = 40
 SWEEP_SIGMA = 2e-3  # m: the noise of the variance study
 VARIANCE_STATES = {"near contact": GAP - 0.002, "in contact": GAP + 0.005}  # u_y, m
@@ -132,6 +134,10 @@ def planner_configs(mode: dict):
     configs = []
     for rho in mode["ilqr_rhos"]:  # one round at the model rho: the effect of rho alone
         configs.append((f"iLQR rho={rho:g}", "ilqr", rho, dict(horizon=HORIZON, schedule=(rho,), final_rho=rho)))
+    for rho in mode["blind_rhos"]:  # no heuristic guess, no approach term: only the contact model guides it
+        iterations = dict(iterations=15, final_iterations=15) if rho > HARD_RHO else dict(final_iterations=30)
+        configs.append((f"iLQR zero guess, no approach: {rho:g} -> {HARD_RHO:g}", "ilqr", rho,
+                        dict(horizon=HORIZON, schedule=(rho,), final_rho=HARD_RHO, guess="zeros", w_approach=0.0, **iterations)))
     for noise in mode["noises"]:
         configs.append((f"MPPI near-hard noise={noise:g}", "mppi", HARD_RHO, dict(model_rho=HARD_RHO, noise=noise)))
     smooth = float(preset("box").rho)

@@ -53,3 +53,16 @@ def test_quick_compare_writes_every_file_with_the_right_columns(tmp_path, capsys
 def test_bad_compare_arguments_are_refused(tmp_path, kwargs, match):
     with pytest.raises(ValueError, match=match):
         compare(**{"preset": "box", "quick": True, "out": tmp_path, **kwargs})
+
+
+def test_shooting_planners_plan_at_the_standard_rho():
+    """The iLQR and MPPI rows plan on the model at the standard rho whatever the env's."""
+    import gymnasium as gym
+
+    from agents.compare import planner_methods
+    from planners import ILQRController, MPPIController
+
+    env = gym.make("logpush_env/PushBox-v0", rho=1e-6)
+    ilqr, mppi = (m.make(env) for m in planner_methods(1e-4, 30, ("iLQR MPC", "MPPI")))
+    assert isinstance(ilqr, ILQRController) and ilqr.options.final_rho == 1e-4 and ilqr.options.horizon == 30
+    assert isinstance(mppi, MPPIController) and mppi.options.model_rho == 1e-4 and mppi.options.horizon == 30
