@@ -38,11 +38,13 @@ class ProgressBar(BaseCallback):
 
 class SuiteEvalCallback(BaseCallback):
     """Every ``eval_freq`` env steps (and at the end), run the deterministic policy on
-    ``suite`` at ``rho``; log ``eval/*`` to the logger, append a line to
+    ``suite`` at ``rho`` (observations of type ``obs_type``); log ``eval/*`` to the logger, append a line to
     ``out/evaluations.csv`` and keep the best model in ``out/best/``."""
 
-    def __init__(self, suite: Suite, rho, eval_freq: int, out, progress_bar: ProgressBar | None = None):
+    def __init__(self, suite: Suite, rho, eval_freq: int, out, progress_bar: ProgressBar | None = None,
+                 obs_type: str = "state"):
         super().__init__()
+        self.obs_type = obs_type
         self.suite, self.rho, self.eval_freq = suite, rho, int(eval_freq)
         self.out = Path(out)
         self.progress_bar = progress_bar
@@ -68,7 +70,8 @@ class SuiteEvalCallback(BaseCallback):
     def evaluate(self) -> dict:
         self.last_eval = self.num_timesteps
         normalizer = self.model.get_vec_normalize_env()
-        summary = summarize(run_suite(SB3Agent(self.model, normalizer), self.suite, rho=self.rho))
+        agent = SB3Agent(self.model, normalizer, obs_type=self.obs_type)
+        summary = summarize(run_suite(agent, self.suite, rho=self.rho))
         record = {"timesteps": self.num_timesteps, "wall_time_s": time.perf_counter() - self.start,
                   "train_rho": self.training_env.get_attr("rho")[0], **summary}
         self.history.append(record)

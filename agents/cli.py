@@ -14,7 +14,8 @@ def _train(args) -> dict:
         return train_bc(args.dataset, args.out, seed=args.seed, progress=not args.no_progress, **parse_overrides(args.hp))
     kwargs = dict(n_envs=args.n_envs, rho=args.rho, rho_start=args.rho_start,
                   curriculum_fraction=args.curriculum_fraction, overrides=parse_overrides(args.hp),
-                  eval_freq=args.eval_freq, n_eval_tasks=args.eval_tasks, checkpoint_freq=args.checkpoint_freq)
+                  eval_freq=args.eval_freq, n_eval_tasks=args.eval_tasks, checkpoint_freq=args.checkpoint_freq,
+                  obs_type=args.obs_type)
     if args.seeds is not None:
         from .sweep import sweep
 
@@ -55,6 +56,8 @@ def add_subcommands(subparsers) -> None:
     tr.add_argument("--timesteps", type=int, default=None, help="ppo, sac: env steps, all copies together")
     tr.add_argument("--n-envs", type=int, default=None, help="copies of the env (the preset's)")
     tr.add_argument("--seed", type=int, default=0)
+    tr.add_argument("--obs-type", default="state",
+                    help="observation: state (MlpPolicy), pixels (CnnPolicy) or environment_state_agent_pos (MultiInputPolicy)")
     tr.add_argument("--seeds", type=int, nargs="*", default=None,
                     help="a sweep: one run per seed, written to OUT/seed_<k>/ (replaces --seed)")
     tr.add_argument("--out", required=True, help="output directory")

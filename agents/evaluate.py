@@ -24,7 +24,8 @@ ROW_KEYS = ("seed", "success", "steps_to_success", "steps", "return", "final_cov
 def run_suite(agent, suite: Suite, rho=None, progress: bool = False) -> list[dict]:
     """Run ``agent`` (``reset()``, ``act(obs) -> action``) once on every task of ``suite``
     at ``rho`` (N m; the suite's, else the env's).  Agents with ``batched = True`` get all
-    tasks at once (obs (N, n_obs)), others one task at a time (obs (n_obs,)).
+    tasks at once (obs (N, n_obs)), others one task at a time (obs (n_obs,)); observations
+    are of the agent's ``obs_type`` (``state`` when it has none).
     Rows: ROW_KEYS (errors in m and rad; steps_to_success is None on failure)."""
     seeds = list(suite.seeds)
     size = len(seeds) if getattr(agent, "batched", False) else 1
@@ -35,7 +36,8 @@ def run_suite(agent, suite: Suite, rho=None, progress: bool = False) -> list[dic
             chunk = seeds[j : j + size]
             if chunk != list(range(chunk[0], chunk[0] + len(chunk))):
                 raise ValueError(f"batched evaluation needs consecutive seeds, got {chunk!r}")
-            env = make_batched(preset_of(suite.env_id), len(chunk), rho=rho)
+            env = make_batched(preset_of(suite.env_id), len(chunk), rho=rho,
+                               obs_type=getattr(agent, "obs_type", "state"))
             env.seed(chunk[0])
             rows += _rollout(agent, env, chunk, bar)
     return rows

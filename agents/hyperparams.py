@@ -15,6 +15,7 @@ import inspect
 
 from stable_baselines3 import PPO, SAC
 
+from logpush_env.compiled import OBS_TYPES
 from logpush_env.registration import ENV_IDS
 
 ALGORITHMS = {"ppo": PPO, "sac": SAC}
@@ -62,6 +63,20 @@ PRESETS = {
     "sac": {env_id: _SAC for env_id in ENV_IDS},
 }
 
+# Other observation types: the policy that reads them and what changes with it.  Pixels
+# (96x96x3 uint8, channel-last; SB3 transposes them and scales them to [0, 1] itself) get no
+# observation normalization, and fewer steps per update and a smaller replay buffer, because
+# SB3 stores observations as float32 (PPO: 32 x 64 frames = 0.23 GB per rollout).
+OBSERVATION_PRESETS = {
+    "state": {},
+    "environment_state_agent_pos": {algo: dict(policy="MultiInputPolicy") for algo in ALGORITHMS},
+    "pixels": {
+        "ppo": dict(policy="CnnPolicy", n_envs=32, n_steps=64, batch_size=512, n_epochs=4,
+                    normalize=dict(norm_obs=False, norm_reward=True, gamma=0.99), policy_kwargs=dict(log_std_init=-0.5)),
+        "sac": dict(policy="CnnPolicy", buffer_size=50_000, normalize=None, policy_kwargs=None),
+    },
+}
+
 
 def check_algo(algo: str) -> str:
     """``algo`` lower-cased, or a ValueError naming it."""
@@ -86,12 +101,20 @@ def parse_overrides(items) -> dict:
     return out
 
 
-def hyperparams(algo: str, env_id: str, overrides: dict | None = None) -> dict:
-    """The preset of (algo, env id) with ``overrides`` applied; unknown keys raise a ValueError."""
+def check_obs_type(obs_type: str) -> str:
+    """``obs_type`` if it is one of the env's observation types, else a ValueError naming it."""
+    if obs_type not in OBS_TYPES:
+        raise ValueError(f"unknown obs_type {obs_type!r}; choose one of {OBS_TYPES}")
+    return obs_type
+
+
+def hyperparams(algo: str, env_id: str, overrides: dict | None = None, obs_type: str = "state") -> dict:
+    """The preset of (algo, env id), changed for ``obs_type`` (``OBSERVATION_PRESETS``),
+    with ``overrides`` applied; unknown keys raise a ValueError."""
     algo = check_algo(algo)
     if env_id not in PRESETS[algo]:
         raise ValueError(f"no {algo} preset for env id {env_id!r}; known: {sorted(PRESETS[algo])}")
-    params = copy.deepcopy(PRESETS[algo][env_id])
+    params = copy.deepcopy({**PRESETS[algo][env_id], **OBSERVATION_PRESETS[check_obs_type(obs_type)].get(algo, {})})
     allowed = set(inspect.signature(ALGORITHMS[algo]).parameters) - {"env", "self"} | set(OWN_KEYS)
     for key in overrides or {}:
         if key not in allowed:

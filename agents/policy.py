@@ -19,17 +19,19 @@ RUN_FILE = "run.json"
 class SB3Agent:
     """Deterministic actions of an SB3 model on raw env observations.
 
-    ``act`` takes one observation (n_obs,) or a batch (N, n_obs) and returns
-    actions (2,) or (N, 2) in [-1, 1]; observations are normalized with the
-    training run's ``VecNormalize`` statistics when there are any.
+    ``act`` takes one observation (n_obs,) or a batch (N, n_obs) (pixels: (N, 96, 96, 3)
+    uint8; ``environment_state_agent_pos``: a dict of such arrays) and returns actions (2,)
+    or (N, 2) in [-1, 1]; observations are normalized with the training run's
+    ``VecNormalize`` statistics when there are any.
     ``batched = True`` tells the evaluation loop that it may pass a batch.
     """
 
     batched = True
 
-    def __init__(self, model, normalizer: VecNormalize | None = None, env_id: str | None = None, rho=None):
+    def __init__(self, model, normalizer: VecNormalize | None = None, env_id: str | None = None, rho=None,
+                 obs_type: str = "state"):
         self.model, self.normalizer = model, normalizer
-        self.env_id, self.rho = env_id, rho
+        self.env_id, self.rho, self.obs_type = env_id, rho, obs_type
 
     @classmethod
     def load(cls, model_dir, model_file: str = MODEL_FILE, normalizer_file: str = NORMALIZER_FILE) -> "SB3Agent":
@@ -41,18 +43,21 @@ class SB3Agent:
         run = json.loads(run_path.read_text())
         algo = ALGORITHMS[check_algo(run["algo"])]
         model = algo.load(model_dir / model_file, device="cpu")
+        obs_type = run.get("obs_type", "state")  # runs written before observation types were state runs
         normalizer = None
         if (model_dir / normalizer_file).is_file():
-            normalizer = VecNormalize.load(str(model_dir / normalizer_file), LogPushSB3VecEnv(run["env_id"], 1))
+            env = LogPushSB3VecEnv(run["env_id"], 1, obs_type=obs_type)
+            normalizer = VecNormalize.load(str(model_dir / normalizer_file), env)
             normalizer.training, normalizer.norm_reward = False, False
-        return cls(model, normalizer, run["env_id"], run["rho"])
+        return cls(model, normalizer, run["env_id"], run["rho"], obs_type)
 
     def reset(self) -> None:
         """Start of a task (the MLP policy keeps no state)."""
 
     def act(self, obs) -> np.ndarray:
-        obs = np.asarray(obs, np.float32)
+        if self.obs_type == "state":
+            obs = np.asarray(obs, np.float32)
         if self.normalizer is not None:
-            obs = self.normalizer.normalize_obs(obs).astype(np.float32)
+            obs = self.normalizer.normalize_obs(obs)
         action, _ = self.model.predict(obs, deterministic=True)
         return np.clip(action, -1.0, 1.0)

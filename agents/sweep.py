@@ -45,7 +45,7 @@ def sweep(algo: str, env_id: str, timesteps: int, out, seeds, executor: str = "l
     Returns the sweep summary (also written to ``out/sweep.json``)."""
     seeds = check_seeds(seeds)
     algo = check_algo(algo)
-    hyperparams(algo, env_id, train_kwargs.get("overrides"))  # checks the env id and the overrides
+    hyperparams(algo, env_id, train_kwargs.get("overrides"), train_kwargs.get("obs_type", "state"))  # checks them
     timesteps = _positive_int("timesteps", timesteps)
     executor = check_executor(executor, workers, address)
     out = Path(out)

@@ -40,26 +40,29 @@ def _positive_int(name: str, value) -> int:
     return int(value)
 
 
-def make_training_env(env_id: str, n_envs: int, rho, seed: int, normalize: dict | None, reward_type: str):
-    """The adapter with ``n_envs`` copies (seeds ``seed + i``) and ``reward_type``, wrapped in
-    VecNormalize if asked."""
-    env = LogPushSB3VecEnv(env_id, n_envs, rho=rho, seed=seed, reward_type=reward_type)
+def make_training_env(env_id: str, n_envs: int, rho, seed: int, normalize: dict | None, reward_type: str,
+                       obs_type: str = "state"):
+    """The adapter with ``n_envs`` copies (seeds ``seed + i``), ``reward_type`` and
+    ``obs_type``, wrapped in VecNormalize if asked."""
+    env = LogPushSB3VecEnv(env_id, n_envs, rho=rho, seed=seed, reward_type=reward_type, obs_type=obs_type)
     return VecNormalize(env, **normalize) if normalize else env
 
 
 def train(algo: str, env_id: str, timesteps: int, out, n_envs: int | None = None, seed: int = 0, rho=None,
           rho_start=None, curriculum_fraction: float = 0.5, overrides: dict | None = None,
           eval_freq: int | None = None, n_eval_tasks: int | None = None, checkpoint_freq: int | None = None,
-          torch_threads: int = 1, progress: bool = True) -> dict:
+          torch_threads: int = 1, progress: bool = True, obs_type: str = "state") -> dict:
     """Train ``algo`` ("ppo" or "sac") on ``env_id`` for ``timesteps`` env steps (all copies
     together) at ``rho`` (N m; the preset's by default).  ``rho_start`` turns on the rho
     curriculum: rho falls geometrically from ``rho_start`` to ``rho`` over the first
     ``curriculum_fraction`` of training.  Evaluation runs every ``eval_freq`` steps (default
-    timesteps / 20) on the validation suite at ``rho``.  Returns the run summary (run.json)."""
+    timesteps / 20) on the validation suite at ``rho``.  ``obs_type``: the env's observation
+    (``state``, ``pixels`` or ``environment_state_agent_pos``; the preset's policy changes with
+    it, see ``agents.hyperparams``).  Returns the run summary (run.json)."""
     algo = check_algo(algo)
     preset = preset_of(env_id)
     timesteps = _positive_int("timesteps", timesteps)
-    hp = hyperparams(algo, env_id, overrides)
+    hp = hyperparams(algo, env_id, overrides, obs_type)
     if n_envs is not None:
         hp["n_envs"] = _positive_int("n_envs", n_envs)
     seed = int(seed)
@@ -78,12 +81,12 @@ def train(algo: str, env_id: str, timesteps: int, out, n_envs: int | None = None
 
     kwargs = {k: v for k, v in hp.items() if k not in OWN_KEYS}
     env = make_training_env(env_id, hp["n_envs"], curriculum.start if curriculum else rho, seed, hp["normalize"],
-                            hp["reward_type"])
+                            hp["reward_type"], obs_type)
     target_rho = float(curriculum.end) if curriculum else env.get_attr("rho")[0]
     model = ALGORITHMS[algo](hp["policy"], env, seed=seed, verbose=0, device="cpu", **kwargs)
     model.set_logger(configure(str(out), ["csv", "tensorboard"]))
     bar = ProgressBar(timesteps) if progress else None
-    evaluator = SuiteEvalCallback(suite, target_rho, eval_freq, out, bar)
+    evaluator = SuiteEvalCallback(suite, target_rho, eval_freq, out, bar, obs_type)
     callbacks = [evaluator]
     if checkpoint_freq is not None:
         callbacks.append(CheckpointCallback(max(_positive_int("checkpoint_freq", checkpoint_freq) // hp["n_envs"], 1),
@@ -104,6 +107,7 @@ def train(algo: str, env_id: str, timesteps: int, out, n_envs: int | None = None
         "algo": algo,
         "env_id": env_id,
         "preset": preset,
+        "obs_type": obs_type,
         "rho": target_rho,
         "curriculum": curriculum.as_dict() if curriculum else None,
         "seed": seed,

@@ -186,3 +186,19 @@ def test_hyperparameter_overrides():
 def test_evaluate_rejects_a_directory_without_a_run(tmp_path):
     with pytest.raises(ValueError, match="run.json"):
         SB3Agent.load(tmp_path)
+
+
+@pytest.mark.parametrize("obs_type, policy", [("pixels", "ActorCriticCnnPolicy"),
+                                              ("environment_state_agent_pos", "MultiInputActorCriticPolicy")])
+def test_train_on_other_observations_and_load_them_back(tmp_path, obs_type, policy):
+    """The policy follows the observation type, and the loaded agent acts on that observation."""
+    out = tmp_path / obs_type
+    run = train("ppo", BOX, 64, out, n_envs=2, eval_freq=64, n_eval_tasks=2, progress=False, obs_type=obs_type,
+                overrides=dict(n_steps=32, batch_size=32, n_epochs=1))
+    assert run["obs_type"] == obs_type and run["hyperparams"]["normalize"]["norm_obs"] == (obs_type != "pixels")
+    agent = SB3Agent.load(out)
+    assert agent.obs_type == obs_type and type(agent.model.policy).__name__ == policy
+    obs = LogPushSB3VecEnv(BOX, 2, seed=0, obs_type=obs_type).reset()
+    assert agent.act(obs).shape == (2, 2)
+    with pytest.raises(ValueError, match="'rgb'"):
+        train("ppo", BOX, 64, tmp_path / "bad", obs_type="rgb", progress=False)
