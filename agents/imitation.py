@@ -6,7 +6,11 @@ observation (pusher x, y, block x, y[, cos, sin], m) to the next ``chunk`` actio
 ``logpush demos`` (``agents.datasets``).  ``BCAgent`` executes the first ``execute``
 actions of each predicted chunk, then predicts again, as Diffusion Policy does (Chi et
 al., RSS 2023; there 16 predicted, 8 executed, with a diffusion head instead of a
-regression one).  Chunk steps past an episode's end are zero (the pusher holds still).
+regression one).  Chunk steps past an episode's end are left out of the loss (padding
+them with zeros taught the policy to stop just short of the goal, where every
+demonstration ends).
+``obs_noise`` (observation units: m, and 1 for cos/sin) adds Gaussian noise to the
+training inputs (augmentation against small drifts off the demonstrated states).
 
 Why our own: LeRobot's policies (ACT, Diffusion Policy) need torchvision, which does
 not import beside this project's torch; the ``imitation`` package's BC predicts single
@@ -33,7 +37,9 @@ from .datasets import config_of, read_zarr
 from .suites import standard_suite
 
 MODEL_FILE, RUN_FILE = "model.pt", "run.json"
-DEFAULTS = dict(chunk=8, execute=4, hidden=(256, 256), epochs=300, batch_size=256, lr=1e-3, weight_decay=1e-6)
+DEFAULTS = dict(chunk=8, execute=4, hidden=(256, 256), epochs=300, batch_size=256, lr=1e-3, weight_decay=1e-6,
+                obs_noise=0.0, predict="target")
+PREDICT = ("action", "target")  # what a chunk holds: env actions, or commanded pusher positions
 
 
 def observations(params, states, goal) -> np.ndarray:
@@ -45,16 +51,18 @@ def observations(params, states, goal) -> np.ndarray:
     return np.asarray(obs, np.float32)
 
 
-def chunk_targets(actions, ends, chunk: int) -> np.ndarray:
-    """For every step t, its episode's actions t .. t + chunk - 1 (zeros past the end):
-    (T, chunk, 2)."""
+def chunk_targets(actions, ends, chunk: int):
+    """For every step t, its episode's actions t .. t + chunk - 1: targets (T, chunk, 2)
+    (zeros past the episode's end) and mask (T, chunk) (False there)."""
     out = np.zeros((len(actions), chunk, 2), np.float32)
+    mask = np.zeros((len(actions), chunk), bool)
     start = 0
     for end in ends:
         for k in range(chunk):
             out[start : end - k, k] = actions[start + k : end]
+            mask[start : end - k, k] = True
         start = int(end)
-    return out
+    return out, mask
 
 
 class ChunkPolicy(torch.nn.Module):
@@ -74,6 +82,12 @@ class ChunkPolicy(torch.nn.Module):
         return torch.tanh(self.net(obs)).reshape(*obs.shape[:-1], self.chunk, 2)
 
 
+def masked_mse(prediction, target, mask):
+    """Mean squared error over the entries where ``mask`` (broadcast) is True."""
+    mask = mask.expand_as(target).to(target.dtype)
+    return torch.sum(mask * (prediction - target) ** 2) / torch.clamp(mask.sum(), min=1.0)
+
+
 def _check_settings(settings: dict) -> dict:
     unknown = set(settings) - set(DEFAULTS)
     if unknown:
@@ -86,9 +100,11 @@ def _check_settings(settings: dict) -> dict:
         raise ValueError(f"execute ({s['execute']}) must be at most chunk ({s['chunk']})")
     if not all(isinstance(h, int) and h >= 1 for h in s["hidden"]):
         raise ValueError(f"hidden must be a sequence of integers >= 1, got {s['hidden']!r}")
-    for name in ("lr", "weight_decay"):
+    for name in ("lr", "weight_decay", "obs_noise"):
         if not (isinstance(s[name], (int, float)) and s[name] >= 0):
             raise ValueError(f"{name} must be a number >= 0, got {s[name]!r}")
+    if s["predict"] not in PREDICT:
+        raise ValueError(f"predict must be one of {list(PREDICT)}, got {s['predict']!r}")
     s["hidden"] = tuple(s["hidden"])
     return s
 
@@ -110,13 +126,16 @@ def train_bc(dataset, out, seed: int = 0, torch_threads: int = 1, progress: bool
     if not np.allclose(goals, goals[0]):
         raise ValueError("BC on the state observation needs one goal for all episodes (the env's fixed goal)")
     obs = observations(env.params, data.data["state"], goals[0])
-    targets = chunk_targets(data.data["action"], data.meta["episode_ends"], s["chunk"])
+    w = env.params.workspace  # targets (m) are predicted over the workspace's half width
+    labels = data.data["action"] if s["predict"] == "action" else data.data["target"] / w
+    targets, mask = chunk_targets(labels, data.meta["episode_ends"], s["chunk"])
     mean, std = obs.mean(0), obs.std(0) + 1e-6
     torch.manual_seed(int(seed))
     torch.set_num_threads(int(torch_threads))
     policy = ChunkPolicy(obs.shape[1], s["chunk"], s["hidden"])
     optimizer = torch.optim.AdamW(policy.parameters(), lr=s["lr"], weight_decay=s["weight_decay"])
-    x, y = torch.from_numpy((obs - mean) / std), torch.from_numpy(targets)
+    x, y, m = torch.from_numpy((obs - mean) / std), torch.from_numpy(targets), torch.from_numpy(mask[..., None])
+    noise = torch.from_numpy((s["obs_noise"] / std).astype(np.float32))  # augmentation, per normalized input
     steps_per_epoch = max(len(x) // s["batch_size"], 1)
     schedule = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, s["epochs"] * steps_per_epoch)
     generator = torch.Generator().manual_seed(int(seed))
@@ -125,14 +144,15 @@ def train_bc(dataset, out, seed: int = 0, torch_threads: int = 1, progress: bool
         order = torch.randperm(len(x), generator=generator)
         for b in range(steps_per_epoch):
             batch = order[b * s["batch_size"] : (b + 1) * s["batch_size"]]
-            loss = torch.mean((policy(x[batch]) - y[batch]) ** 2)
+            inputs = x[batch] + noise * torch.randn(x[batch].shape, generator=generator, dtype=x.dtype)
+            loss = masked_mse(policy(inputs), y[batch], m[batch])
             optimizer.zero_grad()
             loss.backward()
             optimizer.step()
             schedule.step()
     wall = time.perf_counter() - start
     with torch.no_grad():
-        final_loss = float(torch.mean((policy(x) - y) ** 2))
+        final_loss = float(masked_mse(policy(x), y, m))
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     torch.save(policy.state_dict(), out / MODEL_FILE)
@@ -150,6 +170,8 @@ def train_bc(dataset, out, seed: int = 0, torch_threads: int = 1, progress: bool
         "seed": int(seed),
         "obs_mean": mean.tolist(),
         "obs_std": std.tolist(),
+        "workspace": float(w),
+        "u_max": float(env.params.u_max),
         "final_loss": final_loss,
         "wall_time_s": wall,
         "dataset_planning_time_s": float(planning),
@@ -172,15 +194,16 @@ class BCAgent:
 
     batched = True
 
-    def __init__(self, policy: ChunkPolicy, mean, std, execute: int, env_id: str, rho: float):
-        self.policy, self.execute = policy.eval(), int(execute)
+    def __init__(self, policy: ChunkPolicy, mean, std, execute: int, env_id: str, rho: float, target=None):
+        self.policy, self.execute, self.target = policy.eval(), int(execute), target
         self.mean, self.std = np.asarray(mean, np.float32), np.asarray(std, np.float32)
         self.env_id, self.rho = env_id, rho
         self.reset()
 
     @classmethod
-    def load(cls, model_dir) -> "BCAgent":
-        """The agent saved by ``train_bc`` in ``model_dir``."""
+    def load(cls, model_dir, execute: int | None = None) -> "BCAgent":
+        """The agent saved by ``train_bc`` in ``model_dir``; ``execute`` given here replaces
+        the trained setting."""
         model_dir = Path(model_dir)
         run_path = model_dir / RUN_FILE
         if not run_path.is_file():
@@ -188,10 +211,11 @@ class BCAgent:
         run = json.loads(run_path.read_text())
         if run.get("algo") != "bc":
             raise ValueError(f"{str(model_dir)!r} holds a {run.get('algo')!r} model, not 'bc'")
-        s = run["settings"]
+        s = _check_settings({**run["settings"], **({} if execute is None else {"execute": execute})})
         policy = ChunkPolicy(len(run["obs_mean"]), s["chunk"], tuple(s["hidden"]))
         policy.load_state_dict(torch.load(model_dir / MODEL_FILE, weights_only=True))
-        return cls(policy, run["obs_mean"], run["obs_std"], s["execute"], run["env_id"], run["rho"])
+        target = (run["workspace"], run["u_max"]) if s.get("predict") == "target" else None
+        return cls(policy, run["obs_mean"], run["obs_std"], s["execute"], run["env_id"], run["rho"], target)
 
     def reset(self) -> None:
         """Start of a task: forget the chunk."""
@@ -206,6 +230,9 @@ class BCAgent:
                 x = torch.from_numpy((np.atleast_2d(obs) - self.mean) / self.std)
                 self._chunk, self._index = self.policy(x).numpy(), 0
         action = self._chunk[:, self._index]
+        if self.target is not None:  # a commanded position (over the half width w): the step's action
+            w, u_max = self.target
+            action = np.clip((w * action - np.atleast_2d(obs)[:, :2]) / u_max, -1.0, 1.0)
         self._index += 1
         return action if obs.ndim == 2 else action[0]
 

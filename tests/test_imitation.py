@@ -40,16 +40,17 @@ def dataset(tmp_path_factory):
 def trained(dataset, tmp_path_factory):
     out = tmp_path_factory.mktemp("bc")
     return out, train_bc(dataset, out, chunk=4, execute=2, hidden=(32,), epochs=150, batch_size=16, lr=3e-3,
-                         progress=False)
+                         predict="action", progress=False)
 
 
-def test_chunk_targets_shift_within_episodes_and_pad_with_zeros():
+def test_chunk_targets_shift_within_episodes_and_mask_the_padding():
     actions = np.arange(10, dtype=float).reshape(5, 2)  # episodes: steps 0-2 and 3-4
-    out = chunk_targets(actions, [3, 5], chunk=3)
+    out, mask = chunk_targets(actions, [3, 5], chunk=3)
     np.testing.assert_array_equal(out[0], actions[0:3])
     np.testing.assert_array_equal(out[1], [actions[1], actions[2], [0, 0]])
     np.testing.assert_array_equal(out[3], [actions[3], actions[4], [0, 0]])
     np.testing.assert_array_equal(out[4], [actions[4], [0, 0], [0, 0]])
+    np.testing.assert_array_equal(mask, [[1, 1, 1], [1, 1, 0], [1, 0, 0], [1, 1, 0], [1, 0, 0]])
 
 
 def test_observations_match_the_env(dataset):
@@ -82,7 +83,27 @@ def test_bc_trains_saves_loads_and_acts(dataset, trained):
     assert len(rows) == 2 and all(r["steps"] >= 1 for r in rows)
 
 
+def test_predicted_targets_are_where_the_pusher_goes(dataset, tmp_path):
+    """predict='target': the chunk holds commanded pusher positions; in free space the
+    step's action takes the pusher there (the quasi-static pusher follows its command)."""
+    train_bc(dataset, tmp_path, chunk=4, execute=4, hidden=(32,), epochs=20, batch_size=16, predict="target",
+             progress=False)
+    agent = BCAgent.load(tmp_path)
+    env = gym.make(BOX, rho=1e-6).unwrapped
+    obs, _ = env.reset(options={"reset_to_state": [0.0, -0.3, 0.2, 0.2]})  # far from the block
+    agent.reset()
+    action = agent.act(obs)
+    with torch.no_grad():
+        target = agent.target[0] * agent.policy(torch.from_numpy((obs - agent.mean) / agent.std)[None]).numpy()[0, 0]
+    env.step(action)
+    if np.all(np.abs(target - obs[:2]) < env.params.u_max):  # reachable in one step
+        np.testing.assert_allclose(env.q[:2], target, atol=1e-6)
+    else:  # the command saturates towards it
+        assert np.linalg.norm(env.q[:2] - target) < np.linalg.norm(obs[:2] - target)
+
+
 @pytest.mark.parametrize("settings, match", [
+    (dict(predict="velocity"), "predict"),
     (dict(chunk=0), "chunk"),
     (dict(chunk=2, execute=3), "execute"),
     (dict(epochs=1.5), "epochs"),
