@@ -2,7 +2,8 @@
 
 Episode k is the task of the ``demos`` split (``<preset>/demos``, seeds 3,000,000 + k,
 disjoint from the test and validation suites), solved by a planner controller
-(``planners.make_controller``; default ``ipopt``, the receding-horizon IPOPT MPC) and
+(``planners.make_controller``: ``ipopt`` (default), the receding-horizon IPOPT MPC, or
+``ilqr`` or ``mppi``) and
 executed in the standard env at ``rho`` (default 1e-6 N m, near-hard contact) for at
 most ``max_steps`` steps.  Jobs (one per episode) go through the shared executor
 (in-process, or Ray workers).  ``out`` receives:
@@ -21,27 +22,14 @@ import gymnasium as gym
 import numpy as np
 
 from logpush_env.env import check_rho
+from planners import CONTROLLER_NAMES as PLANNERS
+from planners import make_controller
 
 from .datasets import ZarrWriter, episode_arrays, full_state
 from .suites import PRESET_ENV, get_suite
 
-PLANNERS = ("ipopt", "ilqr", "mppi")
 DEFAULT_RHO = 1e-6  # N m: near-hard contact
 DEMOS_FILE, FAILED_FILE, SUMMARY_FILE = "demos.zarr", "failed.zarr", "demos.json"
-
-
-def make_controller(planner: str, env, **options):
-    """The planner's receding-horizon controller on ``env`` (``reset()``, ``act(obs)``,
-    ``planning_time_s``)."""
-    import planners
-
-    if planner not in PLANNERS:
-        raise ValueError(f"unknown planner {planner!r}; choose one of {list(PLANNERS)}")
-    if hasattr(planners, "make_controller"):
-        return planners.make_controller(planner, env, **options)
-    if planner != "ipopt":
-        raise ValueError(f"planner {planner!r} is not available in this version of planners; use 'ipopt'")
-    return planners.MPCController(env, **options)
 
 
 def solve_episode(env_id: str, seed: int, rho: float, planner: str, max_steps: int, images: bool,
