@@ -58,7 +58,8 @@ class ILQROptions(CostWeights):
     horizon: steps N.  schedule: decreasing rho values (N m) of the continuation; the
     final rho (``final_rho``, default the env's) is appended as the last round.
     iterations: iLQR iterations per round before the last; final_iterations: of the
-    last round.  mu0: initial Levenberg regularisation of Quu (dimensionless, the cost's
+    last round (5 and 10: with MPC re-planning every 10 steps, 8/8 push-T test tasks at a
+    median 0.94 s of planning per episode; 10 and 20 re-planning every 5 steps: 8/8 at 4.6 s).  mu0: initial Levenberg regularisation of Quu (dimensionless, the cost's
     units per (m of control)^2 times u_max^2).  smoothing: m, the model geometry's
     smoothing (None: the env's).  The cost weights as in ``CostWeights`` (default: the
     IPOPT planner's, plus a small approach term that pulls the pusher to the block
@@ -67,8 +68,8 @@ class ILQROptions(CostWeights):
 
     horizon: int = 40
     schedule: Tuple[float, ...] = (1e-3, 1e-4)
-    iterations: int = 10
-    final_iterations: int = 20
+    iterations: int = 5
+    final_iterations: int = 10
     final_rho: Optional[float] = None
     mu0: float = 1e-3
     smoothing: Optional[float] = None
@@ -319,7 +320,7 @@ class ILQRController(RecedingHorizonController):
     the plan of lower cost.  Without ``fresh``, one start (the heuristic, then the
     shifted plan).  ``options``: an ``ILQROptions`` and/or its fields as keywords."""
 
-    def __init__(self, env, replan_every: int = 5, fresh: bool = True, guess: str = "heuristic",
+    def __init__(self, env, replan_every: int = 10, fresh: bool = True, guess: str = "heuristic",
                  options: Optional[ILQROptions] = None, **changes):
         if not isinstance(fresh, bool):
             raise ValueError(f"fresh must be True or False, got {fresh!r}")
