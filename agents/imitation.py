@@ -37,7 +37,7 @@ from .datasets import config_of, read_zarr
 from .suites import standard_suite
 
 MODEL_FILE, RUN_FILE = "model.pt", "run.json"
-DEFAULTS = dict(chunk=8, execute=4, hidden=(256, 256), epochs=300, batch_size=256, lr=1e-3, weight_decay=1e-6,
+DEFAULTS = dict(chunk=8, execute=4, hidden=(512, 512, 512), epochs=600, batch_size=256, lr=1e-3, weight_decay=1e-6,
                 obs_noise=0.0, predict="target")
 PREDICT = ("action", "target")  # what a chunk holds: env actions, or commanded pusher positions
 
