@@ -36,6 +36,7 @@ from logpush_env.params import preset as preset_params
 from logpush_env.registration import ENV_IDS
 
 from .policy import SB3Agent
+from .statistics import format_interval, interval_estimates, probability_of_improvement
 from .suites import standard_suite
 
 PRESET_ENV = {p: env_id for env_id, p in ENV_IDS.items()}
@@ -47,9 +48,9 @@ IMITATION_NAMES = ("bc",)
 METHOD_NAMES = PLANNER_NAMES + SHOOTING_NAMES + RL_NAMES + IMITATION_NAMES
 METHOD_GROUPS = {"all": METHOD_NAMES, "planner": PLANNER_NAMES, "shooting": SHOOTING_NAMES, "rl": RL_NAMES,
                  "imitation": IMITATION_NAMES}
-RESULT_KEYS = ("method", "exec_rho", "seed", "success", "steps_to_success", "steps", "final_coverage",
+RESULT_KEYS = ("method", "train_seed", "exec_rho", "seed", "success", "steps_to_success", "steps", "final_coverage",
                "final_pos_error_m", "final_angle_error_rad", "compute_s")
-SUMMARY_KEYS = ("method", "success_rate", "final_coverage_mean", "pos_error_mean_mm", "angle_error_mean_deg",
+SUMMARY_KEYS = ("method", "success_rate", "success_ci", "runs", "final_coverage_mean", "pos_error_mean_mm", "angle_error_mean_deg",
                 "steps_to_success_mean", "planning_s_per_task", "training_s", "training_env_steps",
                 "inference_us_per_step", "note")
 CURRICULUM_START = 1e-2  # N m: the RL curriculum's first rho
@@ -68,6 +69,7 @@ class Method:
     training_s: Optional[float] = None
     training_env_steps: Optional[int] = None
     note: str = ""
+    run: Optional[int] = None  # the training seed of one run of a sweep
 
 
 def run_episode(env, controller, seed: int, max_steps: int):
@@ -111,7 +113,8 @@ def select_methods(names) -> tuple:
 
 def rl_methods(preset: str, quick: bool, models: Path, out: Path, timesteps: int, progress: bool, names):
     """The RL agents among ``names``: trained on the spot (quick) or loaded from
-    ``models/<preset>_<algo>_{none,curriculum}``."""
+    ``models/<preset>_<algo>_{none,curriculum}`` (a sweep there: one Method per seed)."""
+    from .sweep import seed_dirs
     from .train import train
 
     env_id = PRESET_ENV[preset]
@@ -124,6 +127,12 @@ def rl_methods(preset: str, quick: bool, models: Path, out: Path, timesteps: int
             run = train(algo, env_id, timesteps, folder, rho_start=CURRICULUM_START if curriculum else None,
                         n_eval_tasks=2, eval_freq=timesteps, progress=progress)
             note = f"quick: trained {run['env_steps']} steps on the spot"
+        elif seed_dirs(folder):
+            for run_dir in seed_dirs(folder):
+                run = json.loads((run_dir / "run.json").read_text())
+                methods.append(Method(name, lambda env, agent=SB3Agent.load(run_dir): agent, False, run["wall_time_s"],
+                                      run["env_steps"], f"stored sweep {folder.name} (training per seed)", run["seed"]))
+            continue
         elif (folder / "run.json").is_file():
             run = json.loads((folder / "run.json").read_text())
             note = f"stored model {folder.name}"
@@ -201,6 +210,52 @@ def summarize(method: Method, rows, inference_steps: int) -> dict:
     }
 
 
+def run_success(results, name: str, rho: float) -> dict:
+    """Training seed (None for a single model or a planner) -> success rate of ``name`` on the tasks at ``rho``."""
+    runs = {}
+    for r in results:
+        if r["method"] == name and r["exec_rho"] == rho:
+            runs.setdefault(r.get("train_seed"), []).append(float(r["success"]))
+    return {seed: float(np.mean(v)) for seed, v in runs.items()}
+
+
+def pool_runs(rows, results, base_rho: float) -> list:
+    """One summary row per method: a sweep's runs pooled, its success rate their IQM with a
+    95% stratified bootstrap interval over training seeds (``success_ci``); a single model's
+    or a planner's success rate (the mean over tasks) with a bootstrap interval over tasks
+    (``runs`` None).  Other columns: means over the runs."""
+    pooled = []
+    for name in dict.fromkeys(r["method"] for r in rows):
+        group = [r for r in rows if r["method"] == name]
+        row = dict(group[0])
+        for key, value in row.items():
+            values = [g[key] for g in group if g[key] is not None]
+            if isinstance(value, float) and values:
+                row[key] = float(np.mean(values))
+        runs = run_success(results, name, base_rho)
+        if len(runs) > 1:
+            est = interval_estimates({name: [[v] for v in runs.values()]})[name]
+            row.update(success_rate=est["iqm"], success_ci=format_interval(est["iqm"], est["iqm_ci"]), runs=len(runs))
+        else:
+            tasks = [[float(r["success"])] for r in results if r["method"] == name and r["exec_rho"] == base_rho]
+            est = interval_estimates({name: tasks})[name]
+            row.update(success_ci=format_interval(est["mean"], est["mean_ci"]), runs=None)
+        pooled.append(row)
+    return pooled
+
+
+def curriculum_improvement(results, base_rho: float) -> dict:
+    """``"<algo>+curriculum vs <algo>"`` -> probability of improvement over training seeds,
+    for the algorithms with a sweep of both."""
+    out = {}
+    for algo in dict.fromkeys(a for a, _ in RL_METHODS):
+        with_cur, without = run_success(results, f"{algo}+curriculum", base_rho), run_success(results, algo, base_rho)
+        if len(with_cur) > 1 and len(without) > 1:
+            out[f"{algo}+curriculum vs {algo}"] = probability_of_improvement(list(with_cur.values()),
+                                                                             list(without.values()))
+    return out
+
+
 def write_csv(path: Path, rows, keys) -> Path:
     with path.open("w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=keys)
@@ -268,6 +323,7 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
     methods = planner_methods(base_rho, horizon, names) + rl_methods(
         preset, quick, Path(models), out, int(timesteps or mode["timesteps"] or 0), progress, names
     ) + imitation_methods(preset, quick, Path(models), out, progress, names)
+    computed = []
     with tqdm(total=len(methods) * len(rhos) * len(seeds), desc="compare", unit="episode", disable=not progress) as bar:
         for method in methods:
             for rho in rhos:
@@ -281,9 +337,10 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
                     if rho == base_rho and seed == seeds[0]:
                         trajectories[method.name] = states
                     bar.update()
-                results += [{"method": method.name, "exec_rho": rho, **r} for r in rows]
+                results += [{"method": method.name, "train_seed": method.run, "exec_rho": rho, **r} for r in rows]
                 if rho == base_rho:
-                    summary.append(summarize(method, rows, steps))
+                    computed.append(summarize(method, rows, steps))
+    summary += pool_runs(computed, results, base_rho)
     order = {name: i for i, name in enumerate(METHOD_NAMES)}
     summary.sort(key=lambda row: order[row["method"]])
     results.sort(key=lambda row: order[row["method"]])
@@ -295,7 +352,10 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
         "summary_csv": write_csv(out / "summary.csv", summary, SUMMARY_KEYS),
     }
     title = f"{preset}: {tasks} tasks of the test suite, executed at rho = {base_rho:g} N m" + (" (quick)" if quick else "")
-    (out / "summary.md").write_text(f"# {title}\n\n" + markdown_table(summary, SUMMARY_KEYS))
+    improvement = curriculum_improvement(results, base_rho)
+    (out / "summary.md").write_text(f"# {title}\n\n" + markdown_table(summary, SUMMARY_KEYS) + "".join(
+        f"\nProbability of improvement, {pair}: {format_interval(p['probability'], p['ci'])}\n"
+        for pair, p in improvement.items()))
     files["summary_md"] = out / "summary.md"
     sweep_rows = [
         {"method": name, "exec_rho": rho,
@@ -307,7 +367,7 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
 
     files.update(plot_all(out, preset, summary, results, sweep_rows, trajectories, base_rho))
     return {"preset": preset, "quick": quick, "tasks": tasks, "summary": summary,
-            "files": {k: str(v) for k, v in files.items()}}
+            "probability_of_improvement": improvement, "files": {k: str(v) for k, v in files.items()}}
 
 
 def _run(args) -> dict:
