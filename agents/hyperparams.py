@@ -42,19 +42,31 @@ _PPO = dict(
     ent_coef=0.0,
     policy_kwargs=dict(net_arch=[64, 64], log_std_init=-0.5),
 )
+# SAC on the batched env, box preset, seed 0, validation success at rho 1e-4; steps/s on the
+# 2-core machine while it was shared (load average 6-10), torch on 1 thread.  The cost is
+# the gradient steps (one update of the 128x128 nets on 1024 samples: tens of ms there), so
+# the copies per gradient step set the rate:
+# - 8 copies, 2 updates per step of all copies, batch 256, 128x128: ~375 steps/s (unshared);
+#   60k steps: 10% test success.
+# - 64 copies, 8 updates per step (1 per 8 env steps), batch 256, 256x256: 280-400 steps/s,
+#   0% at 50k; batch 512, 64x64: ~300 steps/s, 3% at 100k (both stopped there).
+# - this preset, 128 copies, 2 updates per step (1 per 64 env steps), batch 1024, 128x128:
+#   576 steps/s over 1M steps (1736 s); validation 0% up to 500k, 8% at 700k, 23% at 800k,
+#   22% at 1M, still rising (the stochastic rollouts succeeded in 77% of episodes near 1M).
+# Each sample is still used 1024 * 2 / 128 = 16 times, like PPO's 10 epochs.
 _SAC = dict(
     policy="MlpPolicy",
-    n_envs=8,
+    n_envs=128,
     reward_type="progress",
     normalize=dict(norm_obs=True, norm_reward=False),
     learning_rate=1e-3,
-    buffer_size=300_000,
-    learning_starts=2_000,
-    batch_size=256,
+    buffer_size=1_000_000,
+    learning_starts=10_000,
+    batch_size=1024,
     tau=0.02,
     gamma=0.98,
     train_freq=1,
-    gradient_steps=2,  # per step of all copies: 2 updates per 8 env steps
+    gradient_steps=2,  # per step of all copies: 2 updates per 128 env steps
     policy_kwargs=dict(net_arch=[128, 128]),
 )
 
