@@ -136,7 +136,7 @@ def planner_configs(mode: dict):
         configs.append((f"iLQR rho={rho:g}", "ilqr", rho, dict(horizon=HORIZON, schedule=(rho,), final_rho=rho)))
     for rho in mode["blind_rhos"]:  # no heuristic guess, no approach term: only the contact model guides it
         iterations = dict(iterations=15, final_iterations=15) if rho > HARD_RHO else dict(final_iterations=30)
-        configs.append((f"iLQR zero guess, no approach: {rho:g} -> {HARD_RHO:g}", "ilqr", rho,
+        configs.append((f"iLQR zero guess no approach {rho:g} -> {HARD_RHO:g}", "ilqr", rho,
                         dict(horizon=HORIZON, schedule=(rho,), final_rho=HARD_RHO, guess="zeros", w_approach=0.0, **iterations)))
     for noise in mode["noises"]:
         configs.append((f"MPPI near-hard noise={noise:g}", "mppi", HARD_RHO, dict(model_rho=HARD_RHO, noise=noise)))
@@ -249,6 +249,9 @@ def plot_planning(out: Path, summary) -> Path:
     labels = [r["planner"] for r in summary]
     y = np.arange(len(summary))
     axes[0].barh(y, [r["success"] / r["tasks"] for r in summary], color="tab:green")
+    for i, r in enumerate(summary):
+        axes[0].text(r["success"] / r["tasks"], i, f" {r['success']}/{r['tasks']}", va="center", fontsize=8)
+    axes[0].set_xlim(0, 1.15)
     axes[0].set_xlabel(f"success rate (executed at rho={HARD_RHO:g})")
     axes[1].barh(y, [r["plan_time_s_median"] for r in summary], color="tab:blue")
     axes[1].set_xlabel("planning time per episode, s (median)")
