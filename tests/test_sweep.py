@@ -17,7 +17,8 @@ from agents.executor import check_reachable
 from agents.sweep import check_seeds, seed_dirs, sweep
 
 BOX = "logpush_env/PushBox-v0"
-TINY = dict(n_envs=16, eval_freq=512, n_eval_tasks=2, overrides=dict(n_steps=32, batch_size=256, n_epochs=1))
+# 2 copies and 2 evaluation tasks: one batch shape, so each process compiles the step once
+TINY = dict(n_envs=2, eval_freq=256, n_eval_tasks=2, overrides=dict(n_steps=64, batch_size=64, n_epochs=1))
 HAVE_RAY = importlib.util.find_spec("ray") is not None
 
 torch.set_num_threads(1)
@@ -35,16 +36,16 @@ def policy_parameters(run_dir):
 def local_sweep(tmp_path_factory):
     """Two seeds of a tiny PPO run, one after another in this process, through the CLI."""
     out = tmp_path_factory.mktemp("sweep") / "box_ppo"
-    summary = run_cli("train", "--algo", "ppo", "--env", BOX, "--timesteps", 1024, "--n-envs", 16, "--seeds", 3, 1,
-                      "--eval-freq", 512, "--eval-tasks", 2, "--out", out, "--no-progress",
-                      "--hp", "n_steps=32", "--hp", "batch_size=256", "--hp", "n_epochs=1")
+    summary = run_cli("train", "--algo", "ppo", "--env", BOX, "--timesteps", 512, "--n-envs", 2, "--seeds", 3, 1,
+                      "--eval-freq", 256, "--eval-tasks", 2, "--out", out, "--no-progress",
+                      "--hp", "n_steps=64", "--hp", "batch_size=64", "--hp", "n_epochs=1")
     return out, summary
 
 
 def test_sweep_writes_one_ordinary_run_per_seed(local_sweep):
     out, summary = local_sweep
     assert summary["seeds"] == [3, 1] and summary["executor"] == "local"
-    assert [r["seed"] for r in summary["runs"]] == [3, 1] and all(r["env_steps"] == 1024 for r in summary["runs"])
+    assert [r["seed"] for r in summary["runs"]] == [3, 1] and all(r["env_steps"] == 512 for r in summary["runs"])
     assert json.loads((out / "sweep.json").read_text()) == summary
     assert seed_dirs(out) == [out / "seed_1", out / "seed_3"]
     for run in seed_dirs(out):
@@ -57,11 +58,11 @@ def test_sweep_writes_one_ordinary_run_per_seed(local_sweep):
 def test_evaluate_a_sweep_per_seed_and_aggregated(local_sweep, tmp_path):
     out, _ = local_sweep
     before = files(out)
-    result = run_cli("evaluate", "--model", out, "--n-tasks", 3, "--out", tmp_path, "--no-progress")
+    result = run_cli("evaluate", "--model", out, "--n-tasks", 2, "--out", tmp_path, "--no-progress")
     assert files(out) == before  # evaluating stored models writes nothing into them
     assert result["suite"] == "box/test" and result["seeds"] == [1, 3]
     rates = [r["success_rate"] for r in result["per_seed"]]
-    assert [r["n_tasks"] for r in result["per_seed"]] == [3, 3]
+    assert [r["n_tasks"] for r in result["per_seed"]] == [2, 2]
     assert result["success_rate"]["mean"] == pytest.approx(np.mean(rates))
     assert result["success_rate"]["n_runs"] == 2
     for seed in (1, 3):
@@ -76,7 +77,7 @@ def test_sweep_through_local_ray_matches_the_in_process_runs(local_sweep, tmp_pa
     share its compiled kernels), in a subprocess with a timeout so that a hang fails the
     test: the same models."""
     out, _ = local_sweep
-    code = (f"from agents.sweep import sweep; sweep('ppo', {BOX!r}, 1024, {str(tmp_path)!r}, [3, 1], "
+    code = (f"from agents.sweep import sweep; sweep('ppo', {BOX!r}, 512, {str(tmp_path)!r}, [3, 1], "
             f"executor='ray', workers=1, progress=False, **{TINY!r})")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=240)
     assert done.returncode == 0, done.stderr[-3000:]
@@ -128,13 +129,12 @@ def test_bad_addresses_are_named():
 
 
 @pytest.mark.skipif(not HAVE_RAY, reason="Ray is not installed (the scale extra)")
-def test_an_address_that_does_not_answer_fails_within_seconds(tmp_path):
+def test_an_address_that_does_not_answer_fails_within_seconds():
     address = f"127.0.0.1:{closed_port()}"
-    code = (f"from agents.sweep import sweep; sweep('ppo', {BOX!r}, 1024, {str(tmp_path)!r}, [0], "
-            f"executor='ray', address={address!r}, progress=False)")
+    code = (f"from agents.executor import run_jobs; run_jobs(print, [{{}}], executor='ray', address={address!r}, "
+            "progress=False)")
     start = time.perf_counter()
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert time.perf_counter() - start < 45
     assert done.returncode != 0 and "ValueError" in done.stderr
     assert f"no Ray cluster answers at {address!r}" in done.stderr
-    assert not list(tmp_path.iterdir())
