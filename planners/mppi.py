@@ -38,17 +38,19 @@ class MPPIOptions(CostWeights):
     """Options of ``MPPIController`` and ``planners.mppi.improve``.
 
     samples: K sequences per iteration.  horizon: H steps.  noise: std of the sampled
-    control perturbation, in units of u_max.  temperature: of the softmax, relative to
-    the spread of the sample costs (see the module docstring).  iterations: per
-    control step; first_iterations: of an episode's first plan.  model_rho: N m, the rho
-    of the internal rollouts (None: the env's).  smoothing: m, the model geometry's
-    smoothing (None: the env's).  seed: of the sampling.  Cost weights as in
-    ``CostWeights`` (default: the IPOPT planner's plus a small approach term).
+    control perturbation, in units of u_max (0.25: MPC on 8 push-T test tasks, model and
+    env at rho = 1e-6, 7/8 where 0.5 gave 1/8; at 1e-4 both 8/8).  temperature: of the
+    softmax, relative to the spread of the sample costs (see the module docstring).
+    iterations: per control step; first_iterations: of an episode's first plan.
+    model_rho: N m, the rho of the internal rollouts (None: the env's).  smoothing: m,
+    the model geometry's smoothing (None: the env's).  seed: of the sampling.  Cost
+    weights as in ``CostWeights`` (default: the IPOPT planner's plus a small approach
+    term).
     """
 
     samples: int = 128
     horizon: int = 25
-    noise: float = 0.5
+    noise: float = 0.25
     temperature: float = 0.1
     iterations: int = 2
     first_iterations: int = 20

@@ -6,7 +6,7 @@ import pytest
 
 import logpush_env  # noqa: F401  (registers the ids)
 from logpush_env.scripted import push_start
-from planners.ilqr import ILQROptions, box_qp, dynamics, iteration_rhos, solve
+from planners.ilqr import ILQROptions, box_qp, control_bounds, dynamics, iteration_rhos, solve
 
 HORIZON = 12
 OPTIONS = ILQROptions(horizon=HORIZON, iterations=5, final_iterations=10)
@@ -90,6 +90,21 @@ def test_step_jacobians_match_finite_differences(box_env, rho):
             plus = NEXT(params, x + e, other) if first else NEXT(params, other, x + e)
             minus = NEXT(params, x - e, other) if first else NEXT(params, other, x - e)
             np.testing.assert_allclose(np.asarray(jac)[:, i], (np.asarray(plus) - np.asarray(minus)) / (2 * eps), atol=2e-5)
+
+
+def test_controls_keep_the_pusher_in_the_workspace(box_env):
+    """The bounds iLQR plans within, and the model it rolls out, stop the commanded pusher
+    at the workspace edge like the env's action does."""
+    params = box_env.unwrapped.params
+    bound = params.workspace - params.pusher_radius
+    q = np.array([bound - 0.005, 0.0, -0.2, -0.2])  # 5 mm from the +x edge, far from the box
+    lo, hi = (np.asarray(b) for b in control_bounds(params, q))
+    np.testing.assert_allclose([lo[0], hi[0], lo[1], hi[1]], [-params.u_max, 0.005, -params.u_max, params.u_max])
+    q_next = np.asarray(NEXT(params, q, np.array([params.u_max, 0.0])))
+    box_env.unwrapped.reset(options={"reset_to_state": q, "goal": np.zeros(3)})
+    box_env.unwrapped.step(np.array([1.0, 0.0]))
+    np.testing.assert_allclose(q_next, box_env.unwrapped.q, atol=1e-12)
+    assert abs(q_next[0] - bound) < 1e-5  # the command stops at the edge (the box's far barrier adds microns)
 
 
 def test_box_qp_matches_a_grid_search():
