@@ -59,11 +59,12 @@ class ILQROptions(CostWeights):
     final rho (``final_rho``, default the env's) is appended as the last round.
     iterations: iLQR iterations per round before the last; final_iterations: of the
     last round (5 and 10: with MPC re-planning every 10 steps, 8/8 push-T test tasks at a
-    median 0.94 s of planning per episode; 10 and 20 re-planning every 5 steps: 8/8 at 4.6 s).  mu0: initial Levenberg regularisation of Quu (dimensionless, the cost's
-    units per (m of control)^2 times u_max^2).  smoothing: m, the model geometry's
-    smoothing (None: the env's).  The cost weights as in ``CostWeights`` (default: the
-    IPOPT planner's, plus a small approach term that pulls the pusher to the block
-    where the barrier's force at a distance is too weak to).
+    median 0.94 s of planning per episode; 10 and 20 re-planning every 5 steps: 8/8 at
+    4.6 s).  mu0: initial Levenberg regularisation added to Quu (cost units per m^2 of
+    control; the control term alone contributes 2 w_control / (N u_max^2)).  smoothing:
+    m, the model geometry's smoothing (None: the env's).  The cost weights as in
+    ``CostWeights`` (default: the IPOPT planner's, plus a small approach term that pulls
+    the pusher to the block where the barrier's force at a distance is too weak to).
     """
 
     horizon: int = 40
@@ -144,7 +145,7 @@ def box_qp(H, g, lo, hi):
 
 
 def backward(A, B, lx, lu, lxx, luu, lo, hi, mu):
-    """Gains k (N, 2), K (N, 2, nq) and the expected decrease terms (k'Qu, 1/2 k'Quu k).
+    """Gains k (N, 2) m and K (N, 2, nq) of the control-limited backward pass.
     A (N, nq, nq), B (N, nq, 2): the step's Jacobians; lx (N, nq), lxx (N, nq, nq): the
     cost's derivatives at q_1..q_N (q_0 is fixed); lu (N, 2), luu (N, 2, 2): at the
     controls; lo, hi (N, 2): the bounds on the change of each control."""
@@ -164,14 +165,14 @@ def backward(A, B, lx, lu, lxx, luu, lo, hi, mu):
         K = -jnp.stack([spd_solve(Hf, Qux[:, j]) for j in range(nq)], axis=1) * free[:, None]
         Vx = Qx + K.T @ Quu @ k + K.T @ Qu + Qux.T @ k
         Vxx = Qxx + K.T @ Quu @ K + K.T @ Qux + Qux.T @ K
-        return (Vx, 0.5 * (Vxx + Vxx.T)), (k, K, jnp.stack([k @ Qu, 0.5 * k @ Quu @ k]))
+        return (Vx, 0.5 * (Vxx + Vxx.T)), (k, K)
 
     init = (lx[-1], lxx[-1])  # the value at q_N
     stage_lx = jnp.vstack([jnp.zeros((1, nq)), lx[:-1]])  # stage k: the cost at q_k
     stage_lxx = jnp.concatenate([jnp.zeros((1, nq, nq)), lxx[:-1]])
     stages = (A, B, stage_lx, lu, stage_lxx, luu, lo, hi)
-    _, (k, K, dv) = jax.lax.scan(body, init, stages, reverse=True)
-    return k, K, dv.sum(axis=0)
+    _, (k, K) = jax.lax.scan(body, init, stages, reverse=True)
+    return k, K
 
 
 # --- one task -------------------------------------------------------------------------
@@ -191,14 +192,13 @@ def _stage_costs(params, weights, goal, n):
 class Solution(NamedTuple):
     """controls (N, 2) m; states (N+1, nq); cost at the final rho; costs (n_iter + 1,): the
     cost after each iteration (at that iteration's rho; first: the initial guess at the
-    first rho); accepted (n_iter,) whether each iteration's step was taken; mu (final)."""
+    first rho); accepted (n_iter,) whether each iteration's step was taken."""
 
     controls: jax.Array
     states: jax.Array
     cost: jax.Array
     costs: jax.Array
     accepted: jax.Array
-    mu: jax.Array
 
 
 def solve_one(params, weights, q0, goal, controls, rhos, mu0):
@@ -240,7 +240,7 @@ def solve_one(params, weights, q0, goal, controls, rhos, mu0):
         luu = jax.vmap(jax.hessian(control_fn))(us)
         lo, hi = jax.vmap(lambda q: control_bounds(p, q))(states[:-1])
         lo, hi = lo - us, hi - us
-        k, K, _ = backward(A, B, lx, lu, lxx, luu, lo, hi, mu)
+        k, K = backward(A, B, lx, lu, lxx, luu, lo, hi, mu)
         _, trial_us, trial_costs = jax.vmap(lambda a: forward(p, states, us, k, K, a))(alphas)
         trial_costs = jnp.where(jnp.isfinite(trial_costs), trial_costs, jnp.inf)
         best = jnp.argmin(trial_costs)
@@ -250,10 +250,10 @@ def solve_one(params, weights, q0, goal, controls, rhos, mu0):
         return (us, mu), (jnp.where(accept, trial_costs[best], cost), accept)
 
     first_cost = cost_of(params.replace(rho=rhos[0]), rollout(params.replace(rho=rhos[0]), q0, controls, sigma0)[0], controls)
-    (us, mu), (costs, accepted) = jax.lax.scan(iteration, (controls, jnp.asarray(mu0, jnp.float64)), rhos)
+    (us, _), (costs, accepted) = jax.lax.scan(iteration, (controls, jnp.asarray(mu0, jnp.float64)), rhos)
     p = params.replace(rho=rhos[-1])
     states, _ = rollout(p, q0, us, sigma0)
-    return Solution(us, states, cost_of(p, states, us), jnp.concatenate([first_cost[None], costs]), accepted, mu)
+    return Solution(us, states, cost_of(p, states, us), jnp.concatenate([first_cost[None], costs]), accepted)
 
 
 @lru_cache(maxsize=16)
@@ -287,7 +287,7 @@ class ILQRResult(NamedTuple):
     wall_time_s: float
 
 
-def solve(params, starts, goals, controls, options: ILQROptions, final_rho: Optional[float] = None, mu0=None) -> ILQRResult:
+def solve(params, starts, goals, controls, options: ILQROptions, final_rho: Optional[float] = None) -> ILQRResult:
     """Plan a batch: starts (B, nq), goals (B, 3) (angles: the copies nearest the starts),
     initial controls (B, N, 2) m, on ``params`` (geometry smoothing: ``options.smoothing``)
     with the continuation down to ``final_rho`` (default ``options.final_rho``, else
@@ -304,7 +304,7 @@ def solve(params, starts, goals, controls, options: ILQROptions, final_rho: Opti
     final = float(final_rho or options.final_rho or params.rho)
     rhos = jnp.asarray(iteration_rhos(options, final))
     tic = time.perf_counter()
-    out = compiled(options.weights)(params, starts, goals, controls, rhos, float(options.mu0 if mu0 is None else mu0))
+    out = compiled(options.weights)(params, starts, goals, controls, rhos, float(options.mu0))
     out = jax.tree_util.tree_map(np.asarray, out)
     us = out.controls
     return ILQRResult(us / params.u_max, us, out.states, out.cost, out.costs, out.accepted, time.perf_counter() - tic)

@@ -115,7 +115,6 @@ def iterate(params, weights, samples: int, iterations: int, q0, goal, nominal, k
 @lru_cache(maxsize=16)
 def compiled(weights: CostWeights, samples: int, iterations: int):
     """``iterate`` jitted for one cost, sample count and iteration count."""
-
     return jax.jit(lambda params, *args: iterate(params, weights, samples, iterations, *args))
 
 
