@@ -1,7 +1,8 @@
 """Demonstration datasets in Diffusion Policy's zarr replay-buffer layout.
 
-A dataset is a zarr group (zarr format 2, which Diffusion Policy's ``ReplayBuffer``
-and zarr 2 and 3 all open) holding the steps of all its episodes back to back:
+A dataset is a zarr group (zarr format 2, written with zarr 3's API; zarr 2 and 3 read
+it, and Diffusion Policy's ``ReplayBuffer`` reads this layout) holding the steps of all
+its episodes back to back:
 
 - ``data/state`` (T, 5) float64: pusher x, y (m), block x, y (m, its area centroid),
   block angle (rad; the preset's fixed angle when the block does not turn), before the step;
