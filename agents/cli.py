@@ -33,7 +33,8 @@ def _evaluate(args) -> dict:
     if is_bc_model(args.model):
         from .imitation import evaluate_bc
 
-        return {k: v for k, v in evaluate_bc(args.model, args.n_tasks, args.rho, not args.no_progress).items() if k != "rows"}
+        result = evaluate_bc(args.model, args.n_tasks, args.rho, not args.no_progress, suite=args.suite)
+        return {k: v for k, v in result.items() if k != "rows"}
     from .evaluate import evaluate_model
 
     return evaluate_model(args.model, suite=args.suite, n_tasks=args.n_tasks, rho=args.rho, out=args.out,
