@@ -11,7 +11,8 @@ def _train(args) -> dict:
     if args.algo == "bc":
         from .imitation import train_bc
 
-        return train_bc(args.dataset, args.out, seed=args.seed, progress=not args.no_progress, **parse_overrides(args.hp))
+        return train_bc(args.dataset, args.out, seed=args.seed, progress=not args.no_progress,
+                        **parse_overrides(args.hp))
     kwargs = dict(n_envs=args.n_envs, rho=args.rho, rho_start=args.rho_start,
                   curriculum_fraction=args.curriculum_fraction, overrides=parse_overrides(args.hp),
                   eval_freq=args.eval_freq, n_eval_tasks=args.eval_tasks, checkpoint_freq=args.checkpoint_freq,

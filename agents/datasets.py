@@ -89,7 +89,8 @@ def episode_arrays(params, qs, actions, goal, images: bool = True) -> dict:
     with ``images``, frames."""
     qs, actions = np.asarray(qs, np.float64), np.asarray(actions, np.float64)
     if qs.ndim != 2 or actions.shape != (len(qs) - 1, 2) or len(actions) < 1:
-        raise ValueError(f"need configurations (T + 1, nq) and actions (T, 2), T >= 1; got {qs.shape} and {actions.shape}")
+        raise ValueError(f"need configurations (T + 1, nq) and actions (T, 2), T >= 1; "
+                         f"got {qs.shape} and {actions.shape}")
     states = full_state(params, qs[:-1])
     out = {"state": states, "action": actions, "target": targets(params, qs[:-1], actions),
            "keypoint": keypoints(params, states)}

@@ -25,7 +25,7 @@ from logpush_env.env import check_rho
 from planners import CONTROLLER_NAMES as PLANNERS
 from planners import make_controller
 
-from .datasets import ZarrWriter, episode_arrays, full_state
+from .datasets import EPISODE_FIELDS, ZarrWriter, episode_arrays, full_state
 from .suites import PRESET_ENV, get_suite
 
 DEFAULT_RHO = 1e-6  # N m: near-hard contact
@@ -97,7 +97,7 @@ def make_demos(preset: str, episodes: int, out, planner: str = "ipopt", rho: flo
             continue
         writer = ZarrWriter(out / name, {**attrs, "successful": kept}, images)
         for r in chosen:
-            writer.append(r["steps"], **{k: r[k] for k in ("seed", "goal", "final_state", "success", "planning_time_s")})
+            writer.append(r["steps"], **{k: r[k] for k in EPISODE_FIELDS})
         files[name] = str(writer.close())
     successes = sum(r["success"] for r in results)
     summary = {

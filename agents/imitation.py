@@ -241,7 +241,8 @@ class BCAgent:
         return action if obs.ndim == 2 else action[0]
 
 
-def evaluate_bc(model_dir, n_tasks: int | None = None, rho=None, progress: bool = True, suite: str | None = None) -> dict:
+def evaluate_bc(model_dir, n_tasks: int | None = None, rho=None, progress: bool = True,
+                suite: str | None = None) -> dict:
     """The BC agent in ``model_dir`` on ``suite`` (``"<preset>/<split>"``; default its env's
     test suite) at ``rho`` (default: the dataset's): the summary of ``evaluate.summarize``
     with a 95% bootstrap interval of the success rate over tasks, and the per-task rows."""

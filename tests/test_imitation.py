@@ -61,7 +61,8 @@ def test_observations_match_the_env(dataset):
     state = full_state(env.params, env.q[None])
     np.testing.assert_allclose(observations(env.params, state, env.goal)[0], obs, rtol=0, atol=1e-7)
     data = read_zarr(dataset, images=False)
-    assert observations(gym.make(BOX).unwrapped.params, data.data["state"], data.meta["goal"][0]).shape == (2 * STEPS, 4)
+    box = gym.make(BOX).unwrapped.params
+    assert observations(box, data.data["state"], data.meta["goal"][0]).shape == (2 * STEPS, 4)
 
 
 def test_bc_trains_saves_loads_and_acts(dataset, trained):
