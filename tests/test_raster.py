@@ -10,7 +10,7 @@ from logpush_env import preset
 from logpush_env import raster as R
 from logpush_env.functional import default_goal
 from logpush_env.rendering import Renderer, block_polygon, block_pose
-from logpush_env.style import BLOCK_COLOR, rgb
+from logpush_env.style import BACKGROUND_COLOR, BLOCK_COLOR, PUSHER_COLOR, rgb
 
 
 def random_states(params, n, rng, spread=0.45):
@@ -99,3 +99,40 @@ def test_rasterizer_is_jittable_vmappable_and_checks_its_input():
         R.render_frames(params, np.full((1, 4), np.nan), np.zeros(3))
     with pytest.raises(ValueError, match="frame size"):
         R.canvas(params, 4)
+
+
+@pytest.mark.parametrize("name", ["box", "pusht"])
+def test_block_mask_and_pusher_centre_agree_with_a_fine_matplotlib_render(name):
+    """Our 96 px frame against matplotlib at 480 px averaged down to 96 px (one resolution;
+    matplotlib's own 96 px frames snap axis-aligned edges to the pixel grid): the block's
+    mask (pixels nearer the block colour than the background) overlaps with IoU >= 0.95,
+    and the pusher-coloured pixels centre on the pusher within a pixel in both."""
+    params = preset(name)
+    rng = np.random.default_rng(5)
+    qs = random_states(params, 12, rng, spread=0.3)
+    far = np.array([5.0, 5.0, 0.0])  # the goal outline out of the picture
+    background, block, pusher = (np.asarray(rgb(c)) * 255 for c in (BACKGROUND_COLOR, BLOCK_COLOR, PUSHER_COLOR))
+    fine = Renderer(480)
+    px = 2 * params.workspace / 96
+
+    def block_mask(frame):
+        return np.abs(frame - background).max(axis=-1) > 0.5 * np.abs(block - background).max()
+
+    def pusher_centre(frame):
+        rows, cols = np.nonzero(np.abs(frame - pusher).max(axis=-1) < 40)
+        return np.array([-params.workspace + (cols.mean() + 0.5) * px, params.workspace - (rows.mean() + 0.5) * px])
+
+    for q in qs:
+        pushed_away = q.copy()
+        pushed_away[:2] = 5.0
+        ours = R.render_frames(params, pushed_away[None], far)[0].astype(float)
+        theirs = fine.render(params, block_pose(params, q), pushed_away[:2], far).astype(float)
+        theirs = theirs.reshape(96, 5, 96, 5, 3).mean(axis=(1, 3))
+        a, b = block_mask(ours), block_mask(theirs)
+        assert (a & b).sum() / (a | b).sum() >= 0.95, q
+        if np.hypot(*(q[:2] - q[2:4])) > 0.2:  # the pusher clear of the block
+            ours = R.render_frames(params, q[None], far)[0].astype(float)
+            theirs = fine.render(params, block_pose(params, q), q[:2], far).astype(float)
+            theirs = theirs.reshape(96, 5, 96, 5, 3).mean(axis=(1, 3))
+            assert np.abs(pusher_centre(ours) - q[:2]).max() < px
+            assert np.abs(pusher_centre(theirs) - q[:2]).max() < px
