@@ -13,9 +13,12 @@ the world); and the near-hard rho -> the same (IPOPT and iLQR continue their sch
 execution env has the exact geometry unless ``--exec-smoothing``.  Prints a summary
 table and writes one CSV row per (task, planner, mode, plan rho, execution rho).  First
 it prints a throughput table: iLQR planning ``--batch`` tasks in one vmapped call
-against IPOPT planning them one by one.
+against IPOPT planning them one by one.  ``--ipopt-variants log_domain relaxed`` runs
+instead IPOPT alone with each transcription (``PlanOptions.complementarity``), MPC and
+open loop, planned and executed at the env's rho, and prints their iterations.
 
     python benchmarks/planner_suite.py --tasks 20 --out planner_suite.csv
+    python benchmarks/planner_suite.py --tasks 8 --batch 0 --ipopt-variants log_domain relaxed
 """
 from __future__ import annotations
 
@@ -35,6 +38,7 @@ from planners.controller import OpenLoop
 from planners.evaluation import run_controller
 from planners.ilqr import solve
 from planners.initial_guess import heuristic_controls
+from planners.options import COMPLEMENTARITY
 from planners.plan import task_goal
 
 IDS = {preset: env_id for env_id, preset in ENV_IDS.items()}
@@ -116,6 +120,45 @@ def summary(rows):
     return "\n".join(lines)
 
 
+def variant_rows(preset, args):
+    """CSV rows of IPOPT with each ``args.ipopt_variants`` complementarity on one preset, at
+    the env's rho; ``iterations``: IPOPT iterations of the episode's kept plans (MPC: the
+    candidates not kept are in ``plan_time_s`` only)."""
+    env = gym.make(IDS[preset], **({"smoothing": args.exec_smoothing} if args.exec_smoothing else {}))
+    rho = float(env.unwrapped.rho)
+    rows = []
+    for variant in args.ipopt_variants:
+        options = dict(complementarity=variant, **({"horizon": args.horizon} if args.horizon else {}))
+        controllers = {"mpc": make_controller("ipopt", env, **options), "open-loop": OpenLoop(make_controller("ipopt", env, **options))}
+        for mode, controller in controllers.items():
+            for task in tqdm(range(args.tasks), desc=f"{preset} ipopt {variant} {mode}", leave=False):
+                env.reset(seed=args.seed + task)
+                episode = run_controller(env, env.unwrapped.q, env.unwrapped.goal, controller, args.mpc_steps)
+                ok = sum(p.success for p in controller.plans)
+                r = row(preset, task, "ipopt", mode, rho, rho, episode, len(controller.plans), ok, controller.planning_time_s)
+                rows.append(dict(r, variant=variant, iterations=sum(p.iterations for p in controller.plans)))
+    env.close()
+    return rows
+
+
+def variant_table(rows) -> str:
+    """Markdown table: one line per (preset, mode, variant)."""
+    head = (
+        "| preset | mode | complementarity | success | final rounds converged | IPOPT iterations per episode (median / max) "
+        "| plan time s per episode (median / max) |"
+    )
+    lines = [head, "|" + "---|" * (head.count("|") - 1)]
+    for key in sorted({(r["preset"], r["mode"], r["variant"]) for r in rows}, key=lambda k: (k[0], k[1] != "mpc", k[2])):
+        sel = [r for r in rows if (r["preset"], r["mode"], r["variant"]) == key]
+        its, times = [r["iterations"] for r in sel], [r["plan_time_s"] for r in sel]
+        lines.append(
+            f"| {key[0]} | {key[1]} | {key[2]} | {sum(r['success'] for r in sel)}/{len(sel)} | "
+            f"{sum(r['plans_ok'] for r in sel)}/{sum(r['plans'] for r in sel)} | {np.median(its):.0f} / {max(its)} | "
+            f"{np.median(times):.2f} / {max(times):.2f} |"
+        )
+    return "\n".join(lines)
+
+
 def batched(preset, args) -> dict:
     """Planning throughput: iLQR on ``args.batch`` tasks in one call (after a compile
     call) against IPOPT's ``plan`` one by one on the first ``args.ipopt_tasks`` of them,
@@ -168,10 +211,20 @@ def main(argv=None):
     parser.add_argument("--batch", type=int, default=64, help="tasks of the batched-iLQR throughput table (0: skip it)")
     parser.add_argument("--ipopt-tasks", type=int, default=8, help="tasks IPOPT plans one by one for that table")
     parser.add_argument("--no-suite", action="store_true", help="only the throughput table")
+    parser.add_argument("--ipopt-variants", nargs="+", choices=COMPLEMENTARITY,
+                        help="run only IPOPT with these complementarity transcriptions (MPC and open loop, at the env's rho)")
     parser.add_argument("--out", default="planner_suite.csv")
     args = parser.parse_args(argv)
     if args.batch > 0:
         print(batched_table([batched(preset, args) for preset in args.presets]), flush=True)
+    if args.ipopt_variants:
+        rows = [r for preset in args.presets for r in variant_rows(preset, args)]
+        with open(args.out, "w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=FIELDS + ("variant", "iterations"))
+            writer.writeheader()
+            writer.writerows(rows)
+        print(variant_table(rows))
+        return
     if args.no_suite:
         return
     rows = [r for preset in args.presets for r in run_preset(preset, args)]

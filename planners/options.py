@@ -9,6 +9,7 @@ from .cost import CostWeights
 from .schedule import check_schedule
 
 SOLVERS = ("ipopt", "fatrop")
+COMPLEMENTARITY = ("log_domain", "relaxed")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -35,6 +36,11 @@ class PlanOptions(CostWeights):
     tol: IPOPT's tolerance (constraints are in m and rad).
     solver: ``ipopt`` (default) or ``fatrop`` (CasADi's structure-exploiting solver).
     sigma_bound: bound on |sigma| (keeps exp finite).
+    complementarity: ``log_domain`` (default: one sigma per row, s = sqrt(rho) e^sigma and
+        lambda = sqrt(rho) e^-sigma, complementarity by construction) or ``relaxed`` (the
+        seed paper's Sec. III variant: a sigma for the gap and a sigma_lambda for the force,
+        lambda = sqrt(rho) e^sigma_lambda, with ``sigma + sigma_lambda = 0`` imposed as an
+        equality constraint; the plan's sigma is then (N, 2 n_rows), gap block first).
     initial_guess: ``rollout`` (heuristic push simulated by the env's step) or ``zeros``.
     final_rho: the last round's rho, N m (default None: the env's rho).  Set it to plan
         with one rho and execute in an env with another.
@@ -60,6 +66,7 @@ class PlanOptions(CostWeights):
     tol: float = 1e-8
     solver: str = "ipopt"
     sigma_bound: float = 30.0
+    complementarity: str = "log_domain"
     initial_guess: str = "rollout"
     final_rho: Optional[float] = None
     smoothing: float = 0.005
@@ -81,6 +88,8 @@ class PlanOptions(CostWeights):
                 raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
         if self.solver not in SOLVERS:
             raise ValueError(f"unknown solver {self.solver!r}; choose one of {SOLVERS}")
+        if self.complementarity not in COMPLEMENTARITY:
+            raise ValueError(f"unknown complementarity {self.complementarity!r}; choose one of {COMPLEMENTARITY}")
         if self.initial_guess not in ("rollout", "zeros"):
             raise ValueError(f"unknown initial_guess {self.initial_guess!r}; choose 'rollout' or 'zeros'")
         if self.final_rho is not None and not (

@@ -12,7 +12,7 @@ from logpush_env.functional import default_goal
 
 from .initial_guess import heuristic_guess, zero_guess
 from .options import PlanOptions, make_options
-from .schedule import rounds, shift_sigma
+from .schedule import rounds
 from .transcription import build
 
 
@@ -39,8 +39,9 @@ class RoundStats:
 @dataclass
 class PlanResult:
     """A plan.  actions (N, 2): env actions (u / u_max); controls (N, 2): u, m;
-    states (N+1, nq); sigma (N, n_rows); goal (3,) as planned (angle: the copy nearest
-    the start); rounds: per-round statistics; status: the last round's status (or the
+    states (N+1, nq); sigma (N, n_rows), or (N, 2 n_rows) with ``complementarity="relaxed"``
+    (gap block, then force block); goal (3,) as planned (angle: the copy nearest the
+    start); rounds: per-round statistics; status: the last round's status (or the
     error); success: the last round converged; wall_time_s: total, guess included."""
 
     actions: np.ndarray
@@ -83,8 +84,9 @@ def plan(env, start=None, goal=None, guess=None, options: Optional[PlanOptions] 
     ``options.smoothing`` / ``final_smoothing``, and by default its rho) from ``start``
     (nq,; default: the env's current q) to ``goal`` (x, y[, theta]; default: the env's goal).
 
-    ``guess``: (states (N+1, nq), controls (N, 2), sigma (N, n_rows)) to warm-start
-    from instead of the heuristic.  ``options`` (a ``PlanOptions``) with ``changes``
+    ``guess``: (states (N+1, nq), controls (N, 2), sigma (N, n_rows), or (N, 2 n_rows)
+    for the relaxed variant, which starts sigma_lambda at -sigma when given one block)
+    to warm-start from instead of the heuristic.  ``options`` (a ``PlanOptions``) with ``changes``
     (option names as keywords, e.g. ``horizon=40``).  A solver that
     fails or stops at its cap gives a result with ``success=False`` and its status.
     """
@@ -117,7 +119,7 @@ def plan(env, start=None, goal=None, guess=None, options: Optional[PlanOptions] 
         problem = build(params.replace(smoothing=smoothing[i]), opts, opts.max_iter if i == 0 else opts.max_iter_later)
         layout = problem.layout
         if i > 0:
-            sigma = shift_sigma(sigma, schedule[i - 1], rho)
+            sigma = layout.shift(sigma, schedule[i - 1], rho)
         x0 = layout.pack(states, np.clip(controls, -params.u_max, params.u_max), np.clip(sigma, -opts.sigma_bound, opts.sigma_bound))
         lbx, ubx = problem.lbx.copy(), problem.ubx.copy()
         lbx[lbx_start] = ubx[lbx_start] = start
