@@ -122,8 +122,8 @@ def summary(rows):
 
 def variant_rows(preset, args):
     """CSV rows of IPOPT with each ``args.ipopt_variants`` complementarity on one preset, at
-    the env's rho; ``iterations``: IPOPT iterations of the episode's kept plans (MPC: the
-    candidates not kept are in ``plan_time_s`` only)."""
+    the env's rho; ``iterations`` and ``solve_s`` (IPOPT's own time, no NLP building): of
+    the episode's kept plans (MPC: the candidates not kept are in ``plan_time_s`` only)."""
     env = gym.make(IDS[preset], **({"smoothing": args.exec_smoothing} if args.exec_smoothing else {}))
     rho = float(env.unwrapped.rho)
     rows = []
@@ -136,7 +136,8 @@ def variant_rows(preset, args):
                 episode = run_controller(env, env.unwrapped.q, env.unwrapped.goal, controller, args.mpc_steps)
                 ok = sum(p.success for p in controller.plans)
                 r = row(preset, task, "ipopt", mode, rho, rho, episode, len(controller.plans), ok, controller.planning_time_s)
-                rows.append(dict(r, variant=variant, iterations=sum(p.iterations for p in controller.plans)))
+                solve_s = round(sum(rd.time_s for p in controller.plans for rd in p.rounds), 3)
+                rows.append(dict(r, variant=variant, iterations=sum(p.iterations for p in controller.plans), solve_s=solve_s))
     env.close()
     return rows
 
@@ -145,7 +146,7 @@ def variant_table(rows) -> str:
     """Markdown table: one line per (preset, mode, variant)."""
     head = (
         "| preset | mode | complementarity | success | final rounds converged | IPOPT iterations per episode (median / max) "
-        "| plan time s per episode (median / max) |"
+        "| plan time s per episode (median / max) | IPOPT solve s per episode (median) | ms per iteration (median) |"
     )
     lines = [head, "|" + "---|" * (head.count("|") - 1)]
     for key in sorted({(r["preset"], r["mode"], r["variant"]) for r in rows}, key=lambda k: (k[0], k[1] != "mpc", k[2])):
@@ -154,7 +155,8 @@ def variant_table(rows) -> str:
         lines.append(
             f"| {key[0]} | {key[1]} | {key[2]} | {sum(r['success'] for r in sel)}/{len(sel)} | "
             f"{sum(r['plans_ok'] for r in sel)}/{sum(r['plans'] for r in sel)} | {np.median(its):.0f} / {max(its)} | "
-            f"{np.median(times):.2f} / {max(times):.2f} |"
+            f"{np.median(times):.2f} / {max(times):.2f} | {np.median([r['solve_s'] for r in sel]):.2f} | "
+            f"{np.median([1e3 * r['solve_s'] / max(r['iterations'], 1) for r in sel]):.2f} |"
         )
     return "\n".join(lines)
 
@@ -220,7 +222,7 @@ def main(argv=None):
     if args.ipopt_variants:
         rows = [r for preset in args.presets for r in variant_rows(preset, args)]
         with open(args.out, "w", newline="") as f:
-            writer = csv.DictWriter(f, fieldnames=FIELDS + ("variant", "iterations"))
+            writer = csv.DictWriter(f, fieldnames=FIELDS + ("variant", "iterations", "solve_s"))
             writer.writeheader()
             writer.writerows(rows)
         print(variant_table(rows))
