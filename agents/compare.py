@@ -228,9 +228,9 @@ def pool_runs(rows, results, base_rho: float) -> list:
     for name in dict.fromkeys(r["method"] for r in rows):
         group = [r for r in rows if r["method"] == name]
         row = dict(group[0])
-        for key, value in row.items():
-            values = [g[key] for g in group if g[key] is not None]
-            if isinstance(value, float) and values:
+        for key in row:
+            values = [g[key] for g in group if isinstance(g[key], float)]
+            if values:  # runs without a value (no success: no steps to success) left out
                 row[key] = float(np.mean(values))
         runs = run_success(results, name, base_rho)
         if len(runs) > 1:

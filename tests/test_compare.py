@@ -76,19 +76,20 @@ def test_sweeps_pool_over_seeds_and_planners_get_an_interval_over_tasks():
     from agents.compare import curriculum_improvement, pool_runs
 
     rho = 1e-4
-    ppo = {0: [1, 1, 1, 1], 1: [0, 0, 0, 1], 2: [1, 1, 0, 1], 3: [0, 0, 0, 0], 4: [1, 1, 1, 0]}
+    ppo = {0: [0, 0, 0, 0], 1: [0, 0, 0, 1], 2: [1, 1, 0, 1], 3: [1, 1, 1, 1], 4: [1, 1, 1, 0]}
     results = [{"method": "ppo", "train_seed": k, "exec_rho": r, "success": bool(s or r != rho)}
                for k, v in ppo.items() for s in v for r in (rho, 1e-3)]  # the other rho: all solved, ignored
     results += [{"method": "ppo+curriculum", "train_seed": k, "exec_rho": rho, "success": True} for k in range(3)]
     results += [{"method": "planner MPC", "train_seed": None, "exec_rho": rho, "success": bool(s)} for s in (1, 0, 1, 1)]
-    rows = [{"method": "ppo", "success_rate": float(np.mean(v)), "training_s": 10.0 + k, "steps_to_success_mean": None,
-             "planning_s_per_task": None} for k, v in ppo.items()]
+    rows = [{"method": "ppo", "success_rate": float(np.mean(v)), "training_s": 10.0 + k,
+             "steps_to_success_mean": 50.0 + k if any(v) else None, "planning_s_per_task": None} for k, v in ppo.items()]
     rows.append({"method": "planner MPC", "success_rate": 0.75, "training_s": None, "steps_to_success_mean": 40.0,
                  "planning_s_per_task": 2.0})
     pooled = {row["method"]: row for row in pool_runs(rows, results, rho)}
-    per_seed = [1.0, 0.25, 0.75, 0.0, 0.75]
+    per_seed = [0.0, 0.25, 0.75, 1.0, 0.75]
     assert pooled["ppo"]["success_rate"] == pytest.approx(trim_mean(per_seed, 0.25))  # (0.25 + 0.75 + 0.75) / 3
     assert pooled["ppo"]["runs"] == 5 and pooled["ppo"]["training_s"] == pytest.approx(12.0)
+    assert pooled["ppo"]["steps_to_success_mean"] == pytest.approx(np.mean([51, 52, 53, 54]))  # seed 0: no success
     assert pooled["ppo"]["success_ci"].startswith("0.58 [")
     assert pooled["planner MPC"]["success_rate"] == 0.75 and pooled["planner MPC"]["runs"] is None
     assert pooled["planner MPC"]["success_ci"].startswith("0.75 [")
