@@ -102,6 +102,16 @@ def write_csv(rows: list[dict], path) -> Path:
     return path
 
 
+def evaluate_agent(agent, suite: str | None = None, n_tasks: int | None = None, rho=None, progress: bool = True):
+    """Run a loaded agent (one with ``env_id`` and ``rho``) on ``suite`` (default: its env's test
+    suite) at ``rho`` (N m; default: the agent's): (suite, rho, rows, wall time s)."""
+    chosen = standard_suite(agent.env_id, "test", n_tasks) if suite is None else get_suite(suite, n_tasks)
+    rho = agent.rho if rho is None else rho
+    start = time.perf_counter()
+    rows = run_suite(agent, chosen, rho=rho, progress=progress)
+    return chosen, rho, rows, time.perf_counter() - start
+
+
 def evaluate_model(model_dir, suite: str | None = None, n_tasks: int | None = None, rho=None, out=None,
                    progress: bool = True, executor: str = "local", workers: int | None = None,
                    address: str | None = None) -> dict:
@@ -116,12 +126,7 @@ def evaluate_model(model_dir, suite: str | None = None, n_tasks: int | None = No
     runs = seed_dirs(model_dir)
     if runs:
         return evaluate_sweep(model_dir, runs, suite, n_tasks, rho, out, progress, executor, workers, address)
-    agent = SB3Agent.load(model_dir)
-    chosen = standard_suite(agent.env_id, "test", n_tasks) if suite is None else get_suite(suite, n_tasks)
-    rho = agent.rho if rho is None else rho
-    start = time.perf_counter()
-    rows = run_suite(agent, chosen, rho=rho, progress=progress)
-    wall = time.perf_counter() - start
+    chosen, rho, rows, wall = evaluate_agent(SB3Agent.load(model_dir), suite, n_tasks, rho, progress)
     path = write_csv(rows, out / f"eval_{chosen.name.replace('/', '_')}.csv")
     return {"model": str(model_dir), "suite": chosen.name, "env_id": chosen.env_id, "rho": rho,
             **summarize(rows), "wall_time_s": wall, "csv": str(path)}

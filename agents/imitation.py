@@ -34,7 +34,6 @@ import torch
 from logpush_env import functional as F
 
 from .datasets import config_of, read_zarr
-from .suites import get_suite, standard_suite
 
 MODEL_FILE, RUN_FILE = "model.pt", "run.json"
 DEFAULTS = dict(chunk=8, execute=4, hidden=(512, 512, 512), epochs=600, batch_size=256, lr=1e-3, weight_decay=1e-6,
@@ -246,15 +245,10 @@ def evaluate_bc(model_dir, n_tasks: int | None = None, rho=None, progress: bool 
     """The BC agent in ``model_dir`` on ``suite`` (``"<preset>/<split>"``; default its env's
     test suite) at ``rho`` (default: the dataset's): the summary of ``evaluate.summarize``
     with a 95% bootstrap interval of the success rate over tasks, and the per-task rows."""
-    from .evaluate import run_suite, summarize
+    from .evaluate import evaluate_agent, summarize
     from .statistics import interval_estimates
 
-    agent = BCAgent.load(model_dir)
-    suite = standard_suite(agent.env_id, "test", n_tasks) if suite is None else get_suite(suite, n_tasks)
-    rho = agent.rho if rho is None else rho
-    start = time.perf_counter()
-    rows = run_suite(agent, suite, rho=rho, progress=progress)
-    wall = time.perf_counter() - start
+    suite, rho, rows, wall = evaluate_agent(BCAgent.load(model_dir), suite, n_tasks, rho, progress)
     successes = np.array([[float(r["success"])] for r in rows])
     estimate = interval_estimates({"bc": successes})["bc"]
     return {"model": str(model_dir), "suite": suite.name, "rho": rho, **summarize(rows),
