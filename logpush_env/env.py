@@ -108,7 +108,7 @@ class LogPushEnv(gym.Env):
             return np.asarray(state_obs)
         if self.obs_type == "pixels":
             return np.array(extra)  # a writable copy of the device buffer
-        return {"environment_state": np.asarray(extra), "agent_pos": self.q[:2]}
+        return {"environment_state": np.array(extra), "agent_pos": self.q[:2]}
 
     # --- rho -----------------------------------------------------------------------
     def set_rho(self, rho: float) -> None:

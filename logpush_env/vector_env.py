@@ -102,7 +102,7 @@ class BatchedEnv:
         if self.obs_type == "pixels":
             return np.array(extra)  # a writable copy of the device buffer
         q = self.layout.unpack_state(np.asarray(states))[0]
-        return {"environment_state": np.asarray(extra), "agent_pos": q[:, :2].copy()}
+        return {"environment_state": np.array(extra), "agent_pos": q[:, :2].copy()}
 
     def set_rho(self, rho) -> None:
         """Set the log-barrier weight (N m) of every copy."""
