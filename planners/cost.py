@@ -46,12 +46,12 @@ class CostWeights:
         for name in WEIGHT_NAMES:
             check_number(name, getattr(self, name), strict=name == "length_scale")
 
+    @property
+    def weights(self) -> "CostWeights":
+        """The weights alone, as a ``CostWeights`` (of a planner's options, which inherit them)."""
+        return CostWeights(**{name: getattr(self, name) for name in WEIGHT_NAMES})
 
 
-
-def weights_of(options) -> CostWeights:
-    """The ``CostWeights`` of an options object that has the weight fields."""
-    return CostWeights(**{name: getattr(options, name) for name in WEIGHT_NAMES})
 
 
 def tracking(params, weights: CostWeights, q, goal):

@@ -40,7 +40,7 @@ from logpush_env.ops import JAX_OPS
 
 from .controller import Plan, RecedingHorizonController
 from .checks import check_int, check_number
-from .cost import CostWeights, control_cost, state_cost, terminal_cost, trajectory_cost, weights_of
+from .cost import CostWeights, control_cost, state_cost, terminal_cost, trajectory_cost
 from .initial_guess import heuristic_controls
 from .options import updated
 from .plan import task_goal
@@ -85,10 +85,6 @@ class ILQROptions(CostWeights):
         check_number("final_rho", self.final_rho, allow_none=True)
         check_number("smoothing", self.smoothing, strict=False, allow_none=True)
         super().__post_init__()  # the weights
-
-    @property
-    def weights(self) -> CostWeights:
-        return weights_of(self)
 
     def replace(self, **changes) -> "ILQROptions":
         """A copy with some options changed (validated again)."""

@@ -26,7 +26,7 @@ import numpy as np
 
 from .controller import Plan, RecedingHorizonController
 from .checks import check_int, check_number
-from .cost import CostWeights, trajectory_cost, weights_of
+from .cost import CostWeights, trajectory_cost
 from .ilqr import rollout
 from .initial_guess import heuristic_controls
 from .options import updated
@@ -70,10 +70,6 @@ class MPPIOptions(CostWeights):
         check_number("model_rho", self.model_rho, allow_none=True)
         check_number("smoothing", self.smoothing, strict=False, allow_none=True)
         super().__post_init__()  # the weights
-
-    @property
-    def weights(self) -> CostWeights:
-        return weights_of(self)
 
     def replace(self, **changes) -> "MPPIOptions":
         """A copy with some options changed (validated again)."""

@@ -36,7 +36,7 @@ import numpy as np
 from logpush_env.params import preset
 
 from .controller import make_controller
-from .cost import terminal_cost, weights_of
+from .cost import terminal_cost
 from .ilqr import ILQROptions, dynamics
 from .plan import task_goal
 
@@ -152,7 +152,7 @@ def planning_rows(mode: dict, progress=None):
     """Rows (planner, model_rho, task, success, final_cost, pos_error_mm, steps, plan_time_s):
     each controller on the same box tasks, executed in the env at ``HARD_RHO``."""
     env = gym.make(BOX_ID, rho=HARD_RHO)
-    weights = weights_of(ILQROptions())
+    weights = ILQROptions().weights
     rows = []
     for label, name, model_rho, options in planner_configs(mode):
         controller = make_controller(name, env, **options)

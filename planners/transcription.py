@@ -28,7 +28,7 @@ import numpy as np
 from logpush_env.dynamics import cost_terms, kkt_residual
 from logpush_env.ops import casadi_ops
 
-from .cost import running_cost, terminal_cost, weights_of
+from .cost import running_cost, terminal_cost
 from .schedule import shift_sigma
 
 
@@ -115,7 +115,7 @@ def _build(params, options) -> Problem:
     q_of = lambda k: x[N * layout.stage :] if k == N else stage(k)[:nq]  # noqa: E731
 
     bound = params.workspace - params.pusher_radius
-    weights = weights_of(options)
+    weights = options.weights
     rows, lbg, running = [], [], 0
     for k in range(N):
         s = stage(k)

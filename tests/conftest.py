@@ -1,4 +1,5 @@
 """Shared fixtures: jitted functions are built once per session (compiles cost seconds)."""
+import gymnasium
 import jax
 import pytest
 
@@ -17,6 +18,14 @@ def jit_step():
 def batch_step():
     """step vmapped over (q, u) for one params object, jitted once."""
     return jax.jit(jax.vmap(step, in_axes=(None, 0, 0)))
+
+
+@pytest.fixture(scope="module")
+def box_env():
+    """A standard box env, shared by the tests of one module."""
+    env = gymnasium.make("logpush_env/PushBox-v0")
+    yield env
+    env.close()
 
 
 @pytest.fixture(params=PRESETS)

@@ -1,6 +1,5 @@
 """The controller interface: make_controller, options validation, and each planner's
 controller in an ordinary Gymnasium reset/step loop (box preset, short horizons)."""
-import gymnasium as gym
 import numpy as np
 import pytest
 
@@ -13,13 +12,6 @@ SMALL = {  # the same shapes as tests/test_ilqr.py and tests/test_mppi.py, so th
     "ilqr": dict(horizon=12, iterations=5, final_iterations=10, replan_every=3),
     "mppi": dict(samples=32, horizon=10, first_iterations=4, iterations=4),
 }
-
-
-@pytest.fixture(scope="module")
-def box_env():
-    env = gym.make("logpush_env/PushBox-v0")
-    yield env
-    env.close()
 
 
 def straight_task(env):

@@ -1,5 +1,4 @@
 """Tests of iLQR on the differentiable step (box preset, short horizons: one compile per batch size)."""
-import gymnasium as gym
 import jax
 import numpy as np
 import pytest
@@ -12,13 +11,6 @@ HORIZON = 12
 OPTIONS = ILQROptions(horizon=HORIZON, iterations=5, final_iterations=10)
 NEXT = jax.jit(lambda p, q, u: dynamics(p, q, u, np.zeros(p.n_rows))[0])  # params are an argument: one compile
 JACOBIANS = jax.jit(jax.jacfwd(lambda p, q, u: dynamics(p, q, u, np.zeros(p.n_rows))[0], argnums=(1, 2)))
-
-
-@pytest.fixture(scope="module")
-def box_env():
-    env = gym.make("logpush_env/PushBox-v0")
-    yield env
-    env.close()
 
 
 def tasks(params):

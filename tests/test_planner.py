@@ -10,13 +10,6 @@ from planners import MPCController, PlanOptions, plan
 
 
 @pytest.fixture(scope="module")
-def box_env():
-    env = gym.make("logpush_env/PushBox-v0")
-    yield env
-    env.close()
-
-
-@pytest.fixture(scope="module")
 def smoothed_box_env():
     """The box env on the geometry of the planner's default final round."""
     env = gym.make("logpush_env/PushBox-v0", smoothing=PlanOptions().final_smoothing)
