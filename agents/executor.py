@@ -40,13 +40,27 @@ def check_executor(executor: str, workers=None, address=None) -> str:
     return name
 
 
-def add_executor_arguments(parser, jobs: str = "the jobs") -> None:
+def add_executor_arguments(parser, jobs: str = "the jobs", tasks_per_job: bool = False) -> None:
     """``--executor``, ``--workers`` and ``--address`` on an argparse parser (pass them on to
-    ``run_jobs``)."""
+    ``run_jobs``), and with ``tasks_per_job`` ``--tasks-per-job`` (pass it on to ``chunks``)."""
     parser.add_argument("--executor", default="local", choices=EXECUTORS,
                         help=f"how to run {jobs}: local (one after another, in this process) or ray")
     parser.add_argument("--workers", type=int, default=None, help="CPUs of the local Ray instance (all cores)")
     parser.add_argument("--address", default=None, help="an existing Ray cluster: HOST:PORT or ray://HOST:PORT")
+    if tasks_per_job:
+        parser.add_argument("--tasks-per-job", type=int, default=None,
+                            help="tasks per job (default: all tasks of a setting in one job)")
+
+
+def chunks(items, size: int | None = None) -> list[list]:
+    """``items`` cut into consecutive lists of ``size`` (the last one shorter; None: one list
+    of all); a ValueError names a size that is not an integer >= 1."""
+    items = list(items)
+    if size is None:
+        return [items] if items else []
+    if isinstance(size, bool) or not isinstance(size, int) or size < 1:
+        raise ValueError(f"tasks per job must be an integer >= 1, got {size!r}")
+    return [items[i:i + size] for i in range(0, len(items), size)]
 
 
 def run_jobs(fn: Callable, jobs: Sequence[dict], executor: str = "local", workers: int | None = None,

@@ -26,16 +26,17 @@ import argparse
 import csv
 import math
 import time
+from functools import partial
 
 import gymnasium as gym
 import numpy as np
-from tqdm import tqdm
 
 import logpush_env  # noqa: F401  (registers the ids)
+from agents.executor import add_executor_arguments, chunks, run_jobs
+from logpush_env.params import preset as preset_params
 from logpush_env.registration import ENV_IDS
-from planners import ILQROptions, make_controller, plan
-from planners.controller import OpenLoop
-from planners.evaluation import run_controller
+from planners import ILQROptions, plan
+from planners.evaluation import controller_task, planner_controller, run_tasks
 from planners.ilqr import solve
 from planners.initial_guess import heuristic_controls
 from planners.options import COMPLEMENTARITY
@@ -60,41 +61,65 @@ def planner_options(name: str, plan_rho: float, env_rho: float, horizon) -> dict
     return options
 
 
-def run_preset(preset, args):
-    """CSV rows (dicts) of every task of one preset."""
-    env = gym.make(IDS[preset], **({"smoothing": args.exec_smoothing} if args.exec_smoothing else {}))
-    env_rho = float(env.unwrapped.rho)
-    settings = ((env_rho, env_rho), (env_rho, args.hard_rho), (args.hard_rho, args.hard_rho))
-    rows = []
-    for name in args.planners:
-        for plan_rho, exec_rho in settings:
-            options = planner_options(name, plan_rho, env_rho, args.horizon)
-            controllers = {"mpc": make_controller(name, env, **options)}
-            if name != "mppi" and not args.no_open_loop:
-                controllers["open-loop"] = OpenLoop(make_controller(name, env, **options))
-            env.unwrapped.set_rho(exec_rho)
-            for mode, controller in controllers.items():
-                for task in tqdm(range(args.tasks), desc=f"{preset} {name} {mode} {plan_rho:g}->{exec_rho:g}", leave=False):
-                    env.reset(seed=args.seed + task)
-                    start, goal = env.unwrapped.q, env.unwrapped.goal
-                    episode = run_controller(env, start, goal, controller, args.mpc_steps)
-                    ok = sum(bool(getattr(p, "success", True)) for p in controller.plans)
-                    rows.append(row(preset, task, name, mode, plan_rho, exec_rho, episode, len(controller.plans), ok,
-                                    controller.planning_time_s))
-            env.unwrapped.set_rho(env_rho)
-    env.close()
-    return rows
+def suite_jobs(preset, args, settings):
+    """Executor jobs (``planners.evaluation.run_tasks``) of one preset: per (planner,
+    options, mode), chunks of ``args.tasks_per_job`` tasks (all tasks: one job).
+    ``settings``: (planner, plan rho, execution rho, options, modes, extra row fields)."""
+    env_id = IDS[preset]
+    smoothing = {"smoothing": args.exec_smoothing} if args.exec_smoothing else {}
+    jobs, metas = [], []
+    for name, plan_rho, exec_rho, options, modes, extra in settings:
+        for mode in modes:
+            make = partial(planner_controller, name=name, options=options, open_loop=mode == "open-loop")
+            for tasks in chunks(range(args.tasks), args.tasks_per_job):
+                jobs.append(dict(env_id=env_id, make_controller=make, seeds=[args.seed + t for t in tasks],
+                                 episode=partial(controller_task, max_steps=args.mpc_steps),
+                                 env_kwargs=dict(smoothing, rho=exec_rho)))
+                metas.append((tasks, dict(preset=preset, planner=name, mode=mode, plan_rho=plan_rho, exec_rho=exec_rho), extra))
+    return jobs, metas
 
 
-def row(preset, task, name, mode, plan_rho, exec_rho, episode, plans, ok, plan_time):
-    """One CSV row; ``plans_ok``: IPOPT's converged solves (shooting plans always count)."""
-    info = episode.info
-    return dict(
-        preset=preset, task=task, planner=name, mode=mode, plan_rho=plan_rho, exec_rho=exec_rho,
-        success=bool(info["is_success"]), coverage=round(float(info["coverage"]), 4),
-        pos_error_mm=round(1e3 * info["pos_error"], 2), angle_error_deg=round(math.degrees(info["angle_error"]), 2),
-        steps=episode.steps, plans=plans, plans_ok=ok, plan_time_s=round(plan_time, 3),
+def run_suite(args, variants: bool = False):
+    """CSV rows (dicts) of every task of every preset, the jobs run by ``args.executor``:
+    the planners in their three settings, or (``variants``) IPOPT with each
+    ``args.ipopt_variants`` complementarity at the env's rho, with its ``iterations`` and
+    ``solve_s`` (IPOPT's own time, no NLP building) of the episode's kept plans (MPC: the
+    candidates not kept are in ``plan_time_s`` only)."""
+    jobs, metas = [], []
+    for preset in args.presets:
+        env_rho = float(preset_params(preset).rho)
+        if variants:
+            horizon = {"horizon": args.horizon} if args.horizon else {}
+            settings = [("ipopt", env_rho, env_rho, dict(complementarity=v, **horizon), ("mpc", "open-loop"), dict(variant=v))
+                        for v in args.ipopt_variants]
+        else:
+            settings = [(name, plan_rho, exec_rho, planner_options(name, plan_rho, env_rho, args.horizon),
+                         ("mpc",) if name == "mppi" or args.no_open_loop else ("mpc", "open-loop"), {})
+                        for name in args.planners
+                        for plan_rho, exec_rho in ((env_rho, env_rho), (env_rho, args.hard_rho), (args.hard_rho, args.hard_rho))]
+        more = suite_jobs(preset, args, settings)
+        jobs += more[0]
+        metas += more[1]
+    results = run_jobs(run_tasks, jobs, executor=args.executor, workers=args.workers, address=args.address,
+                       desc="planner suite")
+    return [row(task, meta, result, extra, variants) for (tasks, meta, extra), done in zip(metas, results)
+            for task, result in zip(tasks, done)]
+
+
+def row(task, meta, result, extra, ipopt_stats: bool) -> dict:
+    """One CSV row of ``controller_task``'s ``result`` for ``task``, with ``meta`` (preset,
+    planner, mode, rhos) and ``extra`` (the variant) and, with ``ipopt_stats``, IPOPT's
+    iterations and solve time."""
+    out = dict(
+        preset=meta["preset"], task=task, planner=meta["planner"], mode=meta["mode"], plan_rho=meta["plan_rho"],
+        exec_rho=meta["exec_rho"], success=result["success"], coverage=round(result["coverage"], 4),
+        pos_error_mm=round(1e3 * result["pos_error"], 2), angle_error_deg=round(math.degrees(result["angle_error"]), 2),
+        steps=result["steps"], plans=result["plans"], plans_ok=result["plans_ok"],
+        plan_time_s=round(result["plan_time_s"], 3), **extra,
     )
+    if ipopt_stats:
+        out.update(iterations=result["iterations"], solve_s=round(result["solve_s"], 3))
+    return out
 
 
 def summary(rows):
@@ -118,28 +143,6 @@ def summary(rows):
             f"{med('plan_time_s'):.2f} / {max(r['plan_time_s'] for r in sel):.2f} |"
         )
     return "\n".join(lines)
-
-
-def variant_rows(preset, args):
-    """CSV rows of IPOPT with each ``args.ipopt_variants`` complementarity on one preset, at
-    the env's rho; ``iterations`` and ``solve_s`` (IPOPT's own time, no NLP building): of
-    the episode's kept plans (MPC: the candidates not kept are in ``plan_time_s`` only)."""
-    env = gym.make(IDS[preset], **({"smoothing": args.exec_smoothing} if args.exec_smoothing else {}))
-    rho = float(env.unwrapped.rho)
-    rows = []
-    for variant in args.ipopt_variants:
-        options = dict(complementarity=variant, **({"horizon": args.horizon} if args.horizon else {}))
-        controllers = {"mpc": make_controller("ipopt", env, **options), "open-loop": OpenLoop(make_controller("ipopt", env, **options))}
-        for mode, controller in controllers.items():
-            for task in tqdm(range(args.tasks), desc=f"{preset} ipopt {variant} {mode}", leave=False):
-                env.reset(seed=args.seed + task)
-                episode = run_controller(env, env.unwrapped.q, env.unwrapped.goal, controller, args.mpc_steps)
-                ok = sum(p.success for p in controller.plans)
-                r = row(preset, task, "ipopt", mode, rho, rho, episode, len(controller.plans), ok, controller.planning_time_s)
-                solve_s = round(sum(rd.time_s for p in controller.plans for rd in p.rounds), 3)
-                rows.append(dict(r, variant=variant, iterations=sum(p.iterations for p in controller.plans), solve_s=solve_s))
-    env.close()
-    return rows
 
 
 def variant_table(rows) -> str:
@@ -216,11 +219,12 @@ def main(argv=None):
     parser.add_argument("--ipopt-variants", nargs="+", choices=COMPLEMENTARITY,
                         help="run only IPOPT with these complementarity transcriptions (MPC and open loop, at the env's rho)")
     parser.add_argument("--out", default="planner_suite.csv")
+    add_executor_arguments(parser, "the tasks (jobs of --tasks-per-job tasks)", tasks_per_job=True)
     args = parser.parse_args(argv)
     if args.batch > 0:
         print(batched_table([batched(preset, args) for preset in args.presets]), flush=True)
     if args.ipopt_variants:
-        rows = [r for preset in args.presets for r in variant_rows(preset, args)]
+        rows = run_suite(args, variants=True)
         with open(args.out, "w", newline="") as f:
             writer = csv.DictWriter(f, fieldnames=FIELDS + ("variant", "iterations", "solve_s"))
             writer.writeheader()
@@ -229,7 +233,7 @@ def main(argv=None):
         return
     if args.no_suite:
         return
-    rows = [r for preset in args.presets for r in run_preset(preset, args)]
+    rows = run_suite(args)
     with open(args.out, "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=FIELDS)
         writer.writeheader()
