@@ -26,14 +26,17 @@ OWN_KEYS = ("n_envs", "policy", "normalize", "reward_type")
 # log_std_init 0: 8%); 64 x 128 steps, batch 2048, lr 5e-4 reached 98% at 1.05M and 100% at
 # 1.2M, at 19.0k instead of 10.0k steps/s (half the gradient steps per env step).  With seed 1
 # it took off later: 70% at 3M.  The dense reward reached 0% on every preset (a local
-# optimum: the pusher parks away from the block).
+# optimum: the pusher parks away from the block).  Batch 512 instead of 2048 (16 instead of
+# 4 minibatches per epoch, so 4x the gradient steps per env step, at ~0.6x the env steps/s):
+# seed 1 reached 86% at 600k (batch 2048: 0% at 1M, 24% at 2M), seeds 2 and 3 100% at 500k
+# (batch 2048 at 2M: 17% and 47%); batch 256 was slower than 512 on seed 1 (16% at 500k).
 _PPO = dict(
     policy="MlpPolicy",
     n_envs=64,
     reward_type="progress",
     normalize=dict(norm_obs=True, norm_reward=True, gamma=0.99),
-    n_steps=128,  # 64 x 128 = 8192 steps per update, 4 minibatches x 10 epochs
-    batch_size=2048,
+    n_steps=128,  # 64 x 128 = 8192 steps per update, 16 minibatches x 10 epochs
+    batch_size=512,
     n_epochs=10,
     learning_rate=5e-4,
     gamma=0.99,
