@@ -83,5 +83,7 @@ def add_subcommands(subparsers) -> None:
     ev.set_defaults(func=_evaluate)
 
     from .demos import add_subcommands as add_demos
+    from .lerobot_export import add_subcommands as add_export_lerobot
 
     add_demos(subparsers)
+    add_export_lerobot(subparsers)

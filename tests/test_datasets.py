@@ -1,4 +1,6 @@
-"""Planner demonstrations in the zarr replay-buffer layout: round trip, replay, bad input."""
+"""Planner demonstrations in the zarr replay-buffer layout and as a LeRobotDataset: round
+trip, replay, bad input."""
+import builtins
 import json
 
 import numpy as np
@@ -8,6 +10,7 @@ pytest.importorskip("zarr")
 
 from agents.datasets import EPISODE_FIELDS, ZarrWriter, read_zarr, replay  # noqa: E402
 from agents.demos import make_demos, solve_episode  # noqa: E402
+from agents.lerobot_export import lerobot_dataset_class, write_lerobot  # noqa: E402
 from agents.suites import get_suite  # noqa: E402
 from logpush_env.params import preset  # noqa: E402
 from logpush_env.rendering import block_polygon  # noqa: E402
@@ -109,3 +112,71 @@ def test_reader_bad_input(dataset, tmp_path):
     with pytest.raises(ValueError, match="step fields"):
         writer.append({"action": np.zeros((2, 2))}, seed=0, goal=np.zeros(3), final_state=np.zeros(5),
                       success=True, planning_time_s=0.0)
+
+
+@pytest.fixture(scope="module")
+def lerobot_dataset(dataset, tmp_path_factory):
+    """The two demonstrations written as a LeRobotDataset and loaded back from its root."""
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("HF_HUB_OFFLINE", "1")  # read when huggingface_hub is first imported: no hub access
+        try:
+            LeRobotDataset = lerobot_dataset_class()
+        except ImportError as exc:
+            pytest.skip(str(exc))
+    root = tmp_path_factory.mktemp("lerobot") / "box"
+    write_lerobot(dataset, root, repo_id="logpush/box")
+    return LeRobotDataset("logpush/box", root=root)
+
+
+def test_two_episodes_round_trip_through_lerobot(dataset, lerobot_dataset):
+    data = read_zarr(dataset)
+    items = [lerobot_dataset[i] for i in range(len(lerobot_dataset))]
+    loaded = {k: np.stack([item[k].numpy() for item in items]) for k in items[0] if k != "task"}
+    f32 = {k: v.astype(np.float32) for k, v in data.data.items() if k != "img"}
+    np.testing.assert_array_equal(loaded["observation.state"], f32["state"][:, :2])
+    np.testing.assert_array_equal(loaded["block_pose"], f32["state"][:, 2:])
+    for ours, theirs in (("action", "action"), ("target", "target"), ("keypoint", "keypoints")):
+        np.testing.assert_array_equal(loaded[theirs], f32[ours])
+    image = np.rint(loaded["observation.image"] * 255).astype(np.uint8).transpose(0, 2, 3, 1)  # CHW in [0, 1]
+    np.testing.assert_array_equal(image, data.data["img"])
+    ends = data.meta["episode_ends"]
+    lengths = np.diff(ends, prepend=0)
+    np.testing.assert_array_equal(np.cumsum(np.bincount(loaded["episode_index"].ravel())), ends)
+    np.testing.assert_array_equal(loaded["frame_index"].ravel(), np.concatenate([np.arange(n) for n in lengths]))
+    np.testing.assert_allclose(loaded["timestamp"].ravel(), loaded["frame_index"].ravel() / 10, atol=1e-6)
+    np.testing.assert_array_equal(loaded["goal"], np.repeat(data.meta["goal"], lengths, axis=0).astype(np.float32))
+    done = np.isin(np.arange(ends[-1]), ends - 1)
+    np.testing.assert_array_equal(loaded["next.done"].ravel(), done)
+    np.testing.assert_array_equal(loaded["next.success"].ravel(), done & np.repeat(data.meta["success"], lengths))
+    assert lerobot_dataset.fps == 10 and lerobot_dataset.meta.total_episodes == 2
+
+
+def test_lerobot_writer_without_lerobot_says_why_and_how_to_install(monkeypatch, dataset, tmp_path):
+    real_import = builtins.__import__
+
+    def failing_import(name, *args, **kwargs):
+        if name.startswith("lerobot"):
+            raise RuntimeError("operator torchvision::nms does not exist")
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", failing_import)
+    with pytest.raises(ImportError, match="torchvision::nms") as info:
+        write_lerobot(dataset, tmp_path / "lerobot")
+    assert 'pip install -e ".[lerobot]"' in str(info.value) and "torchvision build" in str(info.value)
+    assert not (tmp_path / "lerobot").exists()
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(fps=0), "fps"),
+    (dict(fps=2.5), "fps"),
+    (dict(repo_id="demos"), "repo_id"),
+    (dict(task=""), "task"),
+])
+def test_lerobot_writer_bad_arguments(kwargs, match, dataset, tmp_path):
+    with pytest.raises(ValueError, match=match):
+        write_lerobot(dataset, tmp_path / "lerobot", **kwargs)
+
+
+def test_lerobot_writer_needs_a_new_root(dataset, tmp_path):
+    with pytest.raises(ValueError, match="exists"):
+        write_lerobot(dataset, tmp_path)
