@@ -25,16 +25,17 @@ import csv
 import json
 import time
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Callable, Optional
 
-import gymnasium as gym
 import numpy as np
-from tqdm import tqdm
 
 from logpush_env.params import preset as preset_params
 from logpush_env.registration import ENV_IDS
+from planners.evaluation import planner_controller, run_tasks
 
+from .executor import add_executor_arguments, check_executor, chunks, run_jobs
 from .policy import SB3Agent
 from .statistics import format_interval, interval_estimates, probability_of_improvement
 from .suites import standard_suite
@@ -61,7 +62,9 @@ FULL = dict(tasks=20, timesteps=None, sweep=(1e-2, 1e-3, 1e-4, 1e-5, 1e-6), max_
 
 @dataclass
 class Method:
-    """A controller factory (env -> controller with ``reset``/``act``) and what it cost to make."""
+    """A controller factory (env -> controller with ``reset``/``act``; picklable, e.g. a
+    ``functools.partial`` of a module-level function, so that it runs on Ray) and what it
+    cost to make."""
 
     name: str
     make: Callable
@@ -130,8 +133,9 @@ def rl_methods(preset: str, quick: bool, models: Path, out: Path, timesteps: int
         elif seed_dirs(folder):
             for run_dir in seed_dirs(folder):
                 run = json.loads((run_dir / "run.json").read_text())
-                methods.append(Method(name, lambda env, agent=SB3Agent.load(run_dir): agent, False, run["wall_time_s"],
-                                      run["env_steps"], f"stored sweep {folder.name} (training per seed)", run["seed"]))
+                methods.append(Method(name, partial(stored_agent, cls=SB3Agent, path=str(run_dir)), False,
+                                      run["wall_time_s"], run["env_steps"], f"stored sweep {folder.name} (training per seed)",
+                                      run["seed"]))
             continue
         elif (folder / "run.json").is_file():
             run = json.loads((folder / "run.json").read_text())
@@ -139,8 +143,8 @@ def rl_methods(preset: str, quick: bool, models: Path, out: Path, timesteps: int
         else:
             print(f"skipping {name}: no trained model in {folder} (train it with `logpush train`)")
             continue
-        agent = SB3Agent.load(folder)
-        methods.append(Method(name, lambda env, agent=agent: agent, False, run["wall_time_s"], run["env_steps"], note))
+        methods.append(Method(name, partial(stored_agent, cls=SB3Agent, path=str(folder)), False, run["wall_time_s"],
+                              run["env_steps"], note))
     return methods
 
 
@@ -170,25 +174,27 @@ def imitation_methods(preset: str, quick: bool, models: Path, out: Path, progres
         print(f"skipping bc: no trained model in {folder} (make demos with `logpush demos`, then `logpush train --algo bc`)")
         return []
     note += f"; {run['episodes']} demos, planning {run['dataset_planning_time_s']:.0f} s + training {run['wall_time_s']:.0f} s"
-    agent = BCAgent.load(folder)
     compute = run["wall_time_s"] + run["dataset_planning_time_s"]
-    return [Method("bc", lambda env, agent=agent: agent, False, compute, run["samples"], note)]
+    return [Method("bc", partial(stored_agent, cls=BCAgent, path=str(folder)), False, compute, run["samples"], note)]
 
 
 def planner_methods(plan_rho: float, horizon: Optional[int], names):
     """IPOPT open-loop and MPC, iLQR MPC and MPPI (those among ``names``), planning at
     ``plan_rho`` (MPPI: sampling on the model at it) whatever the env's rho."""
-    from planners import make_controller
-    from planners.controller import OpenLoop
-
     steps = {"horizon": horizon} if horizon else {}
     makers = {
-        "planner open-loop": lambda env: OpenLoop(make_controller("ipopt", env, final_rho=plan_rho, **steps)),
-        "planner MPC": lambda env: make_controller("ipopt", env, final_rho=plan_rho, **steps),
-        "iLQR MPC": lambda env: make_controller("ilqr", env, final_rho=plan_rho, **steps),
-        "MPPI": lambda env: make_controller("mppi", env, model_rho=plan_rho, **steps),
+        "planner open-loop": partial(planner_controller, name="ipopt", options=dict(final_rho=plan_rho, **steps),
+                                     open_loop=True),
+        "planner MPC": partial(planner_controller, name="ipopt", options=dict(final_rho=plan_rho, **steps)),
+        "iLQR MPC": partial(planner_controller, name="ilqr", options=dict(final_rho=plan_rho, **steps)),
+        "MPPI": partial(planner_controller, name="mppi", options=dict(model_rho=plan_rho, **steps)),
     }
     return [Method(name, makers[name], True) for name in PLANNER_NAMES + SHOOTING_NAMES if name in names]
+
+
+def stored_agent(env, cls, path: str):
+    """``cls.load(path)``: a stored agent as a controller factory (``env`` unused)."""
+    return cls.load(path)
 
 
 def summarize(method: Method, rows, inference_steps: int) -> dict:
@@ -291,12 +297,18 @@ def previous_run(out: Path, keep) -> tuple:
 
 def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare", models="models",
             tasks: Optional[int] = None, timesteps: Optional[int] = None, sweep=None, max_steps: Optional[int] = None,
-            horizon: Optional[int] = None, methods=("all",), append: bool = False, progress: bool = True) -> dict:
+            horizon: Optional[int] = None, methods=("all",), append: bool = False, progress: bool = True,
+            executor: str = "local", workers: Optional[int] = None, address: Optional[str] = None,
+            tasks_per_job: Optional[int] = None) -> dict:
     """Run the comparison and write its files into ``out``; returns the summary rows and paths.
 
     ``methods``: method and group names (see ``select_methods``).  ``append``: keep the
     other methods' results of an earlier run in ``out`` (same preset, tasks and sweep),
-    e.g. to re-run the RL agents after retraining without planning again."""
+    e.g. to re-run the RL agents after retraining without planning again.  The episodes run
+    as jobs of ``executor`` (``agents.executor.run_jobs``; ``workers``, ``address`` as there):
+    one per (method, execution rho), or per ``tasks_per_job`` tasks of it; the files are the
+    same whichever executor and chunking (but for wall times).  Quick mode trains its
+    models in this process first."""
     if preset not in PRESET_ENV:
         raise ValueError(f"unknown preset {preset!r}; choose one of {sorted(PRESET_ENV)}")
     mode = QUICK if quick else FULL
@@ -309,6 +321,8 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
     if any(not float(r) > 0 for r in sweep):
         raise ValueError(f"rho sweep values must be > 0, got {sweep!r}")
     names = select_methods(methods)
+    executor = check_executor(executor, workers, address)
+    chunks(range(tasks), tasks_per_job)  # checks tasks_per_job
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     env_id = PRESET_ENV[preset]
@@ -323,23 +337,23 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
     methods = planner_methods(base_rho, horizon, names) + rl_methods(
         preset, quick, Path(models), out, int(timesteps or mode["timesteps"] or 0), progress, names
     ) + imitation_methods(preset, quick, Path(models), out, progress, names)
+    cells = [(method, rho) for method in methods for rho in rhos]
+    jobs, owners = [], []
+    for k, (method, rho) in enumerate(cells):
+        for chunk in chunks(seeds, tasks_per_job):
+            jobs.append(dict(env_id=env_id, make_controller=method.make, seeds=chunk,
+                             episode=partial(run_episode, max_steps=max_steps), env_kwargs={"rho": rho}))
+            owners.append(k)
+    done = run_jobs(run_tasks, jobs, executor=executor, workers=workers, address=address, progress=progress,
+                    desc=f"compare {preset}")
     computed = []
-    with tqdm(total=len(methods) * len(rhos) * len(seeds), desc="compare", unit="episode", disable=not progress) as bar:
-        for method in methods:
-            for rho in rhos:
-                env = gym.make(env_id, rho=rho)
-                controller = method.make(env)
-                rows, steps = [], 0
-                for seed in seeds:
-                    row, states = run_episode(env, controller, seed, max_steps)
-                    rows.append(row)
-                    steps += row["steps"]
-                    if rho == base_rho and seed == seeds[0]:
-                        trajectories[method.name] = states
-                    bar.update()
-                results += [{"method": method.name, "train_seed": method.run, "exec_rho": rho, **r} for r in rows]
-                if rho == base_rho:
-                    computed.append(summarize(method, rows, steps))
+    for k, (method, rho) in enumerate(cells):
+        episodes = [episode for owner, chunk in zip(owners, done) if owner == k for episode in chunk]
+        rows = [row for row, _ in episodes]
+        results += [{"method": method.name, "train_seed": method.run, "exec_rho": rho, **r} for r in rows]
+        if rho == base_rho:
+            trajectories[method.name] = episodes[0][1]  # the first task's states
+            computed.append(summarize(method, rows, sum(r["steps"] for r in rows)))
     summary += pool_runs(computed, results, base_rho)
     order = {name: i for i, name in enumerate(METHOD_NAMES)}
     summary.sort(key=lambda row: order[row["method"]])
@@ -372,7 +386,8 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
 
 def _run(args) -> dict:
     return compare(args.preset, args.quick, args.out, args.models, args.tasks, args.timesteps, args.sweep,
-                   args.max_steps, args.horizon, args.methods, args.append, progress=not args.no_progress)
+                   args.max_steps, args.horizon, args.methods, args.append, progress=not args.no_progress,
+                   executor=args.executor, workers=args.workers, address=args.address, tasks_per_job=args.tasks_per_job)
 
 
 def add_subcommands(subparsers) -> None:
@@ -390,4 +405,6 @@ def add_subcommands(subparsers) -> None:
     cmd.add_argument("--methods", nargs="+", default=["all"], help=f"methods or groups: {list(METHOD_GROUPS)} or names")
     cmd.add_argument("--append", action="store_true", help="keep the other methods' results of an earlier run in --out")
     cmd.add_argument("--no-progress", action="store_true")
+    add_executor_arguments(cmd, "the episodes (one job per method and rho, or per --tasks-per-job tasks)",
+                           tasks_per_job=True)
     cmd.set_defaults(func=_run)

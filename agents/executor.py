@@ -14,17 +14,28 @@ and results must be picklable.
   existing cluster, which must have this package installed.  Ray starts fresh worker
   processes (never forks this one, where JAX may already run).  An address that does not
   answer within ``connect_timeout_s`` raises a ValueError naming it.
+
+Each fresh Ray worker imports the package and compiles the jitted kernels it needs; Ray
+workers started here share JAX's persistent compilation cache (``compile_cache_dir``: by
+default ``~/.cache/logpush/jax`` for a local instance; ``LOGPUSH_COMPILE_CACHE=off`` or
+``compile_cache=False`` turns it off), so that only the first worker ever to need a kernel
+compiles it.  ``with ray_session(workers=2): ...`` keeps one Ray instance for several
+``run_jobs`` calls.
 """
 from __future__ import annotations
 
 import os
 import socket
+import warnings
+from contextlib import contextmanager
+from pathlib import Path
 from typing import Callable, Sequence
 
 from tqdm import tqdm
 
 EXECUTORS = ("local", "ray")
 CONNECT_TIMEOUT_S = 5.0
+CACHE_VARIABLE = "LOGPUSH_COMPILE_CACHE"  # a directory for JAX's compilation cache in Ray workers, or "off"
 
 
 def check_executor(executor: str, workers=None, address=None) -> str:
@@ -65,9 +76,10 @@ def chunks(items, size: int | None = None) -> list[list]:
 
 def run_jobs(fn: Callable, jobs: Sequence[dict], executor: str = "local", workers: int | None = None,
              address: str | None = None, progress: bool = True, desc: str = "jobs",
-             connect_timeout_s: float = CONNECT_TIMEOUT_S) -> list:
+             connect_timeout_s: float = CONNECT_TIMEOUT_S, compile_cache=None) -> list:
     """``[fn(**job) for job in jobs]`` through ``executor`` (see the module docstring);
-    ``workers``: CPUs of a local Ray instance (default: all cores), one per job."""
+    ``workers``: CPUs of a local Ray instance (default: all cores), one per job;
+    ``compile_cache``: see ``compile_cache_dir`` (Ray only)."""
     executor = check_executor(executor, workers, address)
     jobs = [dict(job) for job in jobs]
     with tqdm(total=len(jobs), desc=desc, unit="job", disable=not progress) as bar:
@@ -77,23 +89,11 @@ def run_jobs(fn: Callable, jobs: Sequence[dict], executor: str = "local", worker
                 results.append(fn(**job))
                 bar.update()
             return results
-        return _run_ray(fn, jobs, workers, address, connect_timeout_s, bar)
+        return _run_ray(fn, jobs, workers, address, connect_timeout_s, bar, compile_cache)
 
 
-def _run_ray(fn, jobs, workers, address, connect_timeout_s, bar) -> list:
-    try:
-        import ray
-    except ImportError as error:
-        raise ValueError("executor='ray' needs Ray: pip install 'logpush[scale]'") from error
-    started = not ray.is_initialized()
-    if started:
-        if address is not None:
-            check_reachable(address, connect_timeout_s)
-            ray.init(address=address, logging_level="ERROR", log_to_driver=False)
-        else:
-            ray.init(num_cpus=workers or os.cpu_count(), include_dashboard=False, logging_level="ERROR",
-                     log_to_driver=False)
-    try:
+def _run_ray(fn, jobs, workers, address, connect_timeout_s, bar, compile_cache) -> list:
+    with ray_session(workers, address, compile_cache, connect_timeout_s) as ray:
         remote = ray.remote(num_cpus=1, max_retries=0)(fn)
         refs = [remote.remote(**job) for job in jobs]
         index = {ref: i for i, ref in enumerate(refs)}
@@ -104,9 +104,60 @@ def _run_ray(fn, jobs, workers, address, connect_timeout_s, bar) -> list:
                 results[index[ref]] = ray.get(ref)
                 bar.update()
         return results
+
+
+@contextmanager
+def ray_session(workers: int | None = None, address: str | None = None, compile_cache=None,
+                connect_timeout_s: float = CONNECT_TIMEOUT_S):
+    """Ray for one or more ``run_jobs`` calls (yields the ``ray`` module): the instance this
+    process already runs, or else one started here (a local instance with ``workers`` CPUs,
+    or a connection to the cluster at ``address``) and shut down on exit.  Workers that it
+    starts get JAX's persistent compilation cache in ``compile_cache_dir(compile_cache, ...)``."""
+    try:
+        import ray
+    except ImportError as error:
+        raise ValueError("executor='ray' needs Ray: pip install 'logpush[scale]'") from error
+    if ray.is_initialized():
+        yield ray
+        return
+    if address is not None:
+        check_reachable(address, connect_timeout_s)
+        where = dict(address=address)
+    else:
+        where = dict(num_cpus=workers or os.cpu_count(), include_dashboard=False)
+    cache = compile_cache_dir(compile_cache, local=address is None)
+    with warnings.catch_warnings():  # Ray starts its processes by fork + exec (subprocess), which JAX warns of
+        warnings.filterwarnings("ignore", r"os\.fork\(\) was called", RuntimeWarning)
+        ray.init(**where, runtime_env={"env_vars": cache_env(cache)} if cache else None, logging_level="ERROR",
+                 log_to_driver=False)
+    try:
+        yield ray
     finally:
-        if started:
-            ray.shutdown()
+        ray.shutdown()
+
+
+def compile_cache_dir(compile_cache=None, local: bool = True) -> str | None:
+    """The directory of JAX's persistent compilation cache for Ray workers, or None (off):
+    ``compile_cache`` (a path; False: off); unset (None), ``$LOGPUSH_COMPILE_CACHE`` (a path,
+    or ``off``); unset too, ``<XDG_CACHE_HOME or ~/.cache>/logpush/jax`` for a local instance
+    and off for a cluster (whose nodes may not share this path)."""
+    if compile_cache is None:
+        compile_cache = os.environ.get(CACHE_VARIABLE)
+    if compile_cache is None:
+        home = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+        return str(home / "logpush" / "jax") if local else None
+    if compile_cache is False or str(compile_cache).strip().lower() in ("", "0", "off", "false", "no"):
+        return None
+    if not isinstance(compile_cache, (str, os.PathLike)):
+        raise ValueError(f"compile_cache must be a directory, False or None, got {compile_cache!r}")
+    return str(Path(compile_cache).expanduser().resolve())
+
+
+def cache_env(directory: str) -> dict:
+    """Environment variables that turn on JAX's persistent compilation cache in ``directory``
+    for every compile (JAX's default skips compiles under 1 s, which are most of ours)."""
+    return {"JAX_COMPILATION_CACHE_DIR": directory, "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS": "0",
+            "JAX_PERSISTENT_CACHE_MIN_ENTRY_SIZE_BYTES": "0"}
 
 
 def check_reachable(address: str, timeout_s: float = CONNECT_TIMEOUT_S) -> None:

@@ -1,6 +1,11 @@
 """``logpush compare --quick`` end to end with the smallest settings."""
 import csv
+import importlib.util
 import json
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -97,3 +102,68 @@ def test_sweeps_pool_over_seeds_and_planners_get_an_interval_over_tasks():
     improvement = curriculum_improvement(results, rho)
     assert list(improvement) == ["ppo+curriculum vs ppo"]
     assert improvement["ppo+curriculum vs ppo"]["probability"] == pytest.approx(4.5 / 5)
+
+
+HAVE_RAY = importlib.util.find_spec("ray") is not None
+REPO = Path(__file__).resolve().parents[1]
+# two tasks, IPOPT MPC, the standard rho only; the planner suite: IPOPT MPC and open loop
+TINY_COMPARE = dict(preset="box", quick=True, tasks=2, sweep=(1e-4,), max_steps=40, horizon=25,
+                    methods=("planner MPC",), progress=False)
+TINY_SUITE = ["--presets", "box", "--tasks", "2", "--batch", "0", "--ipopt-variants", "log_domain",
+              "--mpc-steps", "30", "--horizon", "25"]
+WALL_TIMES = {"compute_s", "planning_s_per_task", "inference_us_per_step", "plan_time_s", "solve_s"}
+
+
+def planner_suite():
+    spec = importlib.util.spec_from_file_location("planner_suite", REPO / "benchmarks" / "planner_suite.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def rows_without_wall_times(path):
+    columns, rows = read_csv(path)
+    return columns, [{k: v for k, v in r.items() if k not in WALL_TIMES} for r in rows]
+
+
+@pytest.mark.skipif(not HAVE_RAY, reason="Ray is not installed (the scale extra)")
+def test_compare_and_planner_suite_through_ray_match_the_in_process_runs(tmp_path, capsys):
+    """One local Ray instance (1 worker, a fresh process; one task per job) in a subprocess
+    with a timeout, so that a hang fails the test: the same rows, order and numbers as in
+    this process (but for wall times), and the workers filled the compilation cache."""
+    ray_out, cache = tmp_path / "ray", tmp_path / "cache"
+    code = (f"import importlib.util; from agents.executor import ray_session; from agents.compare import compare\n"
+            f"spec = importlib.util.spec_from_file_location('planner_suite', {str(REPO / 'benchmarks' / 'planner_suite.py')!r})\n"
+            f"suite = importlib.util.module_from_spec(spec); spec.loader.exec_module(suite)\n"
+            f"with ray_session(workers=1, compile_cache={str(cache)!r}):\n"
+            f"    compare(out={str(ray_out)!r}, executor='ray', workers=1, tasks_per_job=1, **{TINY_COMPARE!r})\n"
+            f"    suite.main({TINY_SUITE + ['--out', str(tmp_path / 'suite_ray.csv'), '--executor', 'ray', '--tasks-per-job', '1']!r})\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=REPO)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert any(cache.iterdir())
+    local = compare(out=tmp_path / "local", **TINY_COMPARE)
+    assert [r["method"] for r in local["summary"]] == ["planner MPC"]
+    for name in ("results.csv", "summary.csv", "rho_sweep.csv"):
+        assert rows_without_wall_times(ray_out / name) == rows_without_wall_times(tmp_path / "local" / name)
+    with np.load(ray_out / "trajectories.npz") as ray, np.load(tmp_path / "local" / "trajectories.npz") as here:
+        assert ray.files == here.files and all(np.array_equal(ray[k], here[k]) for k in here.files)
+    planner_suite().main(TINY_SUITE + ["--out", str(tmp_path / "suite_local.csv")])
+    capsys.readouterr()
+    columns, rows = rows_without_wall_times(tmp_path / "suite_local.csv")
+    assert "iterations" in columns and [(r["mode"], r["task"]) for r in rows] == [
+        ("mpc", "0"), ("mpc", "1"), ("open-loop", "0"), ("open-loop", "1")]
+    assert rows_without_wall_times(tmp_path / "suite_ray.csv") == (columns, rows)
+
+
+@pytest.mark.skipif(not HAVE_RAY, reason="Ray is not installed (the scale extra)")
+def test_compare_refuses_a_ray_address_that_does_not_answer(tmp_path):
+    from test_sweep import closed_port
+
+    address = f"127.0.0.1:{closed_port()}"
+    start = time.perf_counter()
+    with pytest.raises(ValueError, match=f"no Ray cluster answers at '{address}'"):
+        main(["compare", "--preset", "box", "--quick", "--tasks", "1", "--methods", "MPPI", "--no-progress",
+              "--out", str(tmp_path), "--executor", "ray", "--address", address])
+    assert time.perf_counter() - start < 10
+    with pytest.raises(ValueError, match="tasks per job must be an integer >= 1, got 0"):
+        compare("box", quick=True, out=tmp_path, methods=("MPPI",), tasks_per_job=0)
