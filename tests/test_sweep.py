@@ -2,6 +2,7 @@
 seeds, and the refusal of bad arguments (in subprocesses where a hang is possible)."""
 import importlib.util
 import json
+import os
 import socket
 import subprocess
 import sys
@@ -13,7 +14,7 @@ import torch
 from stable_baselines3 import PPO
 from test_agents import run_cli
 
-from agents.executor import check_reachable
+from agents.executor import CACHE_VARIABLE, check_reachable, chunks, compile_cache_dir
 from agents.sweep import check_seeds, seed_dirs, sweep
 
 BOX = "logpush_env/PushBox-v0"
@@ -79,7 +80,8 @@ def test_sweep_through_local_ray_matches_the_in_process_runs(local_sweep, tmp_pa
     out, _ = local_sweep
     code = (f"from agents.sweep import sweep; sweep('ppo', {BOX!r}, 512, {str(tmp_path)!r}, [3, 1], "
             f"executor='ray', workers=1, progress=False, **{TINY!r})")
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=240)
+    environment = {**os.environ, CACHE_VARIABLE: str(tmp_path / "cache")}  # not the user's cache
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=240, env=environment)
     assert done.returncode == 0, done.stderr[-3000:]
     assert json.loads((tmp_path / "sweep.json").read_text())["executor"] == "ray"
     for seed in (1, 3):
@@ -138,3 +140,24 @@ def test_an_address_that_does_not_answer_fails_within_seconds():
     assert time.perf_counter() - start < 45
     assert done.returncode != 0 and "ValueError" in done.stderr
     assert f"no Ray cluster answers at {address!r}" in done.stderr
+
+
+def test_the_compilation_cache_directory_and_its_opt_out(tmp_path, monkeypatch):
+    monkeypatch.delenv(CACHE_VARIABLE, raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    assert compile_cache_dir() == str(tmp_path / "logpush" / "jax")
+    assert compile_cache_dir(local=False) is None  # a cluster's nodes may not share the path
+    assert compile_cache_dir(False) is None and compile_cache_dir(tmp_path / "c", local=False) == str(tmp_path / "c")
+    monkeypatch.setenv(CACHE_VARIABLE, "off")
+    assert compile_cache_dir() is None
+    monkeypatch.setenv(CACHE_VARIABLE, str(tmp_path / "mine"))
+    assert compile_cache_dir(local=False) == str(tmp_path / "mine")
+    with pytest.raises(ValueError, match="compile_cache must be a directory, False or None, got True"):
+        compile_cache_dir(True)
+
+
+def test_tasks_are_cut_into_jobs_in_order():
+    assert chunks(range(5), 2) == [[0, 1], [2, 3], [4]]
+    assert chunks(range(3)) == [[0, 1, 2]] and chunks([], 4) == []
+    with pytest.raises(ValueError, match="tasks per job must be an integer >= 1, got 2.5"):
+        chunks(range(3), 2.5)
