@@ -133,7 +133,7 @@ def rl_methods(preset: str, quick: bool, models: Path, out: Path, timesteps: int
         elif seed_dirs(folder):
             for run_dir in seed_dirs(folder):
                 run = json.loads((run_dir / "run.json").read_text())
-                methods.append(Method(name, partial(stored_agent, cls=SB3Agent, path=str(run_dir)), False,
+                methods.append(Method(name, partial(stored_agent, cls=SB3Agent, path=str(run_dir.resolve())), False,
                                       run["wall_time_s"], run["env_steps"], f"stored sweep {folder.name} (training per seed)",
                                       run["seed"]))
             continue
@@ -143,7 +143,7 @@ def rl_methods(preset: str, quick: bool, models: Path, out: Path, timesteps: int
         else:
             print(f"skipping {name}: no trained model in {folder} (train it with `logpush train`)")
             continue
-        methods.append(Method(name, partial(stored_agent, cls=SB3Agent, path=str(folder)), False, run["wall_time_s"],
+        methods.append(Method(name, partial(stored_agent, cls=SB3Agent, path=str(folder.resolve())), False, run["wall_time_s"],
                               run["env_steps"], note))
     return methods
 
@@ -175,7 +175,7 @@ def imitation_methods(preset: str, quick: bool, models: Path, out: Path, progres
         return []
     note += f"; {run['episodes']} demos, planning {run['dataset_planning_time_s']:.0f} s + training {run['wall_time_s']:.0f} s"
     compute = run["wall_time_s"] + run["dataset_planning_time_s"]
-    return [Method("bc", partial(stored_agent, cls=BCAgent, path=str(folder)), False, compute, run["samples"], note)]
+    return [Method("bc", partial(stored_agent, cls=BCAgent, path=str(folder.resolve())), False, compute, run["samples"], note)]
 
 
 def planner_methods(plan_rho: float, horizon: Optional[int], names):
