@@ -13,6 +13,7 @@ import argparse
 import os
 import tempfile
 import time
+from pathlib import Path
 
 from agents.executor import CACHE_VARIABLE, ray_session
 from agents.sweep import sweep
@@ -66,6 +67,8 @@ def main(argv=None) -> None:
                 load = os.getloadavg()[0]
                 wall = sweep_wall_s(args.jobs, args.timesteps, "ray", workers, where)
                 line(f"ray, {workers} worker{'s' * (workers > 1)}, {label}", wall, base, load)
+        files = [f for f in Path(cache).rglob("*") if f.is_file()]
+        print(f"compilation cache: {len(files)} files, {sum(f.stat().st_size for f in files) / 1e6:.1f} MB")
     for workers in args.workers:
         load = os.getloadavg()[0]
         line(f"ray start + shutdown, {workers} CPUs", ray_start_s(workers), None, load)
