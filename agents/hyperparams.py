@@ -53,10 +53,14 @@ _PPO = dict(
 #   60k steps: 10% test success.
 # - 64 copies, 8 updates per step (1 per 8 env steps), batch 256, 256x256: 280-400 steps/s,
 #   0% at 50k; batch 512, 64x64: ~300 steps/s, 3% at 100k (both stopped there).
-# - this preset, 128 copies, 2 updates per step (1 per 64 env steps), batch 1024, 128x128:
+# - 128 copies, 2 updates per step (1 per 64 env steps), batch 1024, 128x128:
 #   576 steps/s over 1M steps (1736 s); validation 0% up to 500k, 8% at 700k, 23% at 800k,
 #   22% at 1M, still rising (the stochastic rollouts succeeded in 77% of episodes near 1M).
-# Each sample is still used 1024 * 2 / 128 = 16 times, like PPO's 10 epochs.
+# - this preset, 128 copies, 8 updates per step of all copies (1 per 16 env steps), batch 256,
+#   64x64: 4x the updates at about the same cost per env step (one update on 256 samples of
+#   the smaller nets is ~1/8 of the work); seed 0: 14% at 400k, 25% at 450k (coverage 0.73),
+#   where the 128x128 preset above had 0% (coverage 0.15) at 500k.
+# Each sample is used 256 * 8 / 128 = 16 times, like PPO's 10 epochs.
 _SAC = dict(
     policy="MlpPolicy",
     n_envs=128,
@@ -65,12 +69,12 @@ _SAC = dict(
     learning_rate=1e-3,
     buffer_size=1_000_000,
     learning_starts=10_000,
-    batch_size=1024,
+    batch_size=256,
     tau=0.02,
     gamma=0.98,
     train_freq=1,
-    gradient_steps=2,  # per step of all copies: 2 updates per 128 env steps
-    policy_kwargs=dict(net_arch=[128, 128]),
+    gradient_steps=8,  # per step of all copies: 8 updates per 128 env steps
+    policy_kwargs=dict(net_arch=[64, 64]),
 )
 
 PRESETS = {
