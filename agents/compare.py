@@ -17,7 +17,8 @@ one single env per episode, and writes:
 
 ``--quick`` uses a few tasks and trains tiny RL models (and BC on two demonstrations) on the
 spot (labelled ``quick``); the full mode loads the models stored by ``logpush train`` under
-``--models``.
+``--models``.  ``--executor ray`` (``--workers``, ``--address``, ``--tasks-per-job``) runs the
+episodes as jobs on Ray (``agents.executor``), with the same files.
 """
 from __future__ import annotations
 
