@@ -3,7 +3,8 @@
 Writes a zarr replay buffer (``agents.datasets``) through the ``lerobot`` package's own
 API (``LeRobotDataset.create``, ``add_frame``, ``save_episode``; an optional extra,
 imported only here), without videos: frames are PNG images inside the parquet files.
-The result loads offline with ``LeRobotDataset(repo_id, root=ROOT)``.
+The result loads offline with ``LeRobotDataset(repo_id, root=ROOT)``; tested with lerobot
+0.3.2 (dataset format v2.1) and 0.4.4 (v3.0).
 
 Features per frame (float32, as LeRobot's own push-T data; SI units, unlike its pixels):
 
@@ -23,6 +24,7 @@ Keys outside ``observation.*`` and ``action`` are not fed to LeRobot's policies.
 from __future__ import annotations
 
 import inspect
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -128,6 +130,9 @@ def write_lerobot(dataset, root, repo_id: str = "logpush/demos", fps: int | None
         out.save_episode()
     if hasattr(out, "finalize"):  # lerobot >= 0.4 closes its parquet writers here
         out.finalize()
+    # the frames' PNG files, already embedded in the parquet files (lerobot 0.3 keeps them;
+    # its hub upload leaves them out too)
+    shutil.rmtree(root / "images", ignore_errors=True)
     return out
 
 

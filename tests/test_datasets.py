@@ -12,6 +12,7 @@ from agents.datasets import EPISODE_FIELDS, ZarrWriter, read_zarr, replay  # noq
 from agents.demos import make_demos, solve_episode  # noqa: E402
 from agents.lerobot_export import lerobot_dataset_class, write_lerobot  # noqa: E402
 from agents.suites import get_suite  # noqa: E402
+from logpush_env.cli import main  # noqa: E402
 from logpush_env.params import preset  # noqa: E402
 from logpush_env.rendering import block_polygon  # noqa: E402
 
@@ -149,6 +150,7 @@ def test_two_episodes_round_trip_through_lerobot(dataset, lerobot_dataset):
     np.testing.assert_array_equal(loaded["next.done"].ravel(), done)
     np.testing.assert_array_equal(loaded["next.success"].ravel(), done & np.repeat(data.meta["success"], lengths))
     assert lerobot_dataset.fps == 10 and lerobot_dataset.meta.total_episodes == 2
+    assert not (lerobot_dataset.root / "images").exists()  # the frames live in the parquet files only
 
 
 def test_lerobot_writer_without_lerobot_says_why_and_how_to_install(monkeypatch, dataset, tmp_path):
@@ -180,3 +182,5 @@ def test_lerobot_writer_bad_arguments(kwargs, match, dataset, tmp_path):
 def test_lerobot_writer_needs_a_new_root(dataset, tmp_path):
     with pytest.raises(ValueError, match="exists"):
         write_lerobot(dataset, tmp_path)
+    with pytest.raises(ValueError, match="exists"):  # through the command line
+        main(["export-lerobot", str(dataset), str(tmp_path)])
