@@ -36,6 +36,7 @@ from tqdm import tqdm
 EXECUTORS = ("local", "ray")
 CONNECT_TIMEOUT_S = 5.0
 CACHE_VARIABLE = "LOGPUSH_COMPILE_CACHE"  # a directory for JAX's compilation cache in Ray workers, or "off"
+CACHE_MAX_BYTES = 2**30  # JAX evicts the least recently used entries beyond this
 
 
 def check_executor(executor: str, workers=None, address=None) -> str:
@@ -155,9 +156,11 @@ def compile_cache_dir(compile_cache=None, local: bool = True) -> str | None:
 
 def cache_env(directory: str) -> dict:
     """Environment variables that turn on JAX's persistent compilation cache in ``directory``
-    for every compile (JAX's default skips compiles under 1 s, which are most of ours)."""
+    for every compile (JAX's default skips compiles under 1 s, which are most of ours), at
+    most ``CACHE_MAX_BYTES`` (a size limit also makes JAX lock the folder, so that workers
+    never read an entry that another one is writing)."""
     return {"JAX_COMPILATION_CACHE_DIR": directory, "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS": "0",
-            "JAX_PERSISTENT_CACHE_MIN_ENTRY_SIZE_BYTES": "0"}
+            "JAX_PERSISTENT_CACHE_MIN_ENTRY_SIZE_BYTES": "0", "JAX_COMPILATION_CACHE_MAX_SIZE": str(CACHE_MAX_BYTES)}
 
 
 def check_reachable(address: str, timeout_s: float = CONNECT_TIMEOUT_S) -> None:
