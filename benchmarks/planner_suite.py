@@ -15,9 +15,13 @@ table and writes one CSV row per (task, planner, mode, plan rho, execution rho).
 it prints a throughput table: iLQR planning ``--batch`` tasks in one vmapped call
 against IPOPT planning them one by one.  ``--ipopt-variants log_domain relaxed`` runs
 instead IPOPT alone with each transcription (``PlanOptions.complementarity``), MPC and
-open loop, planned and executed at the env's rho, and prints their iterations.
+open loop, planned and executed at the env's rho, and prints their iterations.  The tasks
+run as jobs of ``--executor`` (``agents.executor``: in-process by default, or Ray with
+``--workers`` / ``--address``), one per (planner, setting, mode) or per ``--tasks-per-job``
+tasks, with the same rows but for wall times; the throughput table always runs in-process.
 
     python benchmarks/planner_suite.py --tasks 20 --out planner_suite.csv
+    python benchmarks/planner_suite.py --tasks 20 --batch 0 --executor ray --workers 2
     python benchmarks/planner_suite.py --tasks 8 --batch 0 --ipopt-variants log_domain relaxed
 """
 from __future__ import annotations
