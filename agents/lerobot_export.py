@@ -42,7 +42,7 @@ def lerobot_dataset_class():
         from lerobot.datasets.lerobot_dataset import LeRobotDataset
     except Exception as exc:  # a torchvision built for another torch fails with RuntimeError
         raise ImportError(
-            f"the LeRobotDataset writer needs the lerobot package (>= 0.3), which cannot be imported here "
+            f"the LeRobotDataset writer needs the lerobot package (>= 0.3.2), which cannot be imported here "
             f"({type(exc).__name__}: {exc}); install it with `{INSTALL}`, with a torchvision build that "
             f"matches the installed torch (lerobot's dataset code imports torchvision)") from exc
     return LeRobotDataset
