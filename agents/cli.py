@@ -12,7 +12,7 @@ def _train(args) -> dict:
         from .imitation import train_bc
 
         return train_bc(args.dataset, args.out, seed=args.seed, progress=not args.no_progress,
-                        **parse_overrides(args.hp))
+                        obs_type=args.obs_type, **parse_overrides(args.hp))
     kwargs = dict(n_envs=args.n_envs, rho=args.rho, rho_start=args.rho_start,
                   curriculum_fraction=args.curriculum_fraction, overrides=parse_overrides(args.hp),
                   eval_freq=args.eval_freq, n_eval_tasks=args.eval_tasks, checkpoint_freq=args.checkpoint_freq,
@@ -59,7 +59,8 @@ def add_subcommands(subparsers) -> None:
     tr.add_argument("--n-envs", type=int, default=None, help="copies of the env (the preset's)")
     tr.add_argument("--seed", type=int, default=0)
     tr.add_argument("--obs-type", default="state",
-                    help="observation: state (MlpPolicy), pixels (CnnPolicy) or environment_state_agent_pos (MultiInputPolicy)")
+                    help="observation: state (MlpPolicy), pixels (CnnPolicy) or environment_state_agent_pos "
+                         "(MultiInputPolicy); bc: state or pixels (a CNN on the frames)")
     tr.add_argument("--seeds", type=int, nargs="*", default=None,
                     help="a sweep: one run per seed, written to OUT/seed_<k>/ (replaces --seed)")
     tr.add_argument("--out", required=True, help="output directory")
@@ -87,3 +88,6 @@ def add_subcommands(subparsers) -> None:
 
     add_demos(subparsers)
     add_export_lerobot(subparsers)
+    from .dagger import add_subcommands as add_dagger
+
+    add_dagger(subparsers)

@@ -33,12 +33,15 @@ import torch
 
 from logpush_env import functional as F
 
+from .datasets import IMAGE_SIZE as PIXELS
 from .datasets import config_of, read_zarr
 
 MODEL_FILE, RUN_FILE = "model.pt", "run.json"
 DEFAULTS = dict(chunk=8, execute=4, hidden=(512, 512, 512), epochs=600, batch_size=256, lr=1e-3, weight_decay=1e-6,
                 obs_noise=0.0, predict="target")
 PREDICT = ("action", "target")  # what a chunk holds: env actions, or commanded pusher positions
+OBS_TYPES = ("state", "pixels")  # the env's observation the policy reads
+PIXEL_EPOCHS = 30  # the default epochs on pixels (each epoch is about 100x the state MLP's)
 
 
 def observations(params, states, goal) -> np.ndarray:
@@ -81,6 +84,62 @@ class ChunkPolicy(torch.nn.Module):
         return torch.tanh(self.net(obs)).reshape(*obs.shape[:-1], self.chunk, 2)
 
 
+def pusher_from_frames(frames, workspace: float) -> torch.Tensor:
+    """The pusher's centre (N, 2), m, read from frames (N, H, W, 3) uint8 (a tensor): the
+    centroid of the pixels weighted by how pusher-coloured they are, from the red-minus-green
+    contrast of ``logpush_env.style``'s colours (the pusher is the only reddish shape and is
+    drawn last, so nothing covers it); 0.2 mm mean error on the box demonstrations' frames."""
+    from logpush_env.style import BACKGROUND_COLOR, PUSHER_COLOR, rgb
+
+    def contrast(color):
+        r, g, _ = rgb(color)
+        return 255.0 * (r - g)
+
+    x = frames.to(torch.float32)
+    low, high = contrast(BACKGROUND_COLOR), contrast(PUSHER_COLOR)
+    weight = torch.clamp((x[..., 0] - x[..., 1] - low) / (high - low), 0.0, 1.0)
+    size = frames.shape[-2]
+    centres = -workspace + (torch.arange(size, dtype=torch.float32) + 0.5) * (2.0 * workspace / size)
+    total = torch.clamp(weight.sum((-1, -2)), min=1e-6)
+    px = (weight * centres).sum((-1, -2)) / total  # column j: x = centres[j]
+    py = -(weight * centres[:, None]).sum((-1, -2)) / total  # row 0 at y = +workspace
+    return torch.stack([px, py], dim=-1)
+
+
+class SpatialSoftmax(torch.nn.Module):
+    """Feature maps (N, C, H, W) -> the expected image position (x, y in [-1, 1]) of each
+    channel's softmax (N, 2 C) (Levine et al., JMLR 2016): positions, not textures."""
+
+    def forward(self, maps):
+        n, c, h, w = maps.shape
+        weights = torch.softmax(maps.reshape(n, c, h * w), dim=-1).reshape(n, c, h, w)
+        xs, ys = torch.linspace(-1.0, 1.0, w), torch.linspace(-1.0, 1.0, h)
+        return torch.cat([(weights.sum(2) * xs).sum(-1), (weights.sum(3) * ys).sum(-1)], dim=-1)
+
+
+class PixelChunkPolicy(torch.nn.Module):
+    """Frames (N, 96, 96, 3) uint8 -> ``chunk`` entries (N, chunk, 2) in [-1, 1]: a small CNN
+    (four 3x3/5x5 convolutions to 24 x 24 maps, a spatial softmax) plus the pusher position
+    read from the frame (``pusher_from_frames``, over the half width ``workspace``, m),
+    then an MLP of ``hidden``."""
+
+    def __init__(self, chunk: int, hidden=(256, 256), workspace: float = 0.4, channels: int = 16):
+        super().__init__()
+        c = channels
+        self.encoder = torch.nn.Sequential(
+            torch.nn.Conv2d(3, c, 5, stride=2, padding=2), torch.nn.ReLU(),
+            torch.nn.Conv2d(c, c, 3, stride=2, padding=1), torch.nn.ReLU(),
+            torch.nn.Conv2d(c, c, 3, padding=1), torch.nn.ReLU(),
+            torch.nn.Conv2d(c, c, 3, padding=1), SpatialSoftmax())
+        self.head = ChunkPolicy(2 * c + 2, chunk, hidden)
+        self.chunk, self.workspace = chunk, float(workspace)
+
+    def forward(self, frames):
+        x = frames.to(torch.float32).permute(0, 3, 1, 2) / 255.0
+        pusher = pusher_from_frames(frames, self.workspace) / self.workspace
+        return self.head(torch.cat([self.encoder(x), pusher], dim=-1))
+
+
 def masked_mse(prediction, target, mask):
     """Mean squared error over the entries where ``mask`` (broadcast) is True."""
     mask = mask.expand_as(target).to(target.dtype)
@@ -108,58 +167,124 @@ def _check_settings(settings: dict) -> dict:
     return s
 
 
-def train_bc(dataset, out, seed: int = 0, torch_threads: int = 1, progress: bool = True, **settings) -> dict:
-    """Fit the chunk policy on the replay buffer ``dataset`` (a ``demos.zarr`` or a
-    ``logpush demos`` output directory) and save it in ``out``; settings: DEFAULTS.
-    Returns the run summary (run.json)."""
-    from tqdm import tqdm
+def check_obs_type(obs_type: str) -> str:
+    if obs_type not in OBS_TYPES:
+        raise ValueError(f"unknown obs_type {obs_type!r} for behaviour cloning; choose one of {list(OBS_TYPES)}")
+    return obs_type
 
-    s = _check_settings(settings)
+
+def demo_samples(dataset, chunk: int, predict: str = "target", obs_type: str = "state"):
+    """The training samples of a replay buffer (a ``demos.zarr`` or a ``logpush demos``
+    output directory): ``(data, path, params, goal, obs, labels (T, chunk, 2), mask (T,
+    chunk))``, obs the env's ``state`` observations (T, n_obs) float32 or its ``pixels``
+    frames (T, 96, 96, 3) uint8 (``data/img``), labels in the model's units (``label_scale``)."""
+    check_obs_type(obs_type)
     if dataset is None:
         raise ValueError("behaviour cloning needs a dataset (a `logpush demos` output directory), got None")
     path = Path(dataset)
     path = path / "demos.zarr" if (path / "demos.zarr").exists() else path
-    data = read_zarr(path, images=False)
+    data = read_zarr(path, images=obs_type == "pixels")
     env = gym.make(data.attrs["env_id"]).unwrapped
     goals = np.repeat(data.meta["goal"], np.diff(data.meta["episode_ends"], prepend=0), axis=0)
-    if not np.allclose(goals, goals[0]):
+    if obs_type == "pixels":
+        if "img" not in data.data:
+            raise ValueError(f"{str(path)!r} has no data/img frames (made with --no-images): cannot train on pixels")
+        obs = data.data["img"]
+    elif not np.allclose(goals, goals[0]):
         raise ValueError("BC on the state observation needs one goal for all episodes (the env's fixed goal)")
-    obs = observations(env.params, data.data["state"], goals[0])
-    w = env.params.workspace  # targets (m) are predicted over the workspace's half width
-    labels = data.data["action"] if s["predict"] == "action" else data.data["target"] / w
-    targets, mask = chunk_targets(labels, data.meta["episode_ends"], s["chunk"])
-    mean, std = obs.mean(0), obs.std(0) + 1e-6
-    torch.manual_seed(int(seed))
-    torch.set_num_threads(int(torch_threads))
-    policy = ChunkPolicy(obs.shape[1], s["chunk"], s["hidden"])
+    else:
+        obs = observations(env.params, data.data["state"], goals[0])
+    labels = data.data["action"] if predict == "action" else data.data["target"]
+    targets, mask = chunk_targets(labels / label_scale(env.params, predict), data.meta["episode_ends"], chunk)
+    return data, path, env.params, goals[0], obs, targets, mask
+
+
+def label_scale(params, predict: str) -> float:
+    """What a chunk entry is divided by: 1 for env actions, the workspace half width (m) for
+    commanded positions."""
+    return 1.0 if predict == "action" else float(params.workspace)
+
+
+def fit(policy, inputs, targets, mask, s: dict, seed: int = 0, noise=None, progress: bool = True,
+        desc: str = "bc"):
+    """Train ``policy`` in place on ``inputs`` (a tuple of tensors, first axis the sample),
+    ``targets`` (T, chunk, 2) and ``mask`` (T, chunk, 1) by masked MSE (AdamW, cosine
+    learning rate over ``s["epochs"]``); ``noise`` (per input of ``inputs[0]``, or None):
+    the std of Gaussian input noise.  Returns (final loss over all samples, wall time s)."""
+    from tqdm import tqdm
+
     optimizer = torch.optim.AdamW(policy.parameters(), lr=s["lr"], weight_decay=s["weight_decay"])
-    x, y, m = torch.from_numpy((obs - mean) / std), torch.from_numpy(targets), torch.from_numpy(mask[..., None])
-    noise = torch.from_numpy((s["obs_noise"] / std).astype(np.float32))  # augmentation, per normalized input
-    steps_per_epoch = max(len(x) // s["batch_size"], 1)
+    steps_per_epoch = max(len(targets) // s["batch_size"], 1)
     schedule = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, s["epochs"] * steps_per_epoch)
     generator = torch.Generator().manual_seed(int(seed))
+    policy.train()
     start = time.perf_counter()
-    for _ in tqdm(range(s["epochs"]), desc="bc", unit="epoch", disable=not progress):
-        order = torch.randperm(len(x), generator=generator)
+    for _ in tqdm(range(s["epochs"]), desc=desc, unit="epoch", disable=not progress):
+        order = torch.randperm(len(targets), generator=generator)
         for b in range(steps_per_epoch):
             batch = order[b * s["batch_size"] : (b + 1) * s["batch_size"]]
-            inputs = x[batch] + noise * torch.randn(x[batch].shape, generator=generator, dtype=x.dtype)
-            loss = masked_mse(policy(inputs), y[batch], m[batch])
+            x = [a[batch] for a in inputs]
+            if noise is not None:
+                x[0] = x[0] + noise * torch.randn(x[0].shape, generator=generator, dtype=x[0].dtype)
+            loss = masked_mse(policy(*x), targets[batch], mask[batch])
             optimizer.zero_grad()
             loss.backward()
             optimizer.step()
             schedule.step()
     wall = time.perf_counter() - start
+    policy.eval()
     with torch.no_grad():
-        final_loss = float(masked_mse(policy(x), y, m))
+        total = sum(float(masked_mse(policy(*[a[i : i + 4096] for a in inputs]), targets[i : i + 4096],
+                                     mask[i : i + 4096])) * float(mask[i : i + 4096].sum())
+                    for i in range(0, len(targets), 4096))
+    return total / max(float(mask.sum()), 1.0), wall
+
+
+def save_model(out, policy, summary: dict) -> Path:
+    """Write ``model.pt`` and ``run.json`` (``summary``) into ``out``; returns ``out``."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     torch.save(policy.state_dict(), out / MODEL_FILE)
+    (out / RUN_FILE).write_text(json.dumps(summary, indent=2))
+    return out
+
+
+def dataset_planning_time(path: Path, data) -> float:
+    """The planning time (s) that made the dataset at ``path``: its ``demos.json``, else the episodes' sum."""
     made = path.parent / "demos.json"
-    planning = json.loads(made.read_text())["planning_time_s"] if made.is_file() else float(
-        data.meta["planning_time_s"].sum())
+    return float(json.loads(made.read_text())["planning_time_s"] if made.is_file()
+                 else data.meta["planning_time_s"].sum())
+
+
+def train_bc(dataset, out, seed: int = 0, torch_threads: int = 1, progress: bool = True, obs_type: str = "state",
+             **settings) -> dict:
+    """Fit the chunk policy on the replay buffer ``dataset`` (a ``demos.zarr`` or a
+    ``logpush demos`` output directory) and save it in ``out``; settings: DEFAULTS
+    (on ``pixels``, ``PIXEL_EPOCHS`` epochs unless given; no ``obs_noise``).
+    Returns the run summary (run.json)."""
+    check_obs_type(obs_type)
+    if obs_type == "pixels":
+        settings = {"epochs": PIXEL_EPOCHS, **settings}
+    s = _check_settings(settings)
+    if obs_type == "pixels" and s["obs_noise"] > 0:
+        raise ValueError(f"obs_noise is for the state observation, got obs_noise={s['obs_noise']!r} on pixels")
+    data, path, params, _, obs, targets, mask = demo_samples(dataset, s["chunk"], s["predict"], obs_type)
+    torch.manual_seed(int(seed))
+    torch.set_num_threads(int(torch_threads))
+    if obs_type == "pixels":
+        mean = std = np.zeros(0, np.float32)  # frames need no normalization (the network scales them)
+        policy = PixelChunkPolicy(s["chunk"], s["hidden"], params.workspace)
+        x, noise = torch.from_numpy(np.ascontiguousarray(obs)), None
+    else:
+        mean, std = obs.mean(0), obs.std(0) + 1e-6
+        policy = ChunkPolicy(obs.shape[1], s["chunk"], s["hidden"])
+        x = torch.from_numpy((obs - mean) / std)
+        noise = torch.from_numpy((s["obs_noise"] / std).astype(np.float32))  # zeros still draw: same stream
+    final_loss, wall = fit(policy, (x,), torch.from_numpy(targets), torch.from_numpy(mask[..., None]), s, seed,
+                           noise, progress)
     summary = {
         "algo": "bc",
+        "obs_type": obs_type,
         "env_id": data.attrs["env_id"],
         "rho": float(data.attrs["rho"]),
         "dataset": str(path),
@@ -169,14 +294,14 @@ def train_bc(dataset, out, seed: int = 0, torch_threads: int = 1, progress: bool
         "seed": int(seed),
         "obs_mean": mean.tolist(),
         "obs_std": std.tolist(),
-        "workspace": float(w),
-        "u_max": float(env.params.u_max),
+        "workspace": float(params.workspace),
+        "u_max": float(params.u_max),
         "final_loss": final_loss,
         "wall_time_s": wall,
-        "dataset_planning_time_s": float(planning),
+        "dataset_planning_time_s": dataset_planning_time(path, data),
         "versions": {"torch": torch.__version__},
     }
-    (out / RUN_FILE).write_text(json.dumps(summary, indent=2))
+    save_model(out, policy, summary)
     return summary
 
 
@@ -193,10 +318,11 @@ class BCAgent:
 
     batched = True
 
-    def __init__(self, policy: ChunkPolicy, mean, std, execute: int, env_id: str, rho: float, target=None):
+    def __init__(self, policy: ChunkPolicy, mean, std, execute: int, env_id: str, rho: float, target=None,
+                 obs_type: str = "state"):
         self.policy, self.execute, self.target = policy.eval(), int(execute), target
         self.mean, self.std = np.asarray(mean, np.float32), np.asarray(std, np.float32)
-        self.env_id, self.rho = env_id, rho
+        self.env_id, self.rho, self.obs_type = env_id, rho, check_obs_type(obs_type)
         self.reset()
 
     @classmethod
@@ -215,29 +341,53 @@ class BCAgent:
         s = _check_settings({**run["settings"], **({} if execute is None else {"execute": execute})})
         if torch_threads is not None:
             torch.set_num_threads(int(torch_threads))
-        policy = ChunkPolicy(len(run["obs_mean"]), s["chunk"], tuple(s["hidden"]))
+        obs_type = run.get("obs_type", "state")
+        if obs_type == "pixels":
+            policy = PixelChunkPolicy(s["chunk"], tuple(s["hidden"]), run["workspace"])
+        else:
+            policy = ChunkPolicy(len(run["obs_mean"]), s["chunk"], tuple(s["hidden"]))
         policy.load_state_dict(torch.load(model_dir / MODEL_FILE, weights_only=True))
         target = (run["workspace"], run["u_max"]) if s.get("predict") == "target" else None
-        return cls(policy, run["obs_mean"], run["obs_std"], s["execute"], run["env_id"], run["rho"], target)
+        return cls(policy, run["obs_mean"], run["obs_std"], s["execute"], run["env_id"], run["rho"], target, obs_type)
 
     def reset(self) -> None:
         """Start of a task: forget the chunk."""
         self._chunk, self._index = None, 0
 
+    def chunks(self, obs) -> np.ndarray:
+        """The predicted chunks (N, chunk, 2), model units, of observations (N, n_obs) or frames (N, 96, 96, 3)."""
+        with torch.no_grad():
+            if self.obs_type == "pixels":
+                return self.policy(torch.from_numpy(np.ascontiguousarray(obs, np.uint8))).numpy()
+            return self.policy(torch.from_numpy((np.asarray(obs, np.float32) - self.mean) / self.std)).numpy()
+
+    def pusher(self, obs) -> np.ndarray:
+        """The pusher position (N, 2), m, in observations (N, ...): the state's first two
+        entries, or read from the frames."""
+        if self.obs_type == "pixels":
+            return pusher_from_frames(torch.from_numpy(np.ascontiguousarray(obs, np.uint8)), self.policy.workspace).numpy()
+        return np.asarray(obs)[:, :2]
+
+    def to_action(self, entries, pusher) -> np.ndarray:
+        """Env actions (N, 2) of chunk entries (N, 2) with the pusher at ``pusher`` (N, 2), m:
+        a commanded position (over the half width w) becomes the move to it, clipped."""
+        if self.target is None:
+            return np.asarray(entries)
+        w, u_max = self.target
+        return np.clip((w * np.asarray(entries) - np.asarray(pusher)) / u_max, -1.0, 1.0)
+
     def act(self, obs) -> np.ndarray:
-        obs = np.asarray(obs, np.float32)
-        if obs.shape[-1] != len(self.mean):
-            raise ValueError(f"observation must have {len(self.mean)} entries, got shape {obs.shape}")
-        if self._chunk is None or self._index >= self.execute or len(self._chunk) != len(np.atleast_2d(obs)):
-            with torch.no_grad():
-                x = torch.from_numpy((np.atleast_2d(obs) - self.mean) / self.std)
-                self._chunk, self._index = self.policy(x).numpy(), 0
-        action = self._chunk[:, self._index]
-        if self.target is not None:  # a commanded position (over the half width w): the step's action
-            w, u_max = self.target
-            action = np.clip((w * action - np.atleast_2d(obs)[:, :2]) / u_max, -1.0, 1.0)
+        obs = np.asarray(obs)
+        single = (len(self.mean),) if self.obs_type == "state" else (PIXELS, PIXELS, 3)
+        if obs.shape[-len(single):] != single or obs.ndim not in (len(single), len(single) + 1):
+            raise ValueError(f"{self.obs_type} observation must have shape {single} or (N, *{single}), "
+                             f"got shape {obs.shape}")
+        batch = obs if obs.ndim > len(single) else obs[None]
+        if self._chunk is None or self._index >= self.execute or len(self._chunk) != len(batch):
+            self._chunk, self._index = self.chunks(batch), 0
+        action = self.to_action(self._chunk[:, self._index], self.pusher(batch))
         self._index += 1
-        return action if obs.ndim == 2 else action[0]
+        return action if obs.ndim > len(single) else action[0]
 
 
 def evaluate_bc(model_dir, n_tasks: int | None = None, rho=None, progress: bool = True,
