@@ -121,20 +121,36 @@ def ray_session(workers: int | None = None, address: str | None = None, compile_
     if ray.is_initialized():
         yield ray
         return
+    cache = compile_cache_dir(compile_cache, local=address is None)
+    variables = cache_env(cache) if cache else {}
     if address is not None:
         check_reachable(address, connect_timeout_s)
-        where = dict(address=address)
-    else:
-        where = dict(num_cpus=workers or os.cpu_count(), include_dashboard=False)
-    cache = compile_cache_dir(compile_cache, local=address is None)
-    with warnings.catch_warnings():  # Ray starts its processes by fork + exec (subprocess), which JAX warns of
+        where, inherited = dict(address=address, runtime_env={"env_vars": variables} if variables else None), {}
+    else:  # a local raylet and its workers inherit the variables (a runtime_env would start extra workers)
+        where, inherited = dict(num_cpus=workers or os.cpu_count(), include_dashboard=False), variables
+    with warnings.catch_warnings(), environment(inherited):
+        # Ray starts its processes by fork + exec (subprocess), which JAX warns of
         warnings.filterwarnings("ignore", r"os\.fork\(\) was called", RuntimeWarning)
-        ray.init(**where, runtime_env={"env_vars": cache_env(cache)} if cache else None, logging_level="ERROR",
-                 log_to_driver=False)
+        ray.init(**where, logging_level="ERROR", log_to_driver=False)
     try:
         yield ray
     finally:
         ray.shutdown()
+
+
+@contextmanager
+def environment(variables: dict):
+    """``os.environ`` with ``variables`` set inside the block, restored after it."""
+    before = {name: os.environ.get(name) for name in variables}
+    os.environ.update(variables)
+    try:
+        yield
+    finally:
+        for name, value in before.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
 
 
 def compile_cache_dir(compile_cache=None, local: bool = True) -> str | None:

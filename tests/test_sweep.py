@@ -14,7 +14,7 @@ import torch
 from stable_baselines3 import PPO
 from test_agents import run_cli
 
-from agents.executor import CACHE_VARIABLE, check_reachable, chunks, compile_cache_dir
+from agents.executor import CACHE_VARIABLE, check_reachable, chunks, compile_cache_dir, environment
 from agents.sweep import check_seeds, seed_dirs, sweep
 
 BOX = "logpush_env/PushBox-v0"
@@ -154,6 +154,12 @@ def test_the_compilation_cache_directory_and_its_opt_out(tmp_path, monkeypatch):
     assert compile_cache_dir(local=False) == str(tmp_path / "mine")
     with pytest.raises(ValueError, match="compile_cache must be a directory, False or None, got True"):
         compile_cache_dir(True)
+    # a local instance's workers inherit the cache's variables from the environment of ray.init, restored after it
+    monkeypatch.setenv(CACHE_VARIABLE, "before")
+    monkeypatch.delenv("JAX_COMPILATION_CACHE_DIR", raising=False)
+    with environment({CACHE_VARIABLE: "inside", "JAX_COMPILATION_CACHE_DIR": str(tmp_path)}):
+        assert os.environ[CACHE_VARIABLE] == "inside" and os.environ["JAX_COMPILATION_CACHE_DIR"] == str(tmp_path)
+    assert os.environ[CACHE_VARIABLE] == "before" and "JAX_COMPILATION_CACHE_DIR" not in os.environ
 
 
 def test_tasks_are_cut_into_jobs_in_order():
