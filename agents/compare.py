@@ -2,7 +2,7 @@
 
 ``logpush compare --preset pusht [--quick] [--out DIR]`` runs the planners (IPOPT open loop
 and MPC; iLQR MPC and MPPI on the differentiable step, group ``shooting``), the RL agents (PPO, SAC; with and without the rho curriculum) and behaviour cloning
-of the planner's demonstrations (``bc``) on the standard test suite of the preset's env,
+of the planner's demonstrations (``bc``; ``dagger``: a stored ``logpush dagger`` model) on the standard test suite of the preset's env,
 one single env per episode, and writes:
 
 - ``results.csv``: one row per (method, execution rho, task);
@@ -46,7 +46,7 @@ RL_METHODS = (("ppo", False), ("ppo", True), ("sac", False), ("sac", True))
 PLANNER_NAMES = ("planner open-loop", "planner MPC")  # IPOPT (the transcription)
 SHOOTING_NAMES = ("iLQR MPC", "MPPI")  # on the differentiable step
 RL_NAMES = tuple(f"{algo}{'+curriculum' if curriculum else ''}" for algo, curriculum in RL_METHODS)
-IMITATION_NAMES = ("bc",)
+IMITATION_NAMES = ("bc", "dagger")
 METHOD_NAMES = PLANNER_NAMES + SHOOTING_NAMES + RL_NAMES + IMITATION_NAMES
 METHOD_GROUPS = {"all": METHOD_NAMES, "planner": PLANNER_NAMES, "shooting": SHOOTING_NAMES, "rl": RL_NAMES,
                  "imitation": IMITATION_NAMES}
@@ -177,6 +177,26 @@ def imitation_methods(preset: str, quick: bool, models: Path, out: Path, progres
     note += f"; {run['episodes']} demos, planning {run['dataset_planning_time_s']:.0f} s + training {run['wall_time_s']:.0f} s"
     compute = run["wall_time_s"] + run["dataset_planning_time_s"]
     return [Method("bc", partial(stored_agent, cls=BCAgent, path=str(folder.resolve())), False, compute, run["samples"], note)]
+
+
+def dagger_methods(preset: str, quick: bool, models: Path, names):
+    """DAgger's BC model (when among ``names``; full mode only), loaded from
+    ``models/dagger_<preset>`` (``logpush dagger``).  Its compute is the demonstrations' and
+    the labels' planning time plus all training (BC and the rounds)."""
+    from .imitation import BCAgent, is_bc_model
+
+    folder = models / f"dagger_{preset}"
+    if "dagger" not in names or quick:
+        return []
+    if not is_bc_model(folder):
+        print(f"skipping dagger: no model in {folder} (make one with `logpush dagger`)")
+        return []
+    run = json.loads((folder / "run.json").read_text())
+    note = (f"stored model {folder.name}; {run['episodes']} demos + {run['dagger']['history'][-1]['samples']} DAgger "
+            f"states, planning {run['dataset_planning_time_s']:.0f} s + training {run['wall_time_s']:.0f} s")
+    compute = run["wall_time_s"] + run["dataset_planning_time_s"]
+    return [Method("dagger", partial(stored_agent, cls=BCAgent, path=str(folder.resolve())), False, compute,
+                   run["samples"], note)]
 
 
 def planner_methods(plan_rho: float, horizon: Optional[int], names):
@@ -337,7 +357,7 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
         raise ValueError(f"append: the earlier run in {str(out)!r} has other settings than {settings}")
     methods = planner_methods(base_rho, horizon, names) + rl_methods(
         preset, quick, Path(models), out, int(timesteps or mode["timesteps"] or 0), progress, names
-    ) + imitation_methods(preset, quick, Path(models), out, progress, names)
+    ) + imitation_methods(preset, quick, Path(models), out, progress, names) + dagger_methods(preset, quick, Path(models), names)
     cells = [(method, rho) for method in methods for rho in rhos]
     jobs, owners = [], []
     for k, (method, rho) in enumerate(cells):
