@@ -44,7 +44,8 @@ from .suites import get_suite
 from .vec_env import preset_of
 
 SAMPLES_FILE = "samples.npz"
-DEFAULTS = dict(rounds=3, episodes=16, max_steps=150, beta=0.0, decay=1.0, epochs=100, batch=32, eval_tasks=100)
+DEFAULTS = dict(rounds=3, episodes=16, max_steps=150, beta=0.0, decay=1.0, noise=0.0, epochs=100, batch=32,
+                eval_tasks=100)
 
 
 def expert_chunks(params, qs, goal, chunk: int, predict: str = "target", options: ILQROptions | None = None,
@@ -80,10 +81,12 @@ def expert_chunks(params, qs, goal, chunk: int, predict: str = "target", options
 
 
 def collect(agent: BCAgent, params, preset: str, seeds, goal, beta: float, max_steps: int, rng,
-            options: ILQROptions | None = None, batch: int = 32, progress: bool = True):
+            options: ILQROptions | None = None, batch: int = 32, progress: bool = True, noise: float = 0.0):
     """Roll ``agent`` out on the tasks ``seeds`` (consecutive) in lockstep at ``params.rho``
     for at most ``max_steps`` steps; at every chunk boundary each episode plays the expert's
-    chunk with probability ``beta`` (``rng``, a numpy Generator), else the policy's.  Returns
+    chunk with probability ``beta`` (``rng``, a numpy Generator), else the policy's; ``noise``
+    (env action units) adds Gaussian noise to every executed action (with ``beta=1``: DART,
+    Laskey et al. 2017, the expert's states perturbed, its labels clean).  Returns
     the visited states (n, 5), their expert label chunks (n, chunk, 2), the episodes'
     successes (E,) and the expert's planning time (s)."""
     seeds = list(seeds)
@@ -107,7 +110,10 @@ def collect(agent: BCAgent, params, preset: str, seeds, goal, beta: float, max_s
             for i in np.flatnonzero(live):
                 states.append(full_state(params, q[i : i + 1])[0])
                 labels.append(known.pop(i, None) if t % agent.execute == 0 else None)
-            out = env.step(agent.to_action(plan[:, t % agent.execute], q[:, :2]))
+            action = agent.to_action(plan[:, t % agent.execute], q[:, :2])
+            if noise > 0:
+                action = np.clip(action + noise * rng.standard_normal(action.shape), -1.0, 1.0)
+            out = env.step(action)
             ended = live & (out["terminated"] | out["truncated"])
             success |= ended & out["is_success"]
             live &= ~ended
@@ -138,6 +144,8 @@ def check_dagger(**settings) -> dict:
             raise ValueError(f"{name} must be an integer >= {least}, got {s[name]!r}")
     if not (isinstance(s["beta"], (int, float)) and 0.0 <= s["beta"] <= 1.0):
         raise ValueError(f"beta must be a number in [0, 1], got {s['beta']!r}")
+    if not (isinstance(s["noise"], (int, float)) and s["noise"] >= 0.0):
+        raise ValueError(f"noise must be a number >= 0 (env action units), got {s['noise']!r}")
     if not (isinstance(s["decay"], (int, float)) and 0.0 < s["decay"] <= 1.0):
         raise ValueError(f"decay must be a number in (0, 1], got {s['decay']!r}")
     return s
@@ -168,7 +176,7 @@ def dagger(model, dataset, out, seed: int = 0, progress: bool = True, planner: d
         seeds = get_suite(f"{preset}/demos", r * s["episodes"]).seeds[(r - 1) * s["episodes"]:]
         beta = s["beta"] * s["decay"] ** (r - 1)
         states, labels, success, planning = collect(agent, params, preset, seeds, goal, beta, s["max_steps"], rng,
-                                                    options, s["batch"], progress)
+                                                    options, s["batch"], progress, s["noise"])
         rollout_wall = time.perf_counter() - start
         all_states, all_labels = np.concatenate([all_states, states]), np.concatenate([all_labels, labels])
         obs = np.concatenate([demo_obs, observations(params, all_states, goal)])
@@ -216,7 +224,7 @@ def _run(args) -> dict:
     summary = dagger(args.model, args.dataset, args.out, seed=args.seed, progress=not args.no_progress,
                      planner=parse_overrides(args.planner_option), train=parse_overrides(args.hp),
                      rounds=args.rounds, episodes=args.episodes, max_steps=args.max_steps, beta=args.beta,
-                     decay=args.decay, epochs=args.epochs, batch=args.batch, eval_tasks=args.eval_tasks)
+                     decay=args.decay, noise=args.noise, epochs=args.epochs, batch=args.batch, eval_tasks=args.eval_tasks)
     return {"out": str(args.out), "history": summary["dagger"]["history"]}
 
 
@@ -232,6 +240,8 @@ def add_subcommands(subparsers) -> None:
     cmd.add_argument("--max-steps", type=int, default=d["max_steps"], help=f"steps per rollout ({d['max_steps']})")
     cmd.add_argument("--beta", type=float, default=d["beta"], help="probability of playing the expert's chunk (0)")
     cmd.add_argument("--decay", type=float, default=d["decay"], help="beta's factor per round (1)")
+    cmd.add_argument("--noise", type=float, default=d["noise"],
+                     help="Gaussian noise on the executed actions, env units (0; with --beta 1: DART)")
     cmd.add_argument("--epochs", type=int, default=d["epochs"], help=f"training epochs per round ({d['epochs']})")
     cmd.add_argument("--batch", type=int, default=d["batch"], help=f"states per planner call ({d['batch']})")
     cmd.add_argument("--eval-tasks", type=int, default=d["eval_tasks"], help="test tasks after each round (100)")

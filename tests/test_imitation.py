@@ -225,6 +225,7 @@ def test_a_dagger_round_adds_the_visited_states_with_planner_labels(dataset, dag
     (dict(rounds=0), "rounds"),
     (dict(beta=-0.1), "beta"),
     (dict(decay=0.0), "decay"),
+    (dict(noise=-0.1), "noise"),
     (dict(episodes=2.5), "episodes"),
     (dict(horizon=3), "unknown DAgger setting"),
 ])
