@@ -44,8 +44,8 @@ from .suites import get_suite
 from .vec_env import preset_of
 
 SAMPLES_FILE = "samples.npz"
-DEFAULTS = dict(rounds=3, episodes=16, max_steps=150, beta=0.0, decay=1.0, noise=0.0, epochs=100, batch=32,
-                eval_tasks=100)
+DEFAULTS = dict(rounds=4, episodes=16, max_steps=150, beta=0.0, decay=1.0, noise=0.0, epochs=60, batch=32,
+                eval_tasks=100)  # the measured push-T run (docs/imitation.md)
 
 
 def expert_chunks(params, qs, goal, chunk: int, predict: str = "target", options: ILQROptions | None = None,
