@@ -127,7 +127,10 @@ def ray_session(workers: int | None = None, address: str | None = None, compile_
         check_reachable(address, connect_timeout_s)
         where, inherited = dict(address=address, runtime_env={"env_vars": variables} if variables else None), {}
     else:  # a local raylet and its workers inherit the variables (a runtime_env would start extra workers)
-        where, inherited = dict(num_cpus=workers or os.cpu_count(), include_dashboard=False), variables
+        where = dict(num_cpus=workers or os.cpu_count(), include_dashboard=False)
+        # Ray runs its workers at nice 15 by default: beside any other work they starve; here
+        # they run at this process's priority (unless RAY_worker_niceness says otherwise)
+        inherited = {**variables, "RAY_worker_niceness": os.environ.get("RAY_worker_niceness", str(os.nice(0)))}
     with warnings.catch_warnings(), environment(inherited):
         # Ray starts its processes by fork + exec (subprocess), which JAX warns of
         warnings.filterwarnings("ignore", r"os\.fork\(\) was called", RuntimeWarning)
