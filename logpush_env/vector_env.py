@@ -9,7 +9,6 @@ also used by the SB3 adapter.
 """
 from __future__ import annotations
 
-import gymnasium as gym
 import jax
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv

@@ -8,7 +8,7 @@ import torch
 
 pytest.importorskip("zarr")
 
-from agents.datasets import EPISODE_FIELDS, ZarrWriter, episode_arrays, full_state  # noqa: E402
+from agents.datasets import ZarrWriter, episode_arrays, full_state  # noqa: E402
 from agents.evaluate import run_suite  # noqa: E402
 from agents.imitation import BCAgent, chunk_targets, is_bc_model, observations, train_bc  # noqa: E402
 from agents.suites import get_suite  # noqa: E402

@@ -1,7 +1,6 @@
 """Robustness over random states (penetrating ones included) and random in-box actions."""
 import math
 
-import jax
 import numpy as np
 import pytest
 from hypothesis import given, settings
