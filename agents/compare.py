@@ -153,7 +153,7 @@ def imitation_methods(preset: str, quick: bool, models: Path, out: Path, progres
     """Behaviour cloning of the planner (when among ``names``): trained on the spot on
     QUICK_DEMOS planner demonstrations (quick) or loaded from ``models/bc_<preset>``.  Its
     compute is the planning time of the demonstrations plus the training time."""
-    from .imitation import BCAgent, is_bc_model, train_bc
+    from .imitation import is_bc_model, train_bc
 
     if "bc" not in names:
         return []
@@ -174,16 +174,14 @@ def imitation_methods(preset: str, quick: bool, models: Path, out: Path, progres
     else:
         print(f"skipping bc: no trained model in {folder} (make demos with `logpush demos`, then `logpush train --algo bc`)")
         return []
-    note += f"; {run['episodes']} demos, planning {run['dataset_planning_time_s']:.0f} s + training {run['wall_time_s']:.0f} s"
-    compute = run["wall_time_s"] + run["dataset_planning_time_s"]
-    return [Method("bc", partial(stored_agent, cls=BCAgent, path=str(folder.resolve())), False, compute, run["samples"], note)]
+    return [bc_method("bc", folder, run, note, f"{run['episodes']} demos")]
 
 
 def dagger_methods(preset: str, quick: bool, models: Path, names):
     """DAgger's BC model (when among ``names``; full mode only), loaded from
     ``models/dagger_<preset>`` (``logpush dagger``).  Its compute is the demonstrations' and
     the labels' planning time plus all training (BC and the rounds)."""
-    from .imitation import BCAgent, is_bc_model
+    from .imitation import is_bc_model
 
     folder = models / f"dagger_{preset}"
     if "dagger" not in names or quick:
@@ -192,11 +190,19 @@ def dagger_methods(preset: str, quick: bool, models: Path, names):
         print(f"skipping dagger: no model in {folder} (make one with `logpush dagger`)")
         return []
     run = json.loads((folder / "run.json").read_text())
-    note = (f"stored model {folder.name}; {run['episodes']} demos + {run['dagger']['history'][-1]['samples']} DAgger "
-            f"states, planning {run['dataset_planning_time_s']:.0f} s + training {run['wall_time_s']:.0f} s")
+    data = f"{run['episodes']} demos + {run['dagger']['history'][-1]['samples']} DAgger states"
+    return [bc_method("dagger", folder, run, f"stored model {folder.name}", data)]
+
+
+def bc_method(name: str, folder: Path, run: dict, note: str, data: str) -> Method:
+    """The Method of the BC model in ``folder`` (its ``run.json``: ``run``): compute is the
+    planning that made its data plus its training; ``data`` says what it learned from."""
+    from .imitation import BCAgent
+
+    note += f"; {data}, planning {run['dataset_planning_time_s']:.0f} s + training {run['wall_time_s']:.0f} s"
     compute = run["wall_time_s"] + run["dataset_planning_time_s"]
-    return [Method("dagger", partial(stored_agent, cls=BCAgent, path=str(folder.resolve())), False, compute,
-                   run["samples"], note)]
+    return Method(name, partial(stored_agent, cls=BCAgent, path=str(folder.resolve())), False, compute, run["samples"],
+                  note)
 
 
 def planner_methods(plan_rho: float, horizon: Optional[int], names):

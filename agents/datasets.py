@@ -171,6 +171,13 @@ class ZarrWriter:
         return self.path
 
 
+def replay_path(dataset) -> Path:
+    """The replay buffer of ``dataset``: a ``.zarr`` itself, or the ``demos.zarr`` of a
+    ``logpush demos`` output directory."""
+    path = Path(dataset)
+    return path / "demos.zarr" if (path / "demos.zarr").exists() else path
+
+
 def read_zarr(path, images: bool = True) -> ReplayData:
     """Read a replay buffer written by ``ZarrWriter`` (or any with ``data/`` and
     ``meta/episode_ends``) into numpy arrays; ``images=False`` skips ``data/img``."""

@@ -34,7 +34,7 @@ import torch
 from logpush_env import functional as F
 
 from .datasets import IMAGE_SIZE as PIXELS
-from .datasets import config_of, read_zarr
+from .datasets import config_of, read_zarr, replay_path
 
 MODEL_FILE, RUN_FILE = "model.pt", "run.json"
 DEFAULTS = dict(chunk=8, execute=4, hidden=(512, 512, 512), epochs=600, batch_size=256, lr=1e-3, weight_decay=1e-6,
@@ -181,8 +181,7 @@ def demo_samples(dataset, chunk: int, predict: str = "target", obs_type: str = "
     check_obs_type(obs_type)
     if dataset is None:
         raise ValueError("behaviour cloning needs a dataset (a `logpush demos` output directory), got None")
-    path = Path(dataset)
-    path = path / "demos.zarr" if (path / "demos.zarr").exists() else path
+    path = replay_path(dataset)
     data = read_zarr(path, images=obs_type == "pixels")
     env = gym.make(data.attrs["env_id"]).unwrapped
     goals = np.repeat(data.meta["goal"], np.diff(data.meta["episode_ends"], prepend=0), axis=0)

@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .datasets import ReplayData, read_zarr
+from .datasets import ReplayData, read_zarr, replay_path
 
 INSTALL = 'pip install -e ".[lerobot]"'
 DEFAULT_TASK = "Push the block onto its goal pose."
@@ -113,8 +113,7 @@ def write_lerobot(dataset, root, repo_id: str = "logpush/demos", fps: int | None
     if isinstance(dataset, ReplayData):
         data = dataset
     else:
-        path = Path(dataset)
-        data = read_zarr(path / "demos.zarr" if (path / "demos.zarr").exists() else path)
+        data = read_zarr(replay_path(dataset))
     if data.n_episodes < 1:
         raise ValueError("the replay buffer has no episodes to write")
     if fps is None:
