@@ -18,6 +18,8 @@ from stable_baselines3 import PPO, SAC
 from logpush_env.compiled import OBS_TYPES
 from logpush_env.registration import ENV_IDS
 
+from .pixel_encoder import PixelFeatures
+
 ALGORITHMS = {"ppo": PPO, "sac": SAC}
 OWN_KEYS = ("n_envs", "policy", "normalize", "reward_type")
 
@@ -91,8 +93,10 @@ OBSERVATION_PRESETS = {
     "environment_state_agent_pos": {algo: dict(policy="MultiInputPolicy") for algo in ALGORITHMS},
     "pixels": {
         "ppo": dict(policy="CnnPolicy", n_envs=32, n_steps=64, batch_size=512, n_epochs=4,
-                    normalize=dict(norm_obs=False, norm_reward=True, gamma=0.99), policy_kwargs=dict(log_std_init=-0.5)),
-        "sac": dict(policy="CnnPolicy", buffer_size=50_000, normalize=None, policy_kwargs=None),
+                    normalize=dict(norm_obs=False, norm_reward=True, gamma=0.99),
+                    policy_kwargs=dict(features_extractor_class=PixelFeatures, net_arch=[64, 64], log_std_init=-0.5)),
+        "sac": dict(policy="CnnPolicy", buffer_size=50_000, normalize=None,
+                    policy_kwargs=dict(features_extractor_class=PixelFeatures, net_arch=[64, 64])),
     },
 }
 

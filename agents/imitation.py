@@ -35,6 +35,7 @@ from logpush_env import functional as F
 
 from .datasets import IMAGE_SIZE as PIXELS
 from .datasets import config_of, read_zarr, replay_path
+from .pixel_encoder import conv_encoder, pusher_from_frames
 
 MODEL_FILE, RUN_FILE = "model.pt", "run.json"
 DEFAULTS = dict(chunk=8, execute=4, hidden=(512, 512, 512), epochs=600, batch_size=256, lr=1e-3, weight_decay=1e-6,
@@ -84,39 +85,6 @@ class ChunkPolicy(torch.nn.Module):
         return torch.tanh(self.net(obs)).reshape(*obs.shape[:-1], self.chunk, 2)
 
 
-def pusher_from_frames(frames, workspace: float) -> torch.Tensor:
-    """The pusher's centre (N, 2), m, read from frames (N, H, W, 3) uint8 (a tensor): the
-    centroid of the pixels weighted by how pusher-coloured they are, from the red-minus-green
-    contrast of ``logpush_env.style``'s colours (the pusher is the only reddish shape and is
-    drawn last, so nothing covers it); 0.2 mm mean error on the box demonstrations' frames."""
-    from logpush_env.style import BACKGROUND_COLOR, PUSHER_COLOR, rgb
-
-    def contrast(color):
-        r, g, _ = rgb(color)
-        return 255.0 * (r - g)
-
-    x = frames.to(torch.float32)
-    low, high = contrast(BACKGROUND_COLOR), contrast(PUSHER_COLOR)
-    weight = torch.clamp((x[..., 0] - x[..., 1] - low) / (high - low), 0.0, 1.0)
-    size = frames.shape[-2]
-    centres = -workspace + (torch.arange(size, dtype=torch.float32) + 0.5) * (2.0 * workspace / size)
-    total = torch.clamp(weight.sum((-1, -2)), min=1e-6)
-    px = (weight * centres).sum((-1, -2)) / total  # column j: x = centres[j]
-    py = -(weight * centres[:, None]).sum((-1, -2)) / total  # row 0 at y = +workspace
-    return torch.stack([px, py], dim=-1)
-
-
-class SpatialSoftmax(torch.nn.Module):
-    """Feature maps (N, C, H, W) -> the expected image position (x, y in [-1, 1]) of each
-    channel's softmax (N, 2 C) (Levine et al., JMLR 2016): positions, not textures."""
-
-    def forward(self, maps):
-        n, c, h, w = maps.shape
-        weights = torch.softmax(maps.reshape(n, c, h * w), dim=-1).reshape(n, c, h, w)
-        xs, ys = torch.linspace(-1.0, 1.0, w), torch.linspace(-1.0, 1.0, h)
-        return torch.cat([(weights.sum(2) * xs).sum(-1), (weights.sum(3) * ys).sum(-1)], dim=-1)
-
-
 class PixelChunkPolicy(torch.nn.Module):
     """Frames (N, 96, 96, 3) uint8 -> ``chunk`` entries (N, chunk, 2) in [-1, 1]: a small CNN
     (four 3x3/5x5 convolutions to 24 x 24 maps, a spatial softmax) plus the pusher position
@@ -125,13 +93,8 @@ class PixelChunkPolicy(torch.nn.Module):
 
     def __init__(self, chunk: int, hidden=(256, 256), workspace: float = 0.4, channels: int = 16):
         super().__init__()
-        c = channels
-        self.encoder = torch.nn.Sequential(
-            torch.nn.Conv2d(3, c, 5, stride=2, padding=2), torch.nn.ReLU(),
-            torch.nn.Conv2d(c, c, 3, stride=2, padding=1), torch.nn.ReLU(),
-            torch.nn.Conv2d(c, c, 3, padding=1), torch.nn.ReLU(),
-            torch.nn.Conv2d(c, c, 3, padding=1), SpatialSoftmax())
-        self.head = ChunkPolicy(2 * c + 2, chunk, hidden)
+        self.encoder = conv_encoder(channels)
+        self.head = ChunkPolicy(2 * channels + 2, chunk, hidden)
         self.chunk, self.workspace = chunk, float(workspace)
 
     def forward(self, frames):

@@ -198,6 +198,8 @@ def test_train_on_other_observations_and_load_them_back(tmp_path, obs_type, poli
     assert run["obs_type"] == obs_type and run["hyperparams"]["normalize"]["norm_obs"] == (obs_type != "pixels")
     agent = SB3Agent.load(out)
     assert agent.obs_type == obs_type and type(agent.model.policy).__name__ == policy
+    if obs_type == "pixels":  # the preset's small encoder, not SB3's NatureCNN
+        assert type(agent.model.policy.features_extractor).__name__ == "PixelFeatures"
     obs = LogPushSB3VecEnv(BOX, 2, seed=0, obs_type=obs_type).reset()
     assert agent.act(obs).shape == (2, 2)
     with pytest.raises(ValueError, match="'rgb'"):

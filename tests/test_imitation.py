@@ -129,7 +129,7 @@ def test_bad_dataset_and_model(tmp_path, trained):
 # --- pixels -----------------------------------------------------------------------------
 def test_env_frames_are_the_dataset_frames_and_the_pusher_is_read_from_them(dataset):
     from agents.datasets import read_zarr
-    from agents.imitation import pusher_from_frames
+    from agents.pixel_encoder import pusher_from_frames
 
     data = read_zarr(dataset)
     env = gym.make(BOX, rho=1e-6, obs_type="pixels").unwrapped
@@ -148,7 +148,7 @@ def pixel_model(dataset, tmp_path_factory):
 
 def test_pixel_bc_trains_saves_loads_and_acts(dataset, pixel_model):
     from agents.datasets import read_zarr
-    from agents.imitation import pusher_from_frames
+    from agents.pixel_encoder import pusher_from_frames
 
     out, run = pixel_model
     assert run["obs_type"] == "pixels" and run["samples"] == 2 * STEPS and np.isfinite(run["final_loss"])
