@@ -1,7 +1,7 @@
 """PPO training throughput: the batched SB3 adapter against SB3's DummyVecEnv over
 single Gymnasium envs, same PPO preset (hyperparameters, copies, training reward), side by side.
 
-    python benchmarks/train_throughput.py [--envs ID ...] [--n-envs K] [--timesteps N]
+    python benchmarks/train_throughput.py [--envs ID ...] [--n-envs K] [--timesteps N] [--hp KEY=VALUE ...]
 
 Each run first trains one PPO update to compile the kernels, then times
 ``learn`` over ``--timesteps`` env steps (collection and updates).  torch uses one thread.
@@ -17,7 +17,7 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
 import logpush_env  # noqa: F401  (registers the ids)
-from agents.hyperparams import OWN_KEYS, hyperparams
+from agents.hyperparams import OWN_KEYS, hyperparams, parse_overrides
 from agents.vec_env import LogPushSB3VecEnv
 
 
@@ -27,9 +27,9 @@ def make_env(kind: str, env_id: str, n_envs: int, reward_type: str):
     return DummyVecEnv([lambda: gym.make(env_id, reward_type=reward_type) for _ in range(n_envs)])
 
 
-def steps_per_second(kind: str, env_id: str, n_envs: int, timesteps: int) -> tuple[float, int, float]:
+def steps_per_second(kind: str, env_id: str, n_envs: int, timesteps: int, overrides: dict) -> tuple[float, int, float]:
     """(wall s, env steps, steps/s) of PPO's learn on ``timesteps`` steps after one warm-up update."""
-    hp = hyperparams("ppo", env_id)
+    hp = hyperparams("ppo", env_id, overrides)
     env = VecNormalize(make_env(kind, env_id, n_envs, hp["reward_type"]), **hp["normalize"])
     model = PPO(hp["policy"], env, seed=0, device="cpu", **{k: v for k, v in hp.items() if k not in OWN_KEYS})
     model.learn(hp["n_steps"] * n_envs)
@@ -46,13 +46,18 @@ def main(argv=None) -> None:
     parser.add_argument("--envs", nargs="+", default=["logpush_env/PushBox-v0", "logpush_env/PushT-v0"])
     parser.add_argument("--n-envs", type=int, default=64)
     parser.add_argument("--timesteps", type=int, default=3 * 4096 * 4)
+    parser.add_argument("--hp", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a PPO hyperparameter for both runs, e.g. batch_size=2048 (the preset before efe5275)")
     args = parser.parse_args(argv)
+    overrides = parse_overrides(args.hp)
     torch.set_num_threads(1)
+    if overrides:
+        print(f"overrides: {overrides}")
     print(f"{'env id':28s} {'vec env':22s} {'copies':>6s} {'steps':>7s} {'wall s':>7s} {'steps/s':>8s} {'speed-up':>8s}")
     for env_id in args.envs:
         base = None
         for kind in ("DummyVecEnv (single)", "batched (adapter)"):
-            wall, steps, rate = steps_per_second(kind, env_id, args.n_envs, args.timesteps)
+            wall, steps, rate = steps_per_second(kind, env_id, args.n_envs, args.timesteps, overrides)
             base = base or rate
             print(f"{env_id:28s} {kind:22s} {args.n_envs:6d} {steps:7d} {wall:7.1f} {rate:8.0f} {rate / base:7.1f}x",
                   flush=True)
