@@ -47,6 +47,11 @@ _PPO = dict(
     ent_coef=0.0,
     policy_kwargs=dict(net_arch=[64, 64], log_std_init=-0.5),
 )
+# Push-T with rotation: the same with 256x256 networks.  With 64x64, 5 seeds x 3M steps
+# reached 0.47, 0.11, 0.00, 0.28, 0.05 test success (validation 0.03 and 0.00 at 3M for seeds 1
+# and 2); with 256x256 seed 1 had 0.59 and seed 2 0.75 on validation at 3M and 2.5M, at about
+# half the env steps/s (4.3k instead of 8k here, two other trainings beside it).
+_PPO_PUSHT = dict(_PPO, policy_kwargs=dict(net_arch=[256, 256], log_std_init=-0.5))
 # SAC on the batched env, box preset, seed 0, validation success at rho 1e-4; steps/s on the
 # 2-core machine while it was shared (load average 6-10), torch on 1 thread.  The cost is
 # the gradient steps (one update of the 128x128 nets on 1024 samples: tens of ms there), so
@@ -80,7 +85,7 @@ _SAC = dict(
 )
 
 PRESETS = {
-    "ppo": {env_id: _PPO for env_id in ENV_IDS},
+    "ppo": {env_id: _PPO_PUSHT if env_id == "logpush_env/PushT-v0" else _PPO for env_id in ENV_IDS},
     "sac": {env_id: _SAC for env_id in ENV_IDS},
 }
 
