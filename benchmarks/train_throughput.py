@@ -4,7 +4,9 @@ single Gymnasium envs, same PPO preset (hyperparameters, copies, training reward
     python benchmarks/train_throughput.py [--envs ID ...] [--n-envs K] [--timesteps N] [--hp KEY=VALUE ...]
 
 Each run first trains one PPO update to compile the kernels, then times
-``learn`` over ``--timesteps`` env steps (collection and updates).  torch uses one thread.
+``learn`` over ``--timesteps`` env steps, and within it PPO's updates; the rest is the
+rollouts, whose speed-up is the adapter's own (the updates are the same work in both
+runs).  torch uses one thread.
 """
 from __future__ import annotations
 
@@ -27,18 +29,26 @@ def make_env(kind: str, env_id: str, n_envs: int, reward_type: str):
     return DummyVecEnv([lambda: gym.make(env_id, reward_type=reward_type) for _ in range(n_envs)])
 
 
-def steps_per_second(kind: str, env_id: str, n_envs: int, timesteps: int, overrides: dict) -> tuple[float, int, float]:
-    """(wall s, env steps, steps/s) of PPO's learn on ``timesteps`` steps after one warm-up update."""
+def timed_learn(kind: str, env_id: str, n_envs: int, timesteps: int, overrides: dict) -> tuple[float, float, int]:
+    """(wall s, of which in PPO's updates s, env steps) of PPO's learn on ``timesteps``
+    steps after one warm-up update; the rest of the wall time is the rollouts (env and
+    policy forward passes)."""
     hp = hyperparams("ppo", env_id, overrides)
     env = VecNormalize(make_env(kind, env_id, n_envs, hp["reward_type"]), **hp["normalize"])
     model = PPO(hp["policy"], env, seed=0, device="cpu", **{k: v for k, v in hp.items() if k not in OWN_KEYS})
     model.learn(hp["n_steps"] * n_envs)
+    updates, train = [0.0], model.train
+
+    def timed_train():
+        start = time.perf_counter()
+        train()
+        updates[0] += time.perf_counter() - start
+
+    model.train = timed_train
     done = model.num_timesteps
     start = time.perf_counter()
     model.learn(timesteps, reset_num_timesteps=False)
-    wall = time.perf_counter() - start
-    steps = model.num_timesteps - done
-    return wall, steps, steps / wall
+    return time.perf_counter() - start, updates[0], model.num_timesteps - done
 
 
 def main(argv=None) -> None:
@@ -53,15 +63,15 @@ def main(argv=None) -> None:
     torch.set_num_threads(1)
     if overrides:
         print(f"overrides: {overrides}")
-    print(f"{'env id':28s} {'vec env':22s} {'copies':>6s} {'steps':>7s} {'wall s':>7s} {'steps/s':>8s} {'speed-up':>8s}")
+    print(f"{'env id':28s} {'vec env':22s} {'copies':>6s} {'steps':>7s} {'wall s':>7s} {'updates s':>9s} "
+          f"{'steps/s':>8s} {'speed-up':>8s} {'rollout speed-up':>16s}")
     for env_id in args.envs:
         base = None
         for kind in ("DummyVecEnv (single)", "batched (adapter)"):
-            wall, steps, rate = steps_per_second(kind, env_id, args.n_envs, args.timesteps, overrides)
-            base = base or rate
-            print(f"{env_id:28s} {kind:22s} {args.n_envs:6d} {steps:7d} {wall:7.1f} {rate:8.0f} {rate / base:7.1f}x",
-                  flush=True)
-
+            wall, updates, steps = timed_learn(kind, env_id, args.n_envs, args.timesteps, overrides)
+            base = base or (wall, wall - updates)
+            print(f"{env_id:28s} {kind:22s} {args.n_envs:6d} {steps:7d} {wall:7.1f} {updates:9.1f} {steps / wall:8.0f} "
+                  f"{base[0] / wall:7.1f}x {base[1] / (wall - updates):15.1f}x", flush=True)
 
 if __name__ == "__main__":
     main()
