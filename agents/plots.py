@@ -1,6 +1,6 @@
 """Learning-curve plots from training runs' ``evaluations.csv`` (validation suite).
 
-    python -m agents.plots RUN_DIR [RUN_DIR ...] --out curves.png
+    python -m agents.plots RUN_OR_SWEEP_DIR [...] --out curves.png
 """
 from __future__ import annotations
 
@@ -17,35 +17,60 @@ PANELS = (("success_rate", "success rate (coverage >= 0.95)", (-0.02, 1.02)),
 
 
 def run_label(run: dict) -> str:
-    """'ppo, rho 1e-02 -> 1e-04' or 'sac, rho 1e-04'."""
+    """'ppo 64x64, rho 1e-02 -> 1e-04' or 'sac 256x256, rho 1e-04'."""
     cur = run.get("curriculum")
     rho = f"rho {cur['start']:.0e} -> {cur['end']:.0e}" if cur else f"rho {run['rho']:.0e}"
-    return f"{run['algo']}, {rho}"
+    net = ((run.get("hyperparams") or {}).get("policy_kwargs") or {}).get("net_arch")
+    net = "x".join(map(str, net)) if isinstance(net, list) and all(isinstance(n, int) for n in net) else None
+    return f"{run['algo']}{' ' + net if net else ''}, {rho}"
+
+
+def read_runs(run_dirs) -> list[list[tuple[dict, list[dict]]]]:
+    """Per given directory, its runs as (run.json, evaluations.csv rows): a sweep directory
+    (``seed_<k>/`` inside) gives one per seed, a run directory one."""
+    from .sweep import seed_dirs
+
+    groups = []
+    for d in map(Path, run_dirs):
+        groups.append([(json.loads((r / RUN_FILE).read_text()), list(csv.DictReader((r / EVAL_FILE).open())))
+                       for r in (seed_dirs(d) or [d])])
+    return groups
+
+
+def mean_curve(runs, key: str) -> tuple[list[int], list[float]]:
+    """Env steps and the mean of ``key`` over ``runs`` at each evaluation all of them reached."""
+    n = min(len(rows) for _, rows in runs)
+    steps = [int(r["timesteps"]) for r in runs[0][1][:n]]
+    return steps, [sum(float(rows[i][key]) for _, rows in runs) / len(runs) for i in range(n)]
 
 
 def plot_learning_curves(run_dirs, path) -> Path:
-    """One column per preset, rows: validation success rate and final position error against env steps."""
+    """One column per preset, rows: validation success rate and final position error against
+    env steps.  A sweep directory is drawn as its seeds (thin) and their mean (bold, labelled
+    with the number of seeds)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    runs = []
-    for d in map(Path, run_dirs):
-        rows = list(csv.DictReader((d / EVAL_FILE).open()))
-        runs.append((json.loads((d / RUN_FILE).read_text()), rows))
-    presets = list(dict.fromkeys(run["preset"] for run, _ in runs))
+    groups = read_runs(run_dirs)
+    presets = list(dict.fromkeys(runs[0][0]["preset"] for runs in groups))
     fig, axes = plt.subplots(len(PANELS), len(presets), figsize=(4.5 * len(presets), 6.5), squeeze=False)
-    for run, rows in runs:
-        col = presets.index(run["preset"])
-        steps = [int(r["timesteps"]) for r in rows]
-        for row, (key, label, ylim) in enumerate(PANELS):
+    for index, runs in enumerate(groups):
+        first = runs[0][0]
+        col, color = presets.index(first["preset"]), f"C{index % 10}"
+        label = run_label(first) + (f", {len(runs)} seeds (mean)" if len(runs) > 1 else "")
+        for row, (key, name, ylim) in enumerate(PANELS):
             ax = axes[row][col]
-            ax.plot(steps, [float(r[key]) for r in rows], label=run_label(run), marker=".")
-            ax.set_ylabel(label)
+            if len(runs) > 1:
+                for _, rows in runs:
+                    ax.plot([int(r["timesteps"]) for r in rows], [float(r[key]) for r in rows], color=color,
+                            alpha=0.3, lw=0.8)
+            ax.plot(*mean_curve(runs, key), color=color, lw=2, marker=".", label=label)
+            ax.set_ylabel(name)
             ax.set_xlabel("env steps")
             ax.set_ylim(*ylim)
-            ax.set_title(f"{run['preset']} ({run['eval_suite']})" if row == 0 else "")
+            ax.set_title(f"{first['preset']} ({first['eval_suite']})" if row == 0 else "")
             ax.grid(alpha=0.3)
     for ax in axes[0]:
         ax.legend(fontsize=7)
@@ -67,7 +92,7 @@ def save_figure(fig, path, dpi: int = 110) -> Path:
 
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("runs", nargs="+", help="`logpush train` output directories")
+    parser.add_argument("runs", nargs="+", help="`logpush train` output directories (a sweep: all its seeds)")
     parser.add_argument("--out", required=True, help="PNG path")
     args = parser.parse_args(argv)
     print(plot_learning_curves(args.runs, args.out))
