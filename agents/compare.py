@@ -358,6 +358,9 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
     rhos = (base_rho,) + tuple(r for r in sweep if not np.isclose(r, base_rho))
     settings = {"preset": preset, "quick": quick, "tasks": tasks, "rhos": list(rhos), "max_steps": max_steps}
     kept = tuple(n for n in METHOD_NAMES if n not in names) if append else ()
+    if append and not (out / "run.json").is_file():
+        raise ValueError(f"append: no earlier run to keep in {str(out)!r} (its run.json and trajectories.npz are "
+                         f"missing), so the other methods' results would be lost; run without --append")
     results, summary, trajectories = previous_run(out, kept)
     if results and json.loads((out / "run.json").read_text())["settings"] != settings:
         raise ValueError(f"append: the earlier run in {str(out)!r} has other settings than {settings}")

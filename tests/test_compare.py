@@ -25,6 +25,8 @@ def test_quick_compare_writes_every_file_with_the_right_columns(tmp_path, capsys
     """The planner first, then the RL agents and behaviour cloning appended to the same folder."""
     args = ["compare", "--preset", "box", "--quick", "--tasks", "1", "--timesteps", "256", "--sweep", "1e-3",
             "--max-steps", "25", "--horizon", "25", "--no-progress", "--out", str(tmp_path)]
+    with pytest.raises(ValueError, match="no earlier run to keep"):
+        main(args + ["--methods", "rl", "--append"])
     main(args + ["--methods", "planner"])
     first = json.loads(capsys.readouterr().out)
     assert [row["method"] for row in first["summary"]] == ["planner open-loop", "planner MPC"]
