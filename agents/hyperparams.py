@@ -49,8 +49,10 @@ _PPO = dict(
 )
 # Push-T with rotation: the same with 256x256 networks.  With 64x64, 5 seeds x 3M steps
 # reached 0.47, 0.11, 0.00, 0.28, 0.05 test success (validation 0.03 and 0.00 at 3M for seeds 1
-# and 2); with 256x256 seed 1 had 0.59 and seed 2 0.75 on validation at 3M and 2.5M, at about
-# half the env steps/s (4.3k instead of 8k here, two other trainings beside it).
+# and 2); with 256x256 seed 1 had 0.59 and seed 2 0.75 on validation at 3M and 2.5M, and the
+# 5-seed sweep 0.40-0.65 test success (models/README.md).  The cost: 3.2-4.0k steps/s beside two
+# other trainings; on the idle machine PPO's updates took 10.1 s of 11.4 s per 49k steps
+# (box's 64x64: 3.1 of 3.9; benchmarks/train_throughput.py).
 _PPO_PUSHT = dict(_PPO, policy_kwargs=dict(net_arch=[256, 256], log_std_init=-0.5))
 # SAC on the batched env, box preset, seed 0, validation success at rho 1e-4; steps/s on the
 # 2-core machine while it was shared (load average 6-10), torch on 1 thread.  The cost is
