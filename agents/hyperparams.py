@@ -53,7 +53,7 @@ _PPO = dict(
 # 5-seed sweep 0.40-0.65 test success (models/README.md).  The cost: 3.2-4.0k steps/s beside two
 # other trainings; on the idle machine PPO's updates took 10.1 s of 11.4 s per 49k steps
 # (box's 64x64: 3.1 of 3.9; benchmarks/train_throughput.py).
-_PPO_PUSHT = dict(_PPO, policy_kwargs=dict(net_arch=[256, 256], log_std_init=-0.5))
+_PPO_PUSHT = dict(_PPO, policy_kwargs=dict(_PPO["policy_kwargs"], net_arch=[256, 256]))
 # SAC on the batched env, box preset, seed 0, validation success at rho 1e-4; steps/s on the
 # 2-core machine while it was shared (load average 6-10), torch on 1 thread.  The cost is
 # the gradient steps (one update of the 128x128 nets on 1024 samples: tens of ms there), so
@@ -87,7 +87,7 @@ _SAC = dict(
 )
 
 PRESETS = {
-    "ppo": {env_id: _PPO_PUSHT if env_id == "logpush_env/PushT-v0" else _PPO for env_id in ENV_IDS},
+    "ppo": {**{env_id: _PPO for env_id in ENV_IDS}, "logpush_env/PushT-v0": _PPO_PUSHT},
     "sac": {env_id: _SAC for env_id in ENV_IDS},
 }
 
@@ -95,15 +95,16 @@ PRESETS = {
 # (96x96x3 uint8, channel-last; SB3 transposes them and scales them to [0, 1] itself) get no
 # observation normalization, and fewer steps per update and a smaller replay buffer, because
 # SB3 stores observations as float32 (PPO: 32 x 64 frames = 0.23 GB per rollout).
+_PIXEL_POLICY = dict(features_extractor_class=PixelFeatures, net_arch=[64, 64])  # agents/pixel_encoder.py
 OBSERVATION_PRESETS = {
     "state": {},
     "environment_state_agent_pos": {algo: dict(policy="MultiInputPolicy") for algo in ALGORITHMS},
     "pixels": {
         "ppo": dict(policy="CnnPolicy", n_envs=32, n_steps=64, batch_size=512, n_epochs=4,
                     normalize=dict(norm_obs=False, norm_reward=True, gamma=0.99),
-                    policy_kwargs=dict(features_extractor_class=PixelFeatures, net_arch=[64, 64], log_std_init=-0.5)),
+                    policy_kwargs=dict(_PIXEL_POLICY, log_std_init=-0.5)),
         "sac": dict(policy="CnnPolicy", buffer_size=50_000, normalize=None,
-                    policy_kwargs=dict(features_extractor_class=PixelFeatures, net_arch=[64, 64])),
+                    policy_kwargs=_PIXEL_POLICY),
     },
 }
 

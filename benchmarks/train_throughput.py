@@ -73,5 +73,6 @@ def main(argv=None) -> None:
             print(f"{env_id:28s} {kind:22s} {args.n_envs:6d} {steps:7d} {wall:7.1f} {updates:9.1f} {steps / wall:8.0f} "
                   f"{base[0] / wall:7.1f}x {base[1] / (wall - updates):15.1f}x", flush=True)
 
+
 if __name__ == "__main__":
     main()
