@@ -4,12 +4,12 @@ from __future__ import annotations
 from logpush_env.registration import ENV_IDS
 
 from .executor import add_executor_arguments
-from .hyperparams import parse_overrides
+from .rl.hyperparams import parse_overrides
 
 
 def _train(args) -> dict:
     if args.algo == "bc":
-        from .imitation import train_bc
+        from .imitation.bc import train_bc
 
         return train_bc(args.dataset, args.out, seed=args.seed, progress=not args.no_progress,
                         obs_type=args.obs_type, **parse_overrides(args.hp))
@@ -18,25 +18,25 @@ def _train(args) -> dict:
                   eval_freq=args.eval_freq, n_eval_tasks=args.eval_tasks, checkpoint_freq=args.checkpoint_freq,
                   obs_type=args.obs_type)
     if args.seeds is not None:
-        from .sweep import sweep
+        from .rl.sweep import sweep
 
         return sweep(args.algo, args.env, args.timesteps, args.out, args.seeds, executor=args.executor,
                      workers=args.workers, address=args.address, progress=not args.no_progress, **kwargs)
-    from .train import train
+    from .rl.train import train
 
     return train(args.algo, args.env, args.timesteps, args.out, seed=args.seed, progress=not args.no_progress,
                  **kwargs)
 
 
 def _evaluate(args) -> dict:
-    from .imitation import is_bc_model
+    from .imitation.bc import is_bc_model
 
     if is_bc_model(args.model):
-        from .imitation import evaluate_bc
+        from .imitation.bc import evaluate_bc
 
         result = evaluate_bc(args.model, args.n_tasks, args.rho, not args.no_progress, suite=args.suite)
         return {k: v for k, v in result.items() if k != "rows"}
-    from .evaluate import evaluate_model
+    from .models import evaluate_model
 
     return evaluate_model(args.model, suite=args.suite, n_tasks=args.n_tasks, rho=args.rho, out=args.out,
                           progress=not args.no_progress, executor=args.executor, workers=args.workers,
@@ -83,11 +83,11 @@ def add_subcommands(subparsers) -> None:
     add_executor_arguments(ev, "a sweep's seeds")
     ev.set_defaults(func=_evaluate)
 
-    from .demos import add_subcommands as add_demos
-    from .lerobot_export import add_subcommands as add_export_lerobot
+    from .imitation.demos import add_subcommands as add_demos
+    from .imitation.lerobot_export import add_subcommands as add_export_lerobot
 
     add_demos(subparsers)
     add_export_lerobot(subparsers)
-    from .dagger import add_subcommands as add_dagger
+    from .imitation.dagger import add_subcommands as add_dagger
 
     add_dagger(subparsers)

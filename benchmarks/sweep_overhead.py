@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 
 from agents.executor import CACHE_VARIABLE, cache_env, ray_session
-from agents.sweep import sweep
+from agents.rl.sweep import sweep
 
 BOX = "logpush_env/PushBox-v0"
 TINY = dict(n_envs=16, n_eval_tasks=4, overrides=dict(n_steps=64, batch_size=256, n_epochs=2))

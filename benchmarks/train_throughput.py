@@ -19,8 +19,8 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
 import logpush_env  # noqa: F401  (registers the ids)
-from agents.hyperparams import OWN_KEYS, hyperparams, parse_overrides
-from agents.vec_env import LogPushSB3VecEnv
+from agents.rl.hyperparams import OWN_KEYS, hyperparams, parse_overrides
+from agents.rl.vec_env import LogPushSB3VecEnv
 
 
 def make_env(kind: str, env_id: str, n_envs: int, reward_type: str):

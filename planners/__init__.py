@@ -4,7 +4,7 @@ optimization (the paper's method: direct transcription of the env's own step
 residual, solved by IPOPT through CasADi with rho continuation, ``plan`` and
 ``MPCController``), iLQR on the differentiable step (``planners.ilqr``,
 ``ILQRController``) and MPPI on it (``planners.mppi``, ``MPPIController``)."""
-from .controller import CONTROLLER_NAMES, make_controller
+from .factory import CONTROLLER_NAMES, make_controller
 from .ilqr import ILQRController, ILQROptions
 from .mpc import MPCController
 from .mppi import MPPIController, MPPIOptions

@@ -8,8 +8,7 @@ the env's state from ``env.unwrapped`` (``q``, ``goal``, ``params``), not from `
 ``act`` plays the current plan and asks for a new one (``_replan``) every
 ``replan_every`` steps or when the plan runs out.
 
-``make_controller(name, env, **options)``: ``"ipopt"`` (``MPCController``), ``"ilqr"``
-(``ILQRController``), ``"mppi"`` (``MPPIController``).
+The controllers by name: ``planners.factory.make_controller``.
 """
 from __future__ import annotations
 
@@ -82,25 +81,3 @@ class OpenLoop(RecedingHorizonController):
         action = self._plan.actions[self._index] if self._index < len(self._plan.actions) else np.zeros(2)
         self._index += 1
         return action
-
-
-def controller_types() -> dict:
-    """The controller classes by name (imported here: each pulls in its planner)."""
-    from .ilqr import ILQRController
-    from .mpc import MPCController
-    from .mppi import MPPIController
-
-    return {"ipopt": MPCController, "ilqr": ILQRController, "mppi": MPPIController}
-
-
-CONTROLLER_NAMES = ("ipopt", "ilqr", "mppi")
-
-
-def make_controller(name: str, env, **options):
-    """The controller ``name`` (one of ``CONTROLLER_NAMES``) on ``env`` with ``options``
-    (its constructor's keywords and its planner's options); bad names or options raise
-    ValueErrors naming them."""
-    types = controller_types()
-    if name not in types:
-        raise ValueError(f"unknown controller {name!r}; choose one of {CONTROLLER_NAMES}")
-    return types[name](env, **options)

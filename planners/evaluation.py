@@ -62,7 +62,8 @@ def run_tasks(env_id: str, make_controller, seeds, episode, env_kwargs: dict | N
 def planner_controller(env, name: str, options: dict | None = None, open_loop: bool = False):
     """``planners.make_controller(name, env, **options)``, wrapped in ``OpenLoop`` when
     ``open_loop`` (a picklable factory: ``functools.partial(planner_controller, name=...)``)."""
-    from .controller import OpenLoop, make_controller
+    from .controller import OpenLoop
+    from .factory import make_controller
 
     controller = make_controller(name, env, **(options or {}))
     return OpenLoop(controller) if open_loop else controller

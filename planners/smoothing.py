@@ -35,7 +35,7 @@ import numpy as np
 
 from logpush_env.params import preset
 
-from .controller import make_controller
+from .factory import make_controller
 from .cost import terminal_cost
 from .ilqr import ILQROptions, dynamics
 from .plan import task_goal

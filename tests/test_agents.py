@@ -10,13 +10,13 @@ import torch
 
 import logpush_env  # noqa: F401
 from agents.cli import add_subcommands
-from agents.curriculum import RhoCurriculum
-from agents.evaluate import run_suite
-from agents.hyperparams import hyperparams, parse_overrides
-from agents.policy import SB3Agent
-from agents.suites import get_suite, standard_suite
-from agents.train import make_training_env, train
-from agents.vec_env import LogPushSB3VecEnv
+from agents.rl.curriculum import RhoCurriculum
+from agents.evaluation.evaluate import run_suite
+from agents.rl.hyperparams import hyperparams, parse_overrides
+from agents.rl.policy import SB3Agent
+from agents.evaluation.suites import get_suite, standard_suite
+from agents.rl.train import make_training_env, train
+from agents.rl.vec_env import LogPushSB3VecEnv
 
 BOX = "logpush_env/PushBox-v0"
 TINY_PPO = ["n_steps=32", "batch_size=256", "n_epochs=2"]  # 16 copies x 32 steps = 512 per update

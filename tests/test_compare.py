@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from agents.compare import RESULT_KEYS, SUMMARY_KEYS, compare
+from agents.compare.compare import RESULT_KEYS, SUMMARY_KEYS, compare
 from logpush_env.cli import main
 
 
@@ -67,7 +67,7 @@ def test_shooting_planners_plan_at_the_standard_rho():
     """The iLQR and MPPI rows plan on the model at the standard rho whatever the env's."""
     import gymnasium as gym
 
-    from agents.compare import planner_methods
+    from agents.compare.compare import planner_methods
     from planners import ILQRController, MPPIController
 
     env = gym.make("logpush_env/PushBox-v0", rho=1e-6)
@@ -80,7 +80,7 @@ def test_sweeps_pool_over_seeds_and_planners_get_an_interval_over_tasks():
     """Hand-made results: five PPO seeds (IQM over seeds), three curriculum seeds, a planner."""
     from scipy.stats import trim_mean
 
-    from agents.compare import curriculum_improvement, pool_runs
+    from agents.compare.compare import curriculum_improvement, pool_runs
 
     rho = 1e-4
     ppo = {0: [0, 0, 0, 0], 1: [0, 0, 0, 1], 2: [1, 1, 0, 1], 3: [1, 1, 1, 1], 4: [1, 1, 1, 0]}
@@ -134,7 +134,7 @@ def test_compare_and_planner_suite_through_ray_match_the_in_process_runs(tmp_pat
     with a timeout, so that a hang fails the test: the same rows, order and numbers as in
     this process (but for wall times), and the workers filled the compilation cache."""
     ray_out, cache = tmp_path / "ray", tmp_path / "cache"
-    code = (f"import importlib.util; from agents.executor import ray_session; from agents.compare import compare\n"
+    code = (f"import importlib.util; from agents.executor import ray_session; from agents.compare.compare import compare\n"
             f"spec = importlib.util.spec_from_file_location('planner_suite', {str(REPO / 'benchmarks' / 'planner_suite.py')!r})\n"
             f"suite = importlib.util.module_from_spec(spec); spec.loader.exec_module(suite)\n"
             f"with ray_session(workers=1, compile_cache={str(cache)!r}):\n"

@@ -8,10 +8,10 @@ import torch
 
 pytest.importorskip("zarr")
 
-from agents.datasets import ZarrWriter, episode_arrays, full_state  # noqa: E402
-from agents.evaluate import run_suite  # noqa: E402
-from agents.imitation import BCAgent, chunk_targets, is_bc_model, observations, train_bc  # noqa: E402
-from agents.suites import get_suite  # noqa: E402
+from agents.imitation.datasets import ZarrWriter, episode_arrays, full_state  # noqa: E402
+from agents.evaluation.evaluate import run_suite  # noqa: E402
+from agents.imitation.bc import BCAgent, chunk_targets, is_bc_model, observations, train_bc  # noqa: E402
+from agents.evaluation.suites import get_suite  # noqa: E402
 from logpush_env.scripted import push_actions, push_start  # noqa: E402
 
 BOX = "logpush_env/PushBox-v0"
@@ -54,7 +54,7 @@ def test_chunk_targets_shift_within_episodes_and_mask_the_padding():
 
 
 def test_observations_match_the_env(dataset):
-    from agents.datasets import read_zarr
+    from agents.imitation.datasets import read_zarr
 
     env = gym.make("logpush_env/PushT-v0").unwrapped
     obs, _ = env.reset(seed=3)
@@ -128,8 +128,8 @@ def test_bad_dataset_and_model(tmp_path, trained):
 
 # --- pixels -----------------------------------------------------------------------------
 def test_env_frames_are_the_dataset_frames_and_the_pusher_is_read_from_them(dataset):
-    from agents.datasets import read_zarr
-    from agents.pixel_encoder import pusher_from_frames
+    from agents.imitation.datasets import read_zarr
+    from agents.rl.pixel_encoder import pusher_from_frames
 
     data = read_zarr(dataset)
     env = gym.make(BOX, rho=1e-6, obs_type="pixels").unwrapped
@@ -147,8 +147,8 @@ def pixel_model(dataset, tmp_path_factory):
 
 
 def test_pixel_bc_trains_saves_loads_and_acts(dataset, pixel_model):
-    from agents.datasets import read_zarr
-    from agents.pixel_encoder import pusher_from_frames
+    from agents.imitation.datasets import read_zarr
+    from agents.rl.pixel_encoder import pusher_from_frames
 
     out, run = pixel_model
     assert run["obs_type"] == "pixels" and run["samples"] == 2 * STEPS and np.isfinite(run["final_loss"])
@@ -180,7 +180,7 @@ TINY_PLANNER = dict(horizon=6, iterations=1, final_iterations=2)  # an iLQR expe
 
 @pytest.fixture(scope="module")
 def dagger_run(dataset, tmp_path_factory):
-    from agents.dagger import dagger
+    from agents.imitation.dagger import dagger
 
     base = tmp_path_factory.mktemp("bc_targets")
     train_bc(dataset, base, chunk=4, execute=2, hidden=(32,), epochs=20, batch_size=16, progress=False)
@@ -191,8 +191,8 @@ def dagger_run(dataset, tmp_path_factory):
 
 
 def test_a_dagger_round_adds_the_visited_states_with_planner_labels(dataset, dagger_run):
-    from agents.datasets import config_of, targets
-    from agents.suites import get_suite
+    from agents.imitation.datasets import config_of, targets
+    from agents.evaluation.suites import get_suite
     from planners import make_controller
 
     out, summary = dagger_run
@@ -230,14 +230,14 @@ def test_a_dagger_round_adds_the_visited_states_with_planner_labels(dataset, dag
     (dict(horizon=3), "unknown DAgger setting"),
 ])
 def test_dagger_bad_settings(dataset, tmp_path, settings, match):
-    from agents.dagger import dagger
+    from agents.imitation.dagger import dagger
 
     with pytest.raises(ValueError, match=match):
         dagger(tmp_path, dataset, tmp_path / "out", progress=False, **settings)
 
 
 def test_expert_chunks_longer_than_the_horizon_are_refused():
-    from agents.dagger import expert_chunks
+    from agents.imitation.dagger import expert_chunks
     from planners.ilqr import ILQROptions
 
     env = gym.make(BOX).unwrapped

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 import torch
 
-from agents.pixel_encoder import PixelFeatures
+from agents.rl.pixel_encoder import PixelFeatures
 
 BOX = "logpush_env/PushBox-v0"
 

@@ -4,8 +4,13 @@ import pytest
 from PIL import Image
 from scipy.stats import trim_mean
 
-from agents.statistics import (format_interval, interval_estimates, plot_performance_profiles,
-                               probability_of_improvement, stratified_bootstrap)
+from agents.evaluation.statistics import (
+    format_interval,
+    interval_estimates,
+    plot_performance_profiles,
+    probability_of_improvement,
+    stratified_bootstrap,
+)
 
 PER_SEED = [0.24, 1.0, 0.65, 0.9, 0.8]  # a fixed table: test success rate of 5 seeds
 

@@ -15,7 +15,8 @@ from stable_baselines3 import PPO
 from test_agents import run_cli
 
 from agents.executor import CACHE_VARIABLE, check_reachable, chunks, compile_cache_dir, environment
-from agents.sweep import check_seeds, seed_dirs, sweep
+from agents.rl.sweep import check_seeds, sweep
+from agents.evaluation.runs import seed_dirs
 
 BOX = "logpush_env/PushBox-v0"
 # 2 copies and 2 evaluation tasks: one batch shape, so each process compiles the step once
@@ -78,7 +79,7 @@ def test_sweep_through_local_ray_matches_the_in_process_runs(local_sweep, tmp_pa
     share its compiled kernels), in a subprocess with a timeout so that a hang fails the
     test: the same models."""
     out, _ = local_sweep
-    code = (f"from agents.sweep import sweep; sweep('ppo', {BOX!r}, 512, {str(tmp_path)!r}, [3, 1], "
+    code = (f"from agents.rl.sweep import sweep; sweep('ppo', {BOX!r}, 512, {str(tmp_path)!r}, [3, 1], "
             f"executor='ray', workers=1, progress=False, **{TINY!r})")
     environment = {**os.environ, CACHE_VARIABLE: str(tmp_path / "cache")}  # not the user's cache
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=240, env=environment)

@@ -100,7 +100,7 @@ def test_vector_env_refuses_bad_input():
 
 @pytest.mark.parametrize("obs_type", ["pixels", "environment_state_agent_pos"])
 def test_sb3_adapter_serves_every_observation_type(obs_type):
-    from agents.vec_env import LogPushSB3VecEnv
+    from agents.rl.vec_env import LogPushSB3VecEnv
 
     env = LogPushSB3VecEnv("logpush_env/PushT-v0", 2, seed=5, obs_type=obs_type, max_episode_steps=3)
     native = gym.make_vec("logpush_env/PushT-v0", num_envs=2, obs_type=obs_type, max_episode_steps=3)

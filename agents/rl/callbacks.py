@@ -8,13 +8,10 @@ from pathlib import Path
 from stable_baselines3.common.callbacks import BaseCallback
 from tqdm import tqdm
 
-from .evaluate import run_suite, summarize
+from ..evaluation.evaluate import run_suite, summarize
+from ..evaluation.runs import EVAL_FILE, EVAL_KEYS
+from ..evaluation.suites import Suite
 from .policy import MODEL_FILE, NORMALIZER_FILE, SB3Agent
-from .suites import Suite
-
-EVAL_FILE = "evaluations.csv"
-EVAL_KEYS = ("timesteps", "wall_time_s", "train_rho", "success_rate", "final_coverage_mean",
-             "final_pos_error_mean_m", "final_angle_error_mean_rad", "steps_to_success_mean", "return_mean")
 
 
 class ProgressBar(BaseCallback):

@@ -36,10 +36,14 @@ from logpush_env.params import preset as preset_params
 from logpush_env.registration import ENV_IDS
 from planners.evaluation import planner_controller, run_tasks
 
-from .executor import add_executor_arguments, check_executor, chunks, run_jobs
-from .policy import SB3Agent
-from .statistics import format_interval, interval_estimates, probability_of_improvement
-from .suites import standard_suite
+from ..evaluation.statistics import (
+    format_interval,
+    interval_estimates,
+    probability_of_improvement,
+)
+from ..evaluation.suites import standard_suite
+from ..executor import add_executor_arguments, check_executor, chunks, run_jobs
+from ..rl.policy import SB3Agent
 
 PRESET_ENV = {p: env_id for env_id, p in ENV_IDS.items()}
 RL_METHODS = (("ppo", False), ("ppo", True), ("sac", False), ("sac", True))
@@ -118,8 +122,8 @@ def select_methods(names) -> tuple:
 def rl_methods(preset: str, quick: bool, models: Path, out: Path, timesteps: int, progress: bool, names):
     """The RL agents among ``names``: trained on the spot (quick) or loaded from
     ``models/<preset>_<algo>_{none,curriculum}`` (a sweep there: one Method per seed)."""
-    from .sweep import seed_dirs
-    from .train import train
+    from ..evaluation.runs import seed_dirs
+    from ..rl.train import train
 
     env_id = PRESET_ENV[preset]
     methods = []
@@ -153,13 +157,13 @@ def imitation_methods(preset: str, quick: bool, models: Path, out: Path, progres
     """Behaviour cloning of the planner (when among ``names``): trained on the spot on
     QUICK_DEMOS planner demonstrations (quick) or loaded from ``models/bc_<preset>``.  Its
     compute is the planning time of the demonstrations plus the training time."""
-    from .imitation import is_bc_model, train_bc
+    from ..imitation.bc import is_bc_model, train_bc
 
     if "bc" not in names:
         return []
     folder = (out / "quick_models" if quick else models) / f"bc_{preset}"
     if quick:
-        from .demos import make_demos
+        from ..imitation.demos import make_demos
 
         made = make_demos(preset, QUICK_DEMOS, out / "quick_demos", max_steps=QUICK["max_steps"], images=False,
                           progress=progress)
@@ -181,7 +185,7 @@ def dagger_methods(preset: str, quick: bool, models: Path, names):
     """DAgger's BC model (when among ``names``; full mode only), loaded from
     ``models/dagger_<preset>`` (``logpush dagger``).  Its compute is the demonstrations' and
     the labels' planning time plus all training (BC and the rounds)."""
-    from .imitation import is_bc_model
+    from ..imitation.bc import is_bc_model
 
     folder = models / f"dagger_{preset}"
     if "dagger" not in names or quick:
@@ -197,7 +201,7 @@ def dagger_methods(preset: str, quick: bool, models: Path, names):
 def bc_method(name: str, folder: Path, run: dict, note: str, data: str) -> Method:
     """The Method of the BC model in ``folder`` (its ``run.json``: ``run``): compute is the
     planning that made its data plus its training; ``data`` says what it learned from."""
-    from .imitation import BCAgent
+    from ..imitation.bc import BCAgent
 
     note += f"; {data}, planning {run['dataset_planning_time_s']:.0f} s + training {run['wall_time_s']:.0f} s"
     compute = run["wall_time_s"] + run["dataset_planning_time_s"]
@@ -407,7 +411,7 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
         for name in done for rho in rhos
     ]
     files["rho_sweep_csv"] = write_csv(out / "rho_sweep.csv", sweep_rows, ("method", "exec_rho", "success_rate"))
-    from .compare_plots import plot_all
+    from .plots import plot_all
 
     files.update(plot_all(out, preset, summary, results, sweep_rows, trajectories, base_rho))
     return {"preset": preset, "quick": quick, "tasks": tasks, "summary": summary,

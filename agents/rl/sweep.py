@@ -13,13 +13,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .executor import check_executor, run_jobs
+from ..evaluation.runs import SEED_PREFIX, SWEEP_FILE
+from ..executor import check_executor, run_jobs
 from .hyperparams import check_algo, hyperparams
-from .policy import RUN_FILE
 from .train import _positive_int, train
-
-SWEEP_FILE = "sweep.json"
-SEED_PREFIX = "seed_"
 
 
 def check_seeds(seeds) -> list[int]:
@@ -71,14 +68,3 @@ def sweep(algo: str, env_id: str, timesteps: int, out, seeds, executor: str = "l
     out.mkdir(parents=True, exist_ok=True)
     (out / SWEEP_FILE).write_text(json.dumps(summary, indent=2))
     return summary
-
-
-def seed_dirs(path) -> list[Path]:
-    """The run directories ``path/seed_<k>/`` (those with a run.json), by seed; [] when
-    ``path`` is not a sweep."""
-    found = []
-    for child in Path(path).glob(f"{SEED_PREFIX}*"):
-        suffix = child.name[len(SEED_PREFIX):]
-        if suffix.isdigit() and (child / RUN_FILE).is_file():
-            found.append((int(suffix), child))
-    return [child for _, child in sorted(found)]

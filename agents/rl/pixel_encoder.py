@@ -1,5 +1,5 @@
 """Small CNN encoders of the env's frames (96 x 96 x 3 uint8), shared by the pixel
-behaviour-cloning policy (``agents.imitation``) and SB3's ``CnnPolicy``
+behaviour-cloning policy (``agents.imitation.bc``) and SB3's ``CnnPolicy``
 (``PixelFeatures``, the pixel PPO/SAC preset's features extractor).
 
 Both read positions rather than textures: a few convolutions end in a spatial softmax

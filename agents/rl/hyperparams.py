@@ -95,7 +95,7 @@ PRESETS = {
 # (96x96x3 uint8, channel-last; SB3 transposes them and scales them to [0, 1] itself) get no
 # observation normalization, and fewer steps per update and a smaller replay buffer, because
 # SB3 stores observations as float32 (PPO: 32 x 64 frames = 0.23 GB per rollout).
-_PIXEL_POLICY = dict(features_extractor_class=PixelFeatures, net_arch=[64, 64])  # agents/pixel_encoder.py
+_PIXEL_POLICY = dict(features_extractor_class=PixelFeatures, net_arch=[64, 64])  # agents/rl/pixel_encoder.py
 OBSERVATION_PRESETS = {
     "state": {},
     "environment_state_agent_pos": {algo: dict(policy="MultiInputPolicy") for algo in ALGORITHMS},

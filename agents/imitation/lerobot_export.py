@@ -1,6 +1,6 @@
 """Planner demonstrations as a LeRobotDataset: ``logpush export-lerobot DATASET ROOT``.
 
-Writes a zarr replay buffer (``agents.datasets``) through the ``lerobot`` package's own
+Writes a zarr replay buffer (``agents.imitation.datasets``) through the ``lerobot`` package's own
 API (``LeRobotDataset.create``, ``add_frame``, ``save_episode``; an optional extra,
 imported only here), without videos: frames are PNG images inside the parquet files.
 The result loads offline with ``LeRobotDataset(repo_id, root=ROOT)``; tested with lerobot

@@ -3,7 +3,7 @@
 ``train_bc(dataset, out)`` fits a small MLP (torch) that maps the env's ``state``
 observation (pusher x, y, block x, y[, cos, sin], m) to the next ``chunk`` actions
 (each in [-1, 1]^2), by mean squared error, on a replay buffer written by
-``logpush demos`` (``agents.datasets``).  ``BCAgent`` executes the first ``execute``
+``logpush demos`` (``agents.imitation.datasets``).  ``BCAgent`` executes the first ``execute``
 actions of each predicted chunk, then predicts again, as Diffusion Policy does (Chi et
 al., RSS 2023; there 16 predicted, 8 executed, with a diffusion head instead of a
 regression one).  Chunk steps past an episode's end are left out of the loss (padding
@@ -33,9 +33,9 @@ import torch
 
 from logpush_env import functional as F
 
+from ..rl.pixel_encoder import conv_encoder, pusher_from_frames
 from .datasets import IMAGE_SIZE as PIXELS
 from .datasets import config_of, read_zarr, replay_path
-from .pixel_encoder import conv_encoder, pusher_from_frames
 
 MODEL_FILE, RUN_FILE = "model.pt", "run.json"
 DEFAULTS = dict(chunk=8, execute=4, hidden=(512, 512, 512), epochs=600, batch_size=256, lr=1e-3, weight_decay=1e-6,
@@ -357,8 +357,8 @@ def evaluate_bc(model_dir, n_tasks: int | None = None, rho=None, progress: bool 
     """The BC agent in ``model_dir`` on ``suite`` (``"<preset>/<split>"``; default its env's
     test suite) at ``rho`` (default: the dataset's): the summary of ``evaluate.summarize``
     with a 95% bootstrap interval of the success rate over tasks, and the per-task rows."""
-    from .evaluate import evaluate_agent, summarize
-    from .statistics import interval_estimates
+    from ..evaluation.evaluate import evaluate_agent, summarize
+    from ..evaluation.statistics import interval_estimates
 
     suite, rho, rows, wall = evaluate_agent(BCAgent.load(model_dir), suite, n_tasks, rho, progress)
     successes = np.array([[float(r["success"])] for r in rows])

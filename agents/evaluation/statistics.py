@@ -85,7 +85,7 @@ def plot_performance_profiles(scores: dict, path, reps: int = 2000, title: str |
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .plots import save_figure
+    from .figures import save_figure
 
     taus = np.linspace(0.0, 1.0, 101)
 

@@ -8,7 +8,7 @@ executed in the standard env at ``rho`` (default 1e-6 N m, near-hard contact) fo
 most ``max_steps`` steps.  Jobs (one per episode) go through the shared executor
 (in-process, or Ray workers).  ``out`` receives:
 
-- ``demos.zarr``: the successful episodes (``agents.datasets`` layout);
+- ``demos.zarr``: the successful episodes (``agents.imitation.datasets`` layout);
 - ``failed.zarr``: the failed ones, same layout, never mixed in (only when there are any);
 - ``demos.json``: counts, success rate, planning and wall times, episodes per minute.
 """
@@ -25,8 +25,8 @@ from logpush_env.env import check_rho
 from planners import CONTROLLER_NAMES as PLANNERS
 from planners import make_controller
 
+from ..evaluation.suites import PRESET_ENV, get_suite
 from .datasets import EPISODE_FIELDS, ZarrWriter, episode_arrays, full_state
-from .suites import PRESET_ENV, get_suite
 
 DEFAULT_RHO = 1e-6  # N m: near-hard contact
 DEMOS_FILE, FAILED_FILE, SUMMARY_FILE = "demos.zarr", "failed.zarr", "demos.json"
@@ -66,7 +66,7 @@ def make_demos(preset: str, episodes: int, out, planner: str = "ipopt", rho: flo
                workers: int | None = None, address: str | None = None, progress: bool = True) -> dict:
     """Make ``episodes`` demonstrations of ``preset`` (the first tasks of its demos split)
     and write them into ``out`` (see the module docstring); returns the summary."""
-    from .executor import check_executor, run_jobs
+    from ..executor import check_executor, run_jobs
 
     if preset not in PRESET_ENV:
         raise ValueError(f"unknown preset {preset!r}; choose one of {sorted(PRESET_ENV)}")
@@ -121,7 +121,7 @@ def make_demos(preset: str, episodes: int, out, planner: str = "ipopt", rho: flo
 
 
 def _run(args) -> dict:
-    from .hyperparams import parse_overrides
+    from ..rl.hyperparams import parse_overrides
 
     return make_demos(args.preset, args.episodes, args.out, planner=args.planner, rho=args.rho,
                       max_steps=args.max_steps, images=not args.no_images, options=parse_overrides(args.option),
@@ -131,7 +131,7 @@ def _run(args) -> dict:
 
 def add_subcommands(subparsers) -> None:
     """Add ``demos`` to an argparse subparsers object."""
-    from .executor import add_executor_arguments
+    from ..executor import add_executor_arguments
 
     cmd = subparsers.add_parser("demos", help="planner demonstrations as a zarr replay buffer (imitation data)")
     cmd.add_argument("--preset", required=True, choices=sorted(PRESET_ENV))

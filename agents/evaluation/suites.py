@@ -20,6 +20,13 @@ SPLIT_SPACING = 1_000_000  # at most this many tasks per split, so the splits st
 PRESET_ENV = {preset: env_id for env_id, preset in ENV_IDS.items()}
 
 
+def preset_of(env_id: str) -> str:
+    """The preset name of a LogPush env id, or a ValueError naming the id."""
+    if env_id not in ENV_IDS:
+        raise ValueError(f"unknown env id {env_id!r}; choose one of {sorted(ENV_IDS)}")
+    return ENV_IDS[env_id]
+
+
 class Suite(NamedTuple):
     """name, env id, seeds (task k is the env reset with seeds[k]), rho (N m; None: the env's)."""
 

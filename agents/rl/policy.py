@@ -8,12 +8,12 @@ from pathlib import Path
 import numpy as np
 from stable_baselines3.common.vec_env import VecNormalize
 
+from ..evaluation.runs import RUN_FILE
 from .hyperparams import ALGORITHMS, check_algo
 from .vec_env import LogPushSB3VecEnv
 
 MODEL_FILE = "model.zip"
 NORMALIZER_FILE = "vecnormalize.pkl"
-RUN_FILE = "run.json"
 
 
 class SB3Agent:

@@ -1,7 +1,7 @@
 """DAgger (Ross, Gordon, Bagnell, AISTATS 2011) for the BC chunk policy, with the iLQR
 planner as the expert: ``logpush dagger --model M --dataset D --rounds K --episodes E``.
 
-Start: a BC model (``agents.imitation``) and the demonstrations it learned from.  Each
+Start: a BC model (``agents.imitation.bc``) and the demonstrations it learned from.  Each
 round rolls the current policy out on tasks of the ``demos`` split (never the test
 split), ``episodes`` tasks in lockstep in the batched env at the data's rho; at each
 chunk boundary every episode plays, with probability ``beta`` (Ross et al.'s mixing,
@@ -37,11 +37,19 @@ from planners.ilqr import ILQROptions, solve
 from planners.initial_guess import heuristic_controls
 from planners.plan import target_goal
 
+from ..evaluation.runs import RUN_FILE
+from ..evaluation.suites import get_suite, preset_of
+from .bc import (
+    BCAgent,
+    _check_settings,
+    demo_samples,
+    evaluate_bc,
+    fit,
+    label_scale,
+    observations,
+    save_model,
+)
 from .datasets import config_of, full_state, targets
-from .imitation import BCAgent, RUN_FILE, demo_samples, evaluate_bc, fit, label_scale, observations, \
-    save_model, _check_settings
-from .suites import get_suite
-from .vec_env import preset_of
 
 SAMPLES_FILE = "samples.npz"
 DEFAULTS = dict(rounds=4, episodes=16, max_steps=150, beta=0.0, decay=1.0, noise=0.0, epochs=60, batch=32,
@@ -219,7 +227,7 @@ def _test(model_dir, n_tasks: int) -> dict:
 
 
 def _run(args) -> dict:
-    from .hyperparams import parse_overrides
+    from ..rl.hyperparams import parse_overrides
 
     summary = dagger(args.model, args.dataset, args.out, seed=args.seed, progress=not args.no_progress,
                      planner=parse_overrides(args.planner_option), train=parse_overrides(args.hp),

@@ -12,9 +12,8 @@ from tqdm import tqdm
 
 from logpush_env.vector_env import TASK_KEYS, make_batched
 
-from .policy import SB3Agent
-from .suites import Suite, get_suite, standard_suite
-from .vec_env import preset_of
+from .runs import seed_dirs
+from .suites import Suite, get_suite, preset_of, standard_suite
 
 DEFAULT_OUT = Path("logpush_out/eval")  # evaluation outputs, per model directory
 ROW_KEYS = ("seed", "success", "steps_to_success", "steps", "return", "final_coverage", "final_pos_error",
@@ -112,36 +111,35 @@ def evaluate_agent(agent, suite: str | None = None, n_tasks: int | None = None, 
     return chosen, rho, rows, time.perf_counter() - start
 
 
-def evaluate_model(model_dir, suite: str | None = None, n_tasks: int | None = None, rho=None, out=None,
+def evaluate_model(model_dir, load, suite: str | None = None, n_tasks: int | None = None, rho=None, out=None,
                    progress: bool = True, executor: str = "local", workers: int | None = None,
                    address: str | None = None) -> dict:
-    """Evaluate the model saved in ``model_dir`` on ``suite`` (default: the test suite of its
-    env) at ``rho`` (default: the rho it was trained for); writes the per-task CSV
-    ``eval_<preset>_<split>.csv`` into ``out`` (default ``logpush_out/eval/<model dir name>``,
-    never into the model directory unless asked) and returns the summary.  On a sweep
-    directory (``seed_<k>/`` runs) see ``evaluate_sweep``."""
-    from .sweep import seed_dirs
-
+    """Evaluate the model saved in ``model_dir`` (``load(model_dir)`` gives the agent: a
+    module-level function, so that executor workers can run it) on ``suite`` (default: the
+    test suite of its env) at ``rho`` (default: the rho it was trained for); writes the
+    per-task CSV ``eval_<preset>_<split>.csv`` into ``out`` (default
+    ``logpush_out/eval/<model dir name>``, never into the model directory unless asked) and
+    returns the summary.  On a sweep directory (``seed_<k>/`` runs) see ``evaluate_sweep``."""
     out = Path(out) if out is not None else DEFAULT_OUT / Path(model_dir).resolve().name
     runs = seed_dirs(model_dir)
     if runs:
-        return evaluate_sweep(model_dir, runs, suite, n_tasks, rho, out, progress, executor, workers, address)
-    chosen, rho, rows, wall = evaluate_agent(SB3Agent.load(model_dir), suite, n_tasks, rho, progress)
+        return evaluate_sweep(model_dir, load, runs, suite, n_tasks, rho, out, progress, executor, workers, address)
+    chosen, rho, rows, wall = evaluate_agent(load(model_dir), suite, n_tasks, rho, progress)
     path = write_csv(rows, out / f"eval_{chosen.name.replace('/', '_')}.csv")
     return {"model": str(model_dir), "suite": chosen.name, "env_id": chosen.env_id, "rho": rho,
             **summarize(rows), "wall_time_s": wall, "csv": str(path)}
 
 
-def evaluate_sweep(model_dir, runs, suite, n_tasks, rho, out: Path, progress: bool, executor: str = "local",
+def evaluate_sweep(model_dir, load, runs, suite, n_tasks, rho, out: Path, progress: bool, executor: str = "local",
                    workers: int | None = None, address: str | None = None) -> dict:
     """Every seed's run in ``runs`` on the same suite (each one a job of ``executor``, its CSV
     in ``out/seed_<k>/``), aggregated over seeds: IQM and mean success with 95% stratified
-    bootstrap intervals (``agents.statistics``), ``out/summary.json`` and
+    bootstrap intervals (``agents.evaluation.statistics``), ``out/summary.json`` and
     ``out/performance_profile.png``."""
-    from .executor import run_jobs
+    from ..executor import run_jobs
     from .statistics import interval_estimates, plot_performance_profiles
 
-    jobs = [dict(model_dir=str(run), suite=suite, n_tasks=n_tasks, rho=rho, out=str(out / run.name), progress=False)
+    jobs = [dict(model_dir=str(run), load=load, suite=suite, n_tasks=n_tasks, rho=rho, out=str(out / run.name), progress=False)
             for run in runs]
     per_seed = run_jobs(evaluate_model, jobs, executor=executor, workers=workers, address=address,
                         progress=progress, desc=f"evaluate {Path(model_dir).name}")

@@ -26,12 +26,13 @@ from stable_baselines3.common.vec_env import VecNormalize
 
 from logpush_env.env import check_rho
 
+from ..evaluation.runs import RUN_FILE
+from ..evaluation.suites import preset_of, standard_suite
 from .callbacks import ProgressBar, SuiteEvalCallback
 from .curriculum import RhoCurriculum, RhoCurriculumCallback
 from .hyperparams import ALGORITHMS, OWN_KEYS, check_algo, hyperparams
-from .policy import MODEL_FILE, NORMALIZER_FILE, RUN_FILE
-from .suites import standard_suite
-from .vec_env import LogPushSB3VecEnv, preset_of
+from .policy import MODEL_FILE, NORMALIZER_FILE
+from .vec_env import LogPushSB3VecEnv
 
 
 def _positive_int(name: str, value) -> int:
@@ -58,7 +59,7 @@ def train(algo: str, env_id: str, timesteps: int, out, n_envs: int | None = None
     ``curriculum_fraction`` of training.  Evaluation runs every ``eval_freq`` steps (default
     timesteps / 20) on the validation suite at ``rho``.  ``obs_type``: the env's observation
     (``state``, ``pixels`` or ``environment_state_agent_pos``; the preset's policy changes with
-    it, see ``agents.hyperparams``).  Returns the run summary (run.json)."""
+    it, see ``agents.rl.hyperparams``).  Returns the run summary (run.json)."""
     algo = check_algo(algo)
     preset = preset_of(env_id)
     timesteps = _positive_int("timesteps", timesteps)

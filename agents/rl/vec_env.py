@@ -20,15 +20,10 @@ import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 from logpush_env.env import LogPushEnv
-from logpush_env.registration import ENV_IDS, MAX_EPISODE_STEPS
+from logpush_env.registration import MAX_EPISODE_STEPS
 from logpush_env.vector_env import TASK_KEYS, BatchedEnv, copy_of, select
 
-
-def preset_of(env_id: str) -> str:
-    """The preset name of a LogPush env id, or a ValueError naming the id."""
-    if env_id not in ENV_IDS:
-        raise ValueError(f"unknown env id {env_id!r}; choose one of {sorted(ENV_IDS)}")
-    return ENV_IDS[env_id]
+from ..evaluation.suites import preset_of
 
 
 class LogPushSB3VecEnv(VecEnv):

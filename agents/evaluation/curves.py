@@ -1,6 +1,6 @@
 """Learning-curve plots from training runs' ``evaluations.csv`` (validation suite).
 
-    python -m agents.plots RUN_OR_SWEEP_DIR [...] --out curves.png
+    python -m agents.evaluation.curves RUN_OR_SWEEP_DIR [...] --out curves.png
 """
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ import csv
 import json
 from pathlib import Path
 
-from .callbacks import EVAL_FILE
-from .policy import RUN_FILE
+from .figures import save_figure
+from .runs import EVAL_FILE, RUN_FILE
 
 PANELS = (("success_rate", "success rate (coverage >= 0.95)", (-0.02, 1.02)),
           ("final_pos_error_mean_m", "final position error (mean), m", (0.0, None)))
@@ -28,7 +28,7 @@ def run_label(run: dict) -> str:
 def read_runs(run_dirs) -> list[list[tuple[dict, list[dict]]]]:
     """Per given directory, its runs as (run.json, evaluations.csv rows): a sweep directory
     (``seed_<k>/`` inside) gives one per seed, a run directory one."""
-    from .sweep import seed_dirs
+    from .runs import seed_dirs
 
     groups = []
     for d in map(Path, run_dirs):
@@ -75,19 +75,6 @@ def plot_learning_curves(run_dirs, path) -> Path:
     for ax in axes[0]:
         ax.legend(fontsize=7)
     return save_figure(fig, path, dpi=110)
-
-
-def save_figure(fig, path, dpi: int = 110) -> Path:
-    """Lay out ``fig``, write it to ``path`` (parent folders made; the format from the
-    suffix), close it and return the path."""
-    import matplotlib.pyplot as plt
-
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
-    return path
 
 
 def main(argv=None) -> None:

@@ -1,0 +1,39 @@
+"""Stored models by the learner that made them: ``load_agent(model_dir)`` reads the run's
+``run.json`` and gives the agent of its ``algo`` (an object with ``reset()``, ``act(obs)``,
+``env_id`` and ``rho``), and ``evaluate_model`` runs it (or every seed of a sweep) on a
+seeded suite.  This module sits above the learners so that evaluation imports none of them."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from .evaluation import evaluate
+from .evaluation.runs import RUN_FILE, seed_dirs
+
+SB3_ALGOS = ("ppo", "sac")
+
+
+def run_algo(model_dir) -> str:
+    """The ``algo`` recorded in ``model_dir/run.json`` (a sweep: its first seed's); a
+    ValueError names a directory that is not a training output."""
+    model_dir = Path(model_dir)
+    run_path = (seed_dirs(model_dir) or [model_dir])[0] / RUN_FILE
+    if not run_path.is_file():
+        raise ValueError(f"no {RUN_FILE} in model directory {str(model_dir)!r}: not a `logpush train` output")
+    return json.loads(run_path.read_text())["algo"]
+
+
+def load_agent(model_dir):
+    """The agent stored in ``model_dir`` by the learner named in its run.json."""
+    algo = run_algo(model_dir)
+    if algo in SB3_ALGOS:
+        from .rl.policy import SB3Agent
+
+        return SB3Agent.load(model_dir)
+    raise ValueError(f"model directory {str(model_dir)!r} holds a run of unknown algo {algo!r}")
+
+
+def evaluate_model(model_dir, **kwargs) -> dict:
+    """``agents.evaluation.evaluate.evaluate_model`` with the agent of ``model_dir``'s learner
+    (keywords: suite, n_tasks, rho, out, progress, executor, workers, address)."""
+    return evaluate.evaluate_model(model_dir, load_agent, **kwargs)
