@@ -1,0 +1,342 @@
+"""Diffusion Policy (Chi et al., RSS 2023) on planner demonstrations, state observations.
+
+``train_diffusion(dataset, out)`` fits ``unet.ConditionalUnet1D`` to denoise the next
+``horizon`` chunk entries (the commanded pusher positions over the workspace half width,
+as in ``agents.imitation.bc``, or env actions) given the last ``n_obs_steps`` state
+observations (the FiLM condition), by DDPM's noise-prediction loss (``diffusers``'
+DDPMScheduler, squared-cosine betas, ``train_steps`` diffusion steps).  Observations and
+chunk entries are min-max normalised to [-1, 1] per dimension (as the paper).  Training:
+AdamW with a linear warm-up and a cosine decay, an EMA of the weights (diffusers'
+EMAModel, the paper's power 0.75) which is what is saved.  Chunk steps past an episode's
+end repeat its last entry and observations before its start repeat its first (the
+paper's padding).  Here the chunk starts at the current step (the paper's starts at the
+oldest observed one and drops the entries before the current step).
+
+``DiffusionAgent`` samples a chunk with DDIM (``inference_steps`` steps, deterministic
+given the initial noise, which a seeded torch generator draws), executes its first
+``execute`` entries in order, then samples again; it keeps each env's observation history
+and place in its chunk.
+
+``out`` receives ``model.pt`` (the EMA weights) and ``run.json`` (algo "diffusion",
+settings, normalisation, the dataset's name, the loss per epoch, the training time).
+"""
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from .bc import MODEL_FILE, PREDICT, RUN_FILE, command_action, dataset_planning_time, demo_samples, save_model
+from .unet import ConditionalUnet1D
+
+DEFAULTS = dict(n_obs_steps=2, horizon=16, execute=8, down_dims=(32, 64, 128), kernel=5, step_dim=64,
+                train_steps=100, inference_steps=10, epochs=100, batch_size=128, lr=1e-3, weight_decay=1e-6,
+                warmup_steps=200, ema_power=0.75, predict="target")
+INTEGER_SETTINGS = ("n_obs_steps", "horizon", "execute", "kernel", "step_dim", "train_steps", "inference_steps",
+                    "epochs", "batch_size")
+GROUPS = 8  # GroupNorm groups: every width in down_dims is a multiple
+OBS_TYPES = ("state",)
+EVAL_BATCH = 2048  # samples per forward pass when measuring the loss
+THRESHOLD = 0.95  # coverage of success, the paper's score's scale
+
+
+def check_settings(settings: dict) -> dict:
+    """DEFAULTS updated by ``settings``; a ValueError names a bad or unknown one."""
+    unknown = set(settings) - set(DEFAULTS)
+    if unknown:
+        raise ValueError(f"unknown diffusion setting(s) {sorted(unknown)}; known: {sorted(DEFAULTS)}")
+    s = {**DEFAULTS, **settings}
+    for name in INTEGER_SETTINGS:
+        if isinstance(s[name], bool) or not isinstance(s[name], int) or s[name] < 1:
+            raise ValueError(f"{name} must be an integer >= 1, got {s[name]!r}")
+    dims = s["down_dims"]
+    if not (isinstance(dims, (list, tuple)) and dims and all(isinstance(d, int) and d >= GROUPS and d % GROUPS == 0
+                                                             for d in dims)):
+        raise ValueError(f"down_dims must be a non-empty sequence of multiples of {GROUPS}, got {dims!r}")
+    s["down_dims"] = tuple(dims)
+    if s["horizon"] % 2 ** (len(dims) - 1):
+        raise ValueError(f"horizon ({s['horizon']}) must be divisible by 2 ** (len(down_dims) - 1) = "
+                         f"{2 ** (len(dims) - 1)}")
+    if s["execute"] > s["horizon"]:
+        raise ValueError(f"execute ({s['execute']}) must be at most horizon ({s['horizon']})")
+    if s["inference_steps"] > s["train_steps"]:
+        raise ValueError(f"inference_steps ({s['inference_steps']}) must be at most train_steps ({s['train_steps']})")
+    if s["kernel"] % 2 == 0:
+        raise ValueError(f"kernel must be odd (same-length convolutions), got {s['kernel']!r}")
+    for name in ("lr", "weight_decay", "warmup_steps", "ema_power"):
+        if isinstance(s[name], bool) or not (isinstance(s[name], (int, float)) and s[name] >= 0):
+            raise ValueError(f"{name} must be a number >= 0, got {s[name]!r}")
+    if s["predict"] not in PREDICT:
+        raise ValueError(f"predict must be one of {list(PREDICT)}, got {s['predict']!r}")
+    return s
+
+
+def check_obs_type(obs_type: str) -> str:
+    if obs_type not in OBS_TYPES:
+        raise ValueError(f"unknown obs_type {obs_type!r} for diffusion policy; choose one of {list(OBS_TYPES)}")
+    return obs_type
+
+
+def schedulers(s: dict):
+    """(DDPMScheduler for training, DDIMScheduler for acting with ``inference_steps`` set),
+    both on the same squared-cosine schedule of ``train_steps`` steps, samples clipped to [-1, 1]."""
+    from diffusers import DDIMScheduler, DDPMScheduler
+
+    config = dict(num_train_timesteps=s["train_steps"], beta_schedule="squaredcos_cap_v2", clip_sample=True,
+                  prediction_type="epsilon")
+    ddim = DDIMScheduler(**config, set_alpha_to_one=True, steps_offset=0)
+    ddim.set_timesteps(s["inference_steps"])
+    return DDPMScheduler(**config), ddim
+
+
+def network(s: dict, n_obs: int) -> ConditionalUnet1D:
+    """The denoiser of 2-d chunk entries conditioned on ``n_obs_steps`` observations of size ``n_obs``."""
+    return ConditionalUnet1D(2, s["n_obs_steps"] * n_obs, s["down_dims"], s["kernel"], GROUPS, s["step_dim"])
+
+
+class MinMax:
+    """Per-dimension affine map of [low, high] onto [-1, 1] (a dimension of range < 1e-6: onto -1)."""
+
+    def __init__(self, low, high):
+        self.low, self.high = np.asarray(low, np.float32), np.asarray(high, np.float32)
+        self.scale = 2.0 / np.maximum(self.high - self.low, 1e-6)
+
+    @classmethod
+    def fit(cls, x) -> "MinMax":
+        """Over all axes but the last of ``x`` (..., d)."""
+        flat = np.asarray(x, np.float32).reshape(-1, np.shape(x)[-1])
+        return cls(flat.min(0), flat.max(0))
+
+    def __call__(self, x) -> np.ndarray:
+        return ((np.asarray(x, np.float32) - self.low) * self.scale - 1.0).astype(np.float32)
+
+    def inverse(self, y) -> np.ndarray:
+        return (np.asarray(y, np.float32) + 1.0) / self.scale + self.low
+
+    def to_json(self) -> dict:
+        return {"low": self.low.tolist(), "high": self.high.tolist()}
+
+
+def edge_padded(targets, mask) -> np.ndarray:
+    """Chunks (T, H, 2) with the entries where ``mask`` (T, H) is False (past the episode's
+    end: a suffix) replaced by the last valid entry."""
+    last = mask.sum(1) - 1
+    padded = np.array(targets, copy=True)
+    fill = np.broadcast_to(padded[np.arange(len(padded)), last][:, None], padded.shape)
+    padded[~mask] = fill[~mask]
+    return padded
+
+
+def history_index(ends, n_obs_steps: int) -> np.ndarray:
+    """For every step t, the steps t - n_obs_steps + 1 .. t clipped to its episode's start: (T, n_obs_steps)."""
+    ends = np.asarray(ends, np.int64)
+    steps = np.arange(int(ends[-1]))
+    starts = np.repeat(np.concatenate([[0], ends[:-1]]), np.diff(ends, prepend=0))
+    offsets = np.arange(n_obs_steps) - (n_obs_steps - 1)
+    return np.maximum(steps[:, None] + offsets, starts[:, None])
+
+
+def noise_loss(model, ddpm, chunks, cond, generator) -> torch.Tensor:
+    """DDPM's loss: mean squared error of the predicted noise, for normalised chunks (B, H, 2)
+    noised to uniform random steps, the noise and steps drawn from ``generator``."""
+    noise = torch.randn(chunks.shape, generator=generator)
+    steps = torch.randint(0, ddpm.config.num_train_timesteps, (len(chunks),), generator=generator)
+    return torch.mean((model(ddpm.add_noise(chunks, noise, steps), steps, cond) - noise) ** 2)
+
+
+def mean_loss(model, ddpm, chunks, cond, seed: int) -> float:
+    """``noise_loss`` over all samples, with noise of a fixed ``seed`` (comparable across training)."""
+    generator = torch.Generator().manual_seed(int(seed))
+    model.eval()
+    with torch.no_grad():
+        total = sum(float(noise_loss(model, ddpm, chunks[i : i + EVAL_BATCH], cond[i : i + EVAL_BATCH], generator))
+                    * len(chunks[i : i + EVAL_BATCH]) for i in range(0, len(chunks), EVAL_BATCH))
+    return total / len(chunks)
+
+
+def sample(model, ddim, cond, horizon: int, generator) -> torch.Tensor:
+    """Normalised chunks (N, horizon, 2) for conditions (N, cond_dim) by DDIM from noise drawn by ``generator``."""
+    x = torch.randn((len(cond), horizon, 2), generator=generator)
+    with torch.no_grad():
+        for t in ddim.timesteps:
+            x = ddim.step(model(x, t, cond), t, x, generator=generator).prev_sample
+    return x
+
+
+def train_diffusion(dataset, out, seed: int = 0, torch_threads: int = 1, progress: bool = True,
+                    obs_type: str = "state", **settings) -> dict:
+    """Fit the denoiser on the replay buffer ``dataset`` (a ``demos.zarr`` or a ``logpush
+    demos`` output directory) and save it in ``out``; settings: DEFAULTS.  Returns the run
+    summary (run.json)."""
+    from diffusers.optimization import get_cosine_schedule_with_warmup
+    from diffusers.training_utils import EMAModel
+    from tqdm import tqdm
+
+    check_obs_type(obs_type)
+    s = check_settings(settings)
+    data, path, params, _, obs, targets, mask = demo_samples(dataset, s["horizon"], s["predict"], obs_type)
+    obs_norm, chunk_norm = MinMax.fit(obs), MinMax.fit(edge_padded(targets, mask))
+    chunks = torch.from_numpy(chunk_norm(edge_padded(targets, mask)))
+    history = torch.from_numpy(history_index(data.meta["episode_ends"], s["n_obs_steps"]))
+    obs_t = torch.from_numpy(obs_norm(obs))
+    cond = obs_t[history].flatten(1)  # (T, n_obs_steps * n_obs)
+    torch.manual_seed(int(seed))
+    torch.set_num_threads(int(torch_threads))
+    model = network(s, obs.shape[1])
+    ddpm, _ = schedulers(s)
+    initial_loss = mean_loss(model, ddpm, chunks, cond, seed)
+    steps_per_epoch = max(len(chunks) // s["batch_size"], 1)
+    optimizer = torch.optim.AdamW(model.parameters(), lr=s["lr"], betas=(0.95, 0.999), weight_decay=s["weight_decay"],
+                                  foreach=True)
+    schedule = get_cosine_schedule_with_warmup(optimizer, int(s["warmup_steps"]), s["epochs"] * steps_per_epoch)
+    ema = EMAModel(model.parameters(), power=s["ema_power"], use_ema_warmup=True)
+    generator = torch.Generator().manual_seed(int(seed))
+    epoch_losses = []
+    start = time.perf_counter()
+    for _ in tqdm(range(s["epochs"]), desc="diffusion", unit="epoch", disable=not progress):
+        model.train()
+        order, total = torch.randperm(len(chunks), generator=generator), 0.0
+        for b in range(steps_per_epoch):
+            batch = order[b * s["batch_size"] : (b + 1) * s["batch_size"]]
+            loss = noise_loss(model, ddpm, chunks[batch], cond[batch], generator)
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+            schedule.step()
+            ema.step(model.parameters())
+            total += loss.item()
+        epoch_losses.append(total / steps_per_epoch)
+    wall = time.perf_counter() - start
+    ema.copy_to(model.parameters())
+    summary = {
+        "algo": "diffusion",
+        "obs_type": obs_type,
+        "env_id": data.attrs["env_id"],
+        "rho": float(data.attrs["rho"]),
+        "dataset": "/".join(path.resolve().parts[-2:]),  # its folder and name only: no paths of this machine
+        "episodes": int(data.n_episodes),
+        "samples": int(len(chunks)),
+        "settings": {**s, "down_dims": list(s["down_dims"])},
+        "seed": int(seed),
+        "parameters": int(sum(p.numel() for p in model.parameters())),
+        "obs_norm": obs_norm.to_json(),
+        "chunk_norm": chunk_norm.to_json(),
+        "workspace": float(params.workspace),
+        "u_max": float(params.u_max),
+        "initial_loss": initial_loss,
+        "final_loss": mean_loss(model, ddpm, chunks, cond, seed),
+        "epoch_losses": epoch_losses,
+        "gradient_steps": s["epochs"] * steps_per_epoch,
+        "torch_threads": int(torch_threads),
+        "wall_time_s": wall,
+        "dataset_planning_time_s": dataset_planning_time(path, data),
+        "versions": {"torch": torch.__version__},
+    }
+    save_model(out, model, summary)
+    return summary
+
+
+def is_diffusion_model(model_dir) -> bool:
+    """Whether ``model_dir`` holds a model saved by ``train_diffusion``."""
+    path = Path(model_dir) / RUN_FILE
+    return path.is_file() and json.loads(path.read_text()).get("algo") == "diffusion"
+
+
+class DiffusionAgent:
+    """A trained diffusion policy as a controller: ``reset()``, ``act(obs)`` with obs
+    (n_obs,) or a batch (N, n_obs) (``batched = True``), actions (2,) or (N, 2) in [-1, 1].
+    Per env it keeps the last ``n_obs_steps`` observations (the first repeated at the
+    start) and its chunk, whose first ``execute`` entries it plays in order before sampling
+    again; ``reset()`` restarts the noise stream from ``seed``.  ``acting_time_s`` and
+    ``acted_steps`` add up the time in ``act`` and the env steps (batch rows) it served."""
+
+    batched = True
+    obs_type = "state"
+
+    def __init__(self, model, run: dict, settings: dict, seed: int = 0):
+        self.model, self.s, self.seed = model.eval(), settings, int(seed)
+        self.obs_norm, self.chunk_norm = MinMax(**run["obs_norm"]), MinMax(**run["chunk_norm"])
+        self.env_id, self.rho = run["env_id"], run["rho"]
+        self.target = (run["workspace"], run["u_max"]) if settings["predict"] == "target" else None
+        self.ddim = schedulers(settings)[1]
+        self.generator = torch.Generator()
+        self.acting_time_s, self.acted_steps = 0.0, 0
+        self.reset()
+
+    @classmethod
+    def load(cls, model_dir, seed: int = 0, torch_threads: int | None = 1, **overrides) -> "DiffusionAgent":
+        """The agent saved by ``train_diffusion`` in ``model_dir``; ``overrides`` (``execute``,
+        ``inference_steps``) replace the trained settings.  ``torch_threads`` sets torch's
+        (process-wide) thread count unless None."""
+        model_dir = Path(model_dir)
+        run_path = model_dir / RUN_FILE
+        if not run_path.is_file():
+            raise ValueError(f"no {RUN_FILE} in model directory {str(model_dir)!r}: not a diffusion training output")
+        run = json.loads(run_path.read_text())
+        if run.get("algo") != "diffusion":
+            raise ValueError(f"{str(model_dir)!r} holds a {run.get('algo')!r} model, not 'diffusion'")
+        unknown = set(overrides) - {"execute", "inference_steps"}
+        if unknown:
+            raise ValueError(f"only execute and inference_steps can be overridden at load, got {sorted(unknown)}")
+        s = check_settings({**run["settings"], **overrides})
+        if torch_threads is not None:
+            torch.set_num_threads(int(torch_threads))
+        model = network(s, len(run["obs_norm"]["low"]))
+        model.load_state_dict(torch.load(model_dir / MODEL_FILE, weights_only=True))
+        return cls(model, run, s, seed)
+
+    def reset(self) -> None:
+        """Start of the tasks: forget histories and chunks, restart the noise stream."""
+        self.generator.manual_seed(self.seed)
+        self._history = self._chunks = self._index = None
+
+    def plan(self, history) -> np.ndarray:
+        """Chunks (N, horizon, 2), model units (as the dataset's labels), for observation histories (N, n_obs_steps, n_obs)."""
+        cond = torch.from_numpy(self.obs_norm(history)).flatten(1)
+        return self.chunk_norm.inverse(sample(self.model, self.ddim, cond, self.s["horizon"], self.generator).numpy())
+
+    def act(self, obs) -> np.ndarray:
+        start = time.perf_counter()
+        obs = np.asarray(obs, np.float32)
+        n_obs = len(self.obs_norm.low)
+        if obs.shape[-1:] != (n_obs,) or obs.ndim not in (1, 2):
+            raise ValueError(f"state observation must have shape ({n_obs},) or (N, {n_obs}), got shape {obs.shape}")
+        batch = obs if obs.ndim == 2 else obs[None]
+        if self._history is None or len(self._history) != len(batch):
+            self._history = np.repeat(batch[:, None], self.s["n_obs_steps"], axis=1)
+            self._chunks = np.zeros((len(batch), self.s["horizon"], 2), np.float32)
+            self._index = np.full(len(batch), self.s["execute"])
+        else:
+            self._history = np.concatenate([self._history[:, 1:], batch[:, None]], axis=1)
+        due = self._index >= self.s["execute"]
+        if due.any():
+            self._chunks[due], self._index[due] = self.plan(self._history[due]), 0
+        rows = np.arange(len(batch))
+        action = command_action(self._chunks[rows, self._index], batch[:, :2], self.target)
+        self._index += 1
+        self.acting_time_s += time.perf_counter() - start
+        self.acted_steps += len(batch)
+        return action if obs.ndim == 2 else action[0]
+
+
+def dp_score(rows) -> float:
+    """Diffusion Policy's push-T score of evaluation rows (with ``max_coverage``): the mean
+    over episodes of the largest coverage over the episode clipped to [0, 1] over 0.95."""
+    return float(np.mean([np.clip(r["max_coverage"] / THRESHOLD, 0.0, 1.0) for r in rows]))
+
+
+def evaluate_diffusion(model_dir, n_tasks: int | None = None, rho=None, progress: bool = True,
+                       suite: str | None = None, seed: int = 0) -> dict:
+    """The diffusion agent in ``model_dir`` on ``suite`` (default its env's test suite) at
+    ``rho`` (default: the dataset's): ``bc.evaluate_loaded``'s summary (success with a 95%
+    bootstrap interval over tasks, per-task rows) plus ``dp_score`` and the acting time
+    per env step (ms, amortised over the batch)."""
+    from .bc import evaluate_loaded
+
+    agent = DiffusionAgent.load(model_dir, seed=seed)
+    result = evaluate_loaded(agent, model_dir, n_tasks, rho, progress, suite)
+    return {**result, "dp_score": dp_score(result["rows"]),
+            "acting_ms_per_env_step": 1e3 * agent.acting_time_s / max(agent.acted_steps, 1)}

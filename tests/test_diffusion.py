@@ -1,0 +1,145 @@
+"""Diffusion policy: the loss falls, sampling is seeded, the chunk is played in order,
+a trained model saves, loads and acts in the env; bad settings raise."""
+import json
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+pytest.importorskip("zarr")
+pytest.importorskip("diffusers")
+
+from agents.evaluation.evaluate import run_suite  # noqa: E402
+from agents.evaluation.suites import get_suite  # noqa: E402
+from agents.imitation.bc import command_action  # noqa: E402
+from agents.imitation.datasets import ZarrWriter, episode_arrays, full_state  # noqa: E402
+from agents.imitation.diffusion import (DiffusionAgent, dp_score, edge_padded, history_index,  # noqa: E402
+                                        is_diffusion_model, train_diffusion)
+from logpush_env.scripted import push_actions, push_start  # noqa: E402
+
+BOX = "logpush_env/PushBox-v0"
+STEPS = 20
+TINY = dict(n_obs_steps=2, horizon=4, execute=3, down_dims=(32,), step_dim=16, train_steps=20, inference_steps=4,
+            batch_size=16, lr=3e-3, warmup_steps=5)
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory):
+    """Three scripted pushes of the box (full speed, three headings) as a replay buffer, no frames."""
+    env = gym.make(BOX, rho=1e-6).unwrapped
+    path = tmp_path_factory.mktemp("pushes") / "demos.zarr"
+    writer = ZarrWriter(path, {"env_id": BOX, "rho": 1e-6}, images=False)
+    for seed, (heading, block) in enumerate([(0.0, (0.0, -0.2)), (0.5, (0.1, -0.15)), (-0.5, (-0.1, -0.1))]):
+        env.reset(options={"reset_to_state": push_start(env.params, block=block)})
+        qs, actions = [env.q], push_actions(heading, STEPS)
+        for a in actions:
+            env.step(a)
+            qs.append(env.q)
+        writer.append(episode_arrays(env.params, np.array(qs), actions, env.goal, images=False), seed=seed,
+                      goal=env.goal, final_state=full_state(env.params, np.array(qs[-1:]))[0], success=False,
+                      planning_time_s=1.0)
+    return writer.close()
+
+
+@pytest.fixture(scope="module")
+def trained(dataset, tmp_path_factory):
+    out = tmp_path_factory.mktemp("diffusion")
+    return out, train_diffusion(dataset, out, epochs=40, progress=False, **TINY)
+
+
+def test_padding_and_history_stay_within_episodes():
+    targets = np.arange(12, dtype=float).reshape(2, 3, 2)
+    mask = np.array([[True, True, False], [True, False, False]])
+    padded = edge_padded(targets, mask)
+    np.testing.assert_array_equal(padded[0], [targets[0, 0], targets[0, 1], targets[0, 1]])
+    np.testing.assert_array_equal(padded[1], [targets[1, 0]] * 3)
+    np.testing.assert_array_equal(history_index([3, 5], 2), [[0, 0], [0, 1], [1, 2], [3, 3], [3, 4]])
+
+
+def test_the_noise_prediction_loss_falls_and_the_model_saves(dataset, trained):
+    out, run = trained
+    assert run["samples"] == 3 * STEPS and run["dataset"] == f"{dataset.parent.name}/demos.zarr"
+    assert run["final_loss"] < 0.5 * run["initial_loss"]  # an untrained denoiser predicts about 0: loss about 1
+    assert run["epoch_losses"][-1] < run["epoch_losses"][0]
+    assert is_diffusion_model(out) and json.loads((out / "run.json").read_text())["algo"] == "diffusion"
+    assert str(dataset.parent) not in (out / "run.json").read_text()  # no paths of this machine
+
+
+def test_sampling_is_seeded(trained):
+    out, _ = trained
+    history = np.random.default_rng(0).normal(0, 0.1, (5, 2, 4)).astype(np.float32)
+    a, b = DiffusionAgent.load(out, seed=3), DiffusionAgent.load(out, seed=3)
+    first = a.plan(history)
+    np.testing.assert_array_equal(first, b.plan(history))
+    assert not np.allclose(first, a.plan(history))  # the stream goes on ...
+    a.reset()
+    np.testing.assert_array_equal(first, a.plan(history))  # ... and reset restarts it
+    assert not np.allclose(first, DiffusionAgent.load(out, seed=4).plan(history))
+
+
+def test_the_chunk_is_played_in_order_and_replanned_after_execute_steps(trained):
+    out, _ = trained
+    agent = DiffusionAgent.load(out)
+    plans = []
+
+    def plan(history):
+        plans.append(history.copy())
+        return np.random.default_rng(len(plans)).uniform(-0.5, 0.5, (len(history), 4, 2)).astype(np.float32)
+
+    agent.plan = plan
+    obs = [np.full((2, 4), 0.01 * (k + 1), np.float32) for k in range(7)]
+    actions = [agent.act(o) for o in obs]
+    assert len(plans) == 3  # at steps 0, 3 and 6 (execute = 3)
+    np.testing.assert_array_equal(plans[0], np.stack([obs[0], obs[0]], axis=1))  # the first observation repeated
+    np.testing.assert_array_equal(plans[1], np.stack([obs[2], obs[3]], axis=1))
+    for k, action in enumerate(actions):
+        chunk = np.random.default_rng(k // 3 + 1).uniform(-0.5, 0.5, (2, 4, 2)).astype(np.float32)
+        np.testing.assert_allclose(action, command_action(chunk[:, k % 3], obs[k][:, :2], agent.target), atol=1e-6)
+
+
+def test_a_trained_model_loads_and_acts_in_the_env(trained):
+    out, _ = trained
+    agent = DiffusionAgent.load(out)
+    env = gym.make(BOX, rho=1e-6).unwrapped
+    obs, _ = env.reset(options={"reset_to_state": push_start(env.params, block=(0.05, -0.18))})
+    agent.reset()
+    action = agent.act(obs)
+    assert action.shape == (2,) and np.all(np.abs(action) <= 1)
+    assert action[1] > 0.5  # every demonstration pushes forwards (+y) at full speed
+    suite = get_suite("box/test", 1)
+    rows = run_suite(agent, suite, rho=1e-6)
+    assert len(rows) == 1 and 0 <= rows[0]["final_coverage"] <= rows[0]["max_coverage"] <= 1
+    assert rows == run_suite(agent, suite, rho=1e-6)  # seeded: the same episode again
+    assert agent.acted_steps == 1 + 2 * rows[0]["steps"]  # one act, then two runs of one task
+
+
+def test_dp_score_clips_coverage_over_the_threshold():
+    rows = [{"max_coverage": 0.95}, {"max_coverage": 0.99}, {"max_coverage": 0.475}]
+    assert dp_score(rows) == pytest.approx(2.5 / 3)
+
+
+@pytest.mark.parametrize("settings, match", [
+    (dict(horizon=6, down_dims=(16, 32, 64)), "horizon"),
+    (dict(horizon=4, execute=5), "execute"),
+    (dict(inference_steps=200), "inference_steps"),
+    (dict(down_dims=(12,)), "down_dims"),
+    (dict(kernel=4), "kernel"),
+    (dict(predict="velocity"), "predict"),
+    (dict(epochs=0), "epochs"),
+    (dict(depth=3), "unknown diffusion setting"),
+])
+def test_bad_settings(dataset, tmp_path, settings, match):
+    with pytest.raises(ValueError, match=match):
+        train_diffusion(dataset, tmp_path, progress=False, **settings)
+
+
+def test_bad_obs_type_model_and_observation(dataset, trained, tmp_path):
+    with pytest.raises(ValueError, match="obs_type 'pixels'"):
+        train_diffusion(dataset, tmp_path, obs_type="pixels", progress=False)
+    with pytest.raises(ValueError, match="run.json"):
+        DiffusionAgent.load(tmp_path)
+    with pytest.raises(ValueError, match="overridden"):
+        DiffusionAgent.load(trained[0], horizon=8)
+    with pytest.raises(ValueError, match=r"state observation must have shape \(4,\)"):
+        DiffusionAgent.load(trained[0]).act(np.zeros(6))
+    assert DiffusionAgent.load(trained[0], execute=1).s["execute"] == 1
