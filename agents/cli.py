@@ -13,17 +13,26 @@ def _train(args) -> dict:
 
         return train_bc(args.dataset, args.out, seed=args.seed, progress=not args.no_progress,
                         obs_type=args.obs_type, **parse_overrides(args.hp))
+    if args.algo == "diffusion":
+        from .imitation.diffusion import train_diffusion
+
+        return train_diffusion(args.dataset, args.out, seed=args.seed, progress=not args.no_progress,
+                               obs_type=args.obs_type, **parse_overrides(args.hp))
     kwargs = dict(n_envs=args.n_envs, rho=args.rho, rho_start=args.rho_start,
                   curriculum_fraction=args.curriculum_fraction, overrides=parse_overrides(args.hp),
                   eval_freq=args.eval_freq, n_eval_tasks=args.eval_tasks, checkpoint_freq=args.checkpoint_freq,
                   obs_type=args.obs_type)
-    if args.seeds is not None:
+    if args.algo in ("shac", "apg"):  # the first-order learners (JAX): no checkpoints
+        if kwargs.pop("checkpoint_freq") is not None:
+            raise ValueError(f"--checkpoint-freq is not supported by {args.algo}, got {args.checkpoint_freq!r}")
+        from .first_order.sweep import sweep
+        from .first_order.train import train
+    else:
         from .rl.sweep import sweep
-
+        from .rl.train import train
+    if args.seeds is not None:
         return sweep(args.algo, args.env, args.timesteps, args.out, args.seeds, executor=args.executor,
                      workers=args.workers, address=args.address, progress=not args.no_progress, **kwargs)
-    from .rl.train import train
-
     return train(args.algo, args.env, args.timesteps, args.out, seed=args.seed, progress=not args.no_progress,
                  **kwargs)
 
@@ -36,6 +45,13 @@ def _evaluate(args) -> dict:
 
         result = evaluate_bc(args.model, args.n_tasks, args.rho, not args.no_progress, suite=args.suite)
         return {k: v for k, v in result.items() if k != "rows"}
+    from .imitation.diffusion import is_diffusion_model
+
+    if is_diffusion_model(args.model):
+        from .imitation.diffusion import evaluate_diffusion
+
+        result = evaluate_diffusion(args.model, args.n_tasks, args.rho, not args.no_progress, suite=args.suite)
+        return {k: v for k, v in result.items() if k != "rows"}
     from .models import evaluate_model
 
     return evaluate_model(args.model, suite=args.suite, n_tasks=args.n_tasks, rho=args.rho, out=args.out,
@@ -47,15 +63,17 @@ def add_subcommands(subparsers) -> None:
     """Add ``train`` and ``evaluate`` to an argparse subparsers object (each sets ``func``,
     which takes the Namespace and returns a JSON-able summary)."""
     tr = subparsers.add_parser("train", help="train an SB3 baseline (PPO or SAC) on the batched env")
-    tr.add_argument("--algo", required=True, help="ppo, sac, or bc (behaviour cloning of a --dataset)")
-    tr.add_argument("--dataset", default=None, help="bc: a `logpush demos` output directory or its demos.zarr")
+    tr.add_argument("--algo", required=True,
+                    help="ppo, sac, shac or apg (first-order, through the smoothed step), or bc (behaviour cloning "
+                         "of a --dataset), or diffusion (diffusion policy of a --dataset)")
+    tr.add_argument("--dataset", default=None, help="bc, diffusion: a `logpush demos` output directory or its demos.zarr")
     tr.add_argument("--env", default="logpush_env/PushT-v0", help=f"env id, one of {sorted(ENV_IDS)}")
     tr.add_argument("--rho", type=float, default=None, help="barrier weight to train and evaluate at, N m (preset's)")
     tr.add_argument("--rho-start", type=float, default=None,
                     help="turn on the rho curriculum: start at this rho (N m) and lower it to --rho")
     tr.add_argument("--curriculum-fraction", type=float, default=0.5,
                     help="share of training over which the curriculum lowers rho (default 0.5)")
-    tr.add_argument("--timesteps", type=int, default=None, help="ppo, sac: env steps, all copies together")
+    tr.add_argument("--timesteps", type=int, default=None, help="ppo, sac, shac, apg: env steps, all copies together")
     tr.add_argument("--n-envs", type=int, default=None, help="copies of the env (the preset's)")
     tr.add_argument("--seed", type=int, default=0)
     tr.add_argument("--obs-type", default="state",

@@ -11,6 +11,7 @@ from .evaluation import evaluate
 from .evaluation.runs import RUN_FILE, seed_dirs
 
 SB3_ALGOS = ("ppo", "sac")
+FIRST_ORDER_ALGOS = ("shac", "apg")
 
 
 def run_algo(model_dir) -> str:
@@ -30,6 +31,18 @@ def load_agent(model_dir):
         from .rl.policy import SB3Agent
 
         return SB3Agent.load(model_dir)
+    if algo == "bc":  # behaviour cloning and DAgger
+        from .imitation.bc import BCAgent
+
+        return BCAgent.load(model_dir)
+    if algo in FIRST_ORDER_ALGOS:
+        from .first_order.agent import FirstOrderAgent
+
+        return FirstOrderAgent.load(model_dir)
+    if algo == "diffusion":
+        from .imitation.diffusion import DiffusionAgent
+
+        return DiffusionAgent.load(model_dir)
     raise ValueError(f"model directory {str(model_dir)!r} holds a run of unknown algo {algo!r}")
 
 

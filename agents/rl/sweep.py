@@ -43,13 +43,23 @@ def sweep(algo: str, env_id: str, timesteps: int, out, seeds, executor: str = "l
     seeds = check_seeds(seeds)
     algo = check_algo(algo)
     hyperparams(algo, env_id, train_kwargs.get("overrides"), train_kwargs.get("obs_type", "state"))  # checks them
+    return run_seeds(train, algo, env_id, timesteps, out, seeds, executor, workers, address, progress, **train_kwargs)
+
+
+def run_seeds(train_fn, algo: str, env_id: str, timesteps: int, out, seeds, executor: str = "local",
+              workers: int | None = None, address: str | None = None, progress: bool = True, **train_kwargs) -> dict:
+    """The sweep of any learner whose module-level ``train_fn`` takes ``train``'s first
+    arguments (algo, env_id, timesteps, out, seed, progress) and returns its run summary
+    (with seed, env_steps, wall_time_s, steps_per_s, best_eval_success_rate, last_eval);
+    the learner checks its own arguments first."""
+    seeds = check_seeds(seeds)
     timesteps = _positive_int("timesteps", timesteps)
     executor = check_executor(executor, workers, address)
     out = Path(out)
     jobs = [dict(algo=algo, env_id=env_id, timesteps=timesteps, out=str(out / f"{SEED_PREFIX}{s}"), seed=s,
                  progress=False, **train_kwargs) for s in seeds]
     start = time.perf_counter()
-    runs = run_jobs(train, jobs, executor=executor, workers=workers, address=address, progress=progress,
+    runs = run_jobs(train_fn, jobs, executor=executor, workers=workers, address=address, progress=progress,
                     desc=f"{algo} {env_id} seeds")
     summary = {
         "algo": algo,

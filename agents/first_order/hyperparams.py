@@ -1,0 +1,114 @@
+"""Hyperparameters of the first-order learners: defaults, one preset per env id, checks.
+
+Override any key with ``--hp key=value`` (a Python literal).  Keys:
+
+- ``n_envs``: copies rolled out together; ``window``: steps per differentiated window.
+- ``gamma``, ``lam``: discount and TD(lambda) weight (critic targets).
+- ``actor_lr``, ``critic_lr``: Adam step sizes; ``betas``: Adam's (b1, b2); ``grad_clip``:
+  global-norm clip of each gradient.
+- ``hidden``, ``critic_hidden``: hidden layer widths of actor and critic; ``activation``:
+  ``tanh`` or ``elu`` (both networks).
+- ``stochastic``: tanh-squashed Gaussian actions in training (else deterministic tanh);
+  ``log_std_init``: initial log standard deviation of the Gaussian (pre-tanh).
+- ``critic_iters``, ``critic_batches``: critic epochs per iteration and minibatches per epoch;
+  ``target_alpha``: share of the old target critic kept at each soft update.
+- ``truncation``: APG only, cut the gradient (stop_gradient on the state) every this many
+  steps (None: never).
+- ``reward_type``: the training reward, one of ``functional.REWARD_TYPES``.
+"""
+from __future__ import annotations
+
+import copy
+import math
+
+from logpush_env.functional import REWARD_TYPES
+from logpush_env.registration import ENV_IDS
+
+ALGOS = ("shac", "apg")
+ACTIVATIONS = ("tanh", "elu")
+DEFAULTS = dict(
+    n_envs=64,
+    window=32,
+    gamma=0.99,
+    lam=0.95,
+    actor_lr=2e-3,
+    critic_lr=1e-3,
+    betas=(0.7, 0.95),
+    grad_clip=1.0,
+    hidden=(128, 128),
+    critic_hidden=(64, 64),
+    activation="tanh",
+    stochastic=True,
+    log_std_init=-1.0,
+    critic_iters=4,  # SHAC's 16 epochs cost 10x the rollout on a CPU
+    critic_batches=4,
+    target_alpha=0.2,
+    truncation=None,
+    reward_type="dense",
+)
+PRESETS = {env_id: {} for env_id in ENV_IDS}
+
+
+def check_algo(algo: str) -> str:
+    """``algo`` lower-cased, or a ValueError naming it."""
+    name = str(algo).lower()
+    if name not in ALGOS:
+        raise ValueError(f"unknown first-order algo {algo!r}; choose one of {list(ALGOS)}")
+    return name
+
+
+def hyperparams(env_id: str, overrides: dict | None = None) -> dict:
+    """The preset of ``env_id`` with ``overrides``, checked (a ValueError names a bad key or value)."""
+    if env_id not in PRESETS:
+        raise ValueError(f"unknown env id {env_id!r}; choose one of {sorted(PRESETS)}")
+    hp = copy.deepcopy({**DEFAULTS, **PRESETS[env_id]})
+    unknown = sorted(set(overrides or {}) - set(DEFAULTS))
+    if unknown:
+        raise ValueError(f"unknown first-order hyperparameter(s) {unknown}; known: {sorted(DEFAULTS)}")
+    hp.update(overrides or {})
+    _check(hp)
+    for key in ("betas", "hidden", "critic_hidden"):
+        hp[key] = tuple(hp[key])
+    return hp
+
+
+def _check(hp: dict) -> None:
+    for key in ("n_envs", "window", "critic_iters", "critic_batches"):
+        _positive_int(key, hp[key])
+    if hp["truncation"] is not None:
+        _positive_int("truncation", hp["truncation"])
+    for key in ("actor_lr", "critic_lr", "grad_clip"):
+        if not _finite(hp[key]) or hp[key] <= 0:
+            raise ValueError(f"{key} must be a finite number > 0, got {hp[key]!r}")
+    for key in ("gamma", "lam", "target_alpha"):
+        if not _finite(hp[key]) or not 0 <= hp[key] <= 1:
+            raise ValueError(f"{key} must be in [0, 1], got {hp[key]!r}")
+    if not _finite(hp["log_std_init"]):
+        raise ValueError(f"log_std_init must be a finite number, got {hp['log_std_init']!r}")
+    betas = hp["betas"]
+    if not (isinstance(betas, (tuple, list)) and len(betas) == 2 and all(_finite(b) and 0 <= b < 1 for b in betas)):
+        raise ValueError(f"betas must be two numbers in [0, 1), got {betas!r}")
+    for key in ("hidden", "critic_hidden"):
+        if not (isinstance(hp[key], (tuple, list)) and hp[key]):
+            raise ValueError(f"{key} must be a non-empty list of layer widths, got {hp[key]!r}")
+        for width in hp[key]:
+            _positive_int(f"{key} width", width)
+    if hp["activation"] not in ACTIVATIONS:
+        raise ValueError(f"unknown activation {hp['activation']!r}; choose one of {list(ACTIVATIONS)}")
+    if not isinstance(hp["stochastic"], bool):
+        raise ValueError(f"stochastic must be True or False, got {hp['stochastic']!r}")
+    if hp["reward_type"] not in REWARD_TYPES:
+        raise ValueError(f"unknown reward_type {hp['reward_type']!r}; choose one of {list(REWARD_TYPES)}")
+    if (hp["n_envs"] * hp["window"]) % hp["critic_batches"]:
+        raise ValueError(f"critic_batches ({hp['critic_batches']!r}) must divide n_envs x window "
+                         f"({hp['n_envs']} x {hp['window']})")
+
+
+def _finite(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _positive_int(name: str, value) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
+        raise ValueError(f"{name} must be a positive integer, got {value!r}")
+    return value

@@ -1,0 +1,226 @@
+"""One training iteration of SHAC or APG as one compiled function.
+
+``N`` copies of the functional env are rolled out for ``window`` steps (``lax.scan``) with
+autoreset inside (success terminates, ``max_episode_steps`` truncates), and the actor's
+loss, the negative mean over copies and steps of
+
+    sum_t gamma^t r_t + gamma^T V'(s_T)      (V' the target critic; 0 at termination, APG: 0)
+
+(restarting the discount at each episode end within the window), is differentiated through
+the step (the physics' implicit gradients) into the actor.  SHAC then fits the critic to
+TD(lambda) targets of the window and soft-updates the target critic.  Everything (rollout,
+gradients, Adam steps) is one ``eqx.filter_jit`` call per iteration.
+"""
+from __future__ import annotations
+
+from typing import NamedTuple, Optional
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import optax
+
+from logpush_env import functional as F
+from logpush_env.params import ModelParams
+
+from .networks import Actor, Critic, Normalizer
+
+
+class Spec(NamedTuple):
+    """The static choices of a run (hashable: one compilation per distinct spec)."""
+
+    params: ModelParams
+    config: F.Config
+    algo: str
+    max_episode_steps: int
+    n_envs: int
+    window: int
+    gamma: float
+    lam: float
+    actor_lr: float
+    critic_lr: float
+    betas: tuple
+    grad_clip: float
+    hidden: tuple
+    critic_hidden: tuple
+    activation: str
+    stochastic: bool
+    log_std_init: float
+    critic_iters: int
+    critic_batches: int
+    target_alpha: float
+    truncation: Optional[int]
+
+    @classmethod
+    def create(cls, params: ModelParams, algo: str, hp: dict, max_episode_steps: int) -> "Spec":
+        """From checked hyperparameters (``hyperparams.hyperparams``)."""
+        keys = [k for k in cls._fields if k not in ("params", "config", "algo", "max_episode_steps")]
+        return cls(params=params, config=F.Config(reward_type=hp["reward_type"]), algo=algo,
+                   max_episode_steps=int(max_episode_steps), **{k: hp[k] for k in keys})
+
+    @property
+    def critic(self) -> bool:
+        return self.algo == "shac"
+
+
+class TrainState(NamedTuple):
+    """Everything that changes between iterations.  env: the copies' states (N, ...);
+    task_keys (N, 2): each copy's key for its next task; elapsed (N,): episode steps."""
+
+    actor: Actor
+    critic: Optional[Critic]
+    target: Optional[Critic]
+    actor_opt: optax.OptState
+    critic_opt: Optional[optax.OptState]
+    norm: Normalizer
+    env: F.State
+    task_keys: jax.Array
+    elapsed: jax.Array
+    key: jax.Array
+
+
+def n_obs(params: ModelParams, config: F.Config) -> int:
+    """Length of the ``state`` observation."""
+    state = F.reset_state(params, jnp.zeros(params.nq), jnp.zeros(3))
+    return int(F.observe(params, config, state).shape[0])
+
+
+def optimizer(lr: float, spec: Spec) -> optax.GradientTransformation:
+    """Adam after global-norm clipping; non-finite gradients skip the update."""
+    return optax.apply_if_finite(
+        optax.chain(optax.clip_by_global_norm(spec.grad_clip), optax.adam(lr, b1=spec.betas[0], b2=spec.betas[1])),
+        max_consecutive_errors=2**30)
+
+
+def new_tasks(params: ModelParams, config: F.Config, keys):
+    """Fresh episodes for keys (N, 2), split as the env's reset splits them: (next keys, states)."""
+    split = jax.vmap(jax.random.split)(keys)
+
+    def one(key):
+        q, goal = F.sample_task(params, key, config.random_goal)
+        return F.reset_state(params, q, goal)
+
+    return split[:, 0], jax.vmap(one)(split[:, 1])
+
+
+@eqx.filter_jit
+def init_state(spec: Spec, seed: int) -> TrainState:
+    """Networks, optimisers, normaliser and the copies' first tasks from ``seed``."""
+    k_actor, k_critic, k_env, k_run = jax.random.split(jax.random.PRNGKey(seed), 4)
+    size = n_obs(spec.params, spec.config)
+    actor = Actor(size, spec.hidden, spec.activation, spec.log_std_init, k_actor)
+    critic = Critic(size, spec.critic_hidden, spec.activation, spec.gamma, k_critic) if spec.critic else None
+    task_keys, env = new_tasks(spec.params, spec.config, jax.random.split(k_env, spec.n_envs))
+    return TrainState(
+        actor=actor, critic=critic, target=critic,
+        actor_opt=optimizer(spec.actor_lr, spec).init(eqx.filter(actor, eqx.is_array)),
+        critic_opt=optimizer(spec.critic_lr, spec).init(eqx.filter(critic, eqx.is_array)) if critic else None,
+        norm=Normalizer.create(size), env=env, task_keys=task_keys,
+        elapsed=jnp.zeros(spec.n_envs, jnp.int32), key=k_run)
+
+
+def _observe(params, config, env):
+    return jax.vmap(lambda s: F.observe(params, config, s))(env).astype(jnp.float64)
+
+
+def window_loss(actor: Actor, spec: Spec, state: TrainState, rho, noise):
+    """The actor's loss over one window from ``state`` at barrier weight ``rho`` (N m), with
+    exploration noise (window, N, 2); aux: (env, task_keys, elapsed) at the window's end and
+    the per-step records (obs, reward, done, terminated, success, next value)."""
+    params = spec.params.replace(rho=rho)
+    cfg, norm, target = spec.config, state.norm, state.target
+    step_env = jax.vmap(F.env_step, in_axes=(None, None, 0, 0))
+
+    def value(obs):
+        return target(norm(obs)) if spec.critic else jnp.zeros(obs.shape[0])
+
+    def body(carry, inputs):
+        env, task_keys, elapsed, disc, total = carry
+        t, eps = inputs
+        obs = _observe(params, cfg, env)
+        action = actor.sample(norm(obs), eps, spec.stochastic)
+        nxt, obs_next, reward, terminated, info = step_env(params, cfg, env, action)
+        elapsed = elapsed + 1
+        done = terminated | (elapsed >= spec.max_episode_steps)
+        v_next = jnp.where(terminated, 0.0, value(obs_next.astype(jnp.float64)))
+        last = t == spec.window - 1
+        total = total + disc * reward + jnp.where(done | last, disc * spec.gamma * v_next, 0.0)
+        disc = jnp.where(done, 1.0, disc * spec.gamma)
+        next_keys, fresh = new_tasks(params, cfg, task_keys)
+        env = jax.tree.map(lambda a, b: jnp.where(done.reshape((-1,) + (1,) * (a.ndim - 1)), a, b), fresh, nxt)
+        task_keys = jnp.where(done[:, None], next_keys, task_keys)
+        elapsed = jnp.where(done, 0, elapsed)
+        if spec.truncation is not None:
+            cut = (t + 1) % spec.truncation == 0
+            env = jax.tree.map(lambda a: jnp.where(cut, jax.lax.stop_gradient(a), a), env)
+        record = (obs, reward, done, terminated, info["is_success"], jax.lax.stop_gradient(v_next))
+        return (env, task_keys, elapsed, disc, total), jax.lax.stop_gradient(record)
+
+    n = spec.n_envs
+    init = (state.env, state.task_keys, state.elapsed, jnp.ones(n), jnp.zeros(n))
+    (env, task_keys, elapsed, _, total), records = jax.lax.scan(body, init, (jnp.arange(spec.window), noise))
+    return -jnp.sum(total) / (spec.window * n), ((env, task_keys, elapsed), records)
+
+
+def td_lambda(spec: Spec, reward, done, v_next):
+    """TD(lambda) targets (window, N): G_t = r_t + gamma ((1 - lam) V'_{t+1} + lam G_{t+1}),
+    G_{t+1} replaced by V'_{t+1} at episode ends and at the window's end."""
+
+    def body(g_next, inputs):
+        r, d, v = inputs
+        g = r + spec.gamma * jnp.where(d, v, (1 - spec.lam) * v + spec.lam * g_next)
+        return g, g
+
+    _, targets = jax.lax.scan(body, v_next[-1], (reward, done, v_next), reverse=True)
+    return targets
+
+
+def _fit_critic(spec: Spec, critic, opt_state, norm, obs, targets, key):
+    """``critic_iters`` epochs of ``critic_batches`` Adam steps on the squared TD error:
+    (critic, optimiser state, mean loss of the last epoch)."""
+    x, y = norm(obs.reshape(-1, obs.shape[-1])), targets.reshape(-1)
+    opt = optimizer(spec.critic_lr, spec)
+
+    def loss(model, xb, yb):
+        return jnp.mean((model(xb) - yb) ** 2)
+
+    def minibatch(carry, idx):
+        model, opt_state = carry
+        value, grads = eqx.filter_value_and_grad(loss)(model, x[idx], y[idx])
+        updates, opt_state = opt.update(grads, opt_state, eqx.filter(model, eqx.is_array))
+        return (eqx.apply_updates(model, updates), opt_state), value
+
+    def epoch(carry, k):
+        order = jax.random.permutation(k, x.shape[0]).reshape(spec.critic_batches, -1)
+        return jax.lax.scan(minibatch, carry, order)
+
+    (critic, opt_state), losses = jax.lax.scan(epoch, (critic, opt_state), jax.random.split(key, spec.critic_iters))
+    return critic, opt_state, jnp.mean(losses[-1])
+
+
+def _soft_update(alpha: float, target, critic):
+    """alpha * target + (1 - alpha) * critic, leaf by leaf."""
+    return jax.tree.map(lambda t, c: alpha * t + (1 - alpha) * c, target, critic)
+
+
+@eqx.filter_jit
+def iteration(spec: Spec, state: TrainState, rho):
+    """One iteration at training barrier weight ``rho`` (N m): (new state, metrics dict)."""
+    key, k_noise, k_critic = jax.random.split(state.key, 3)
+    noise = jax.random.normal(k_noise, (spec.window, spec.n_envs, 2))
+    (loss, ((env, task_keys, elapsed), records)), grads = eqx.filter_value_and_grad(window_loss, has_aux=True)(
+        state.actor, spec, state, rho, noise)
+    obs, reward, done, terminated, success, v_next = records
+    updates, actor_opt = optimizer(spec.actor_lr, spec).update(grads, state.actor_opt,
+                                                              eqx.filter(state.actor, eqx.is_array))
+    actor = eqx.apply_updates(state.actor, updates)
+    critic, target, critic_opt, critic_loss = state.critic, state.target, state.critic_opt, jnp.nan
+    if spec.critic:
+        targets = td_lambda(spec, reward, done, v_next)
+        critic, critic_opt, critic_loss = _fit_critic(spec, critic, critic_opt, state.norm, obs, targets, k_critic)
+        target = _soft_update(spec.target_alpha, target, critic)
+    metrics = dict(actor_loss=loss, grad_norm=optax.global_norm(grads), critic_loss=critic_loss,
+                   reward_mean=jnp.mean(reward), episodes=jnp.sum(done), successes=jnp.sum(terminated & success))
+    new = TrainState(actor=actor, critic=critic, target=target, actor_opt=actor_opt, critic_opt=critic_opt,
+                     norm=state.norm.update(obs), env=env, task_keys=task_keys, elapsed=elapsed, key=key)
+    return new, metrics

@@ -1,0 +1,156 @@
+"""Training of SHAC or APG on a LogPush env id.
+
+``train(...)`` writes into ``out`` the SB3 runs' layout: ``actor.eqx`` and ``normalizer.npz``
+(the final model), ``run.json`` (settings, hyperparameters, versions, wall time, env steps,
+last evaluation), ``evaluations.csv`` (the learning curve on the validation suite), ``best/``
+(the best actor on that suite) and ``progress.csv`` (one line per iteration: loss, gradient
+norm, critic loss, mean reward, episodes and successes).
+"""
+from __future__ import annotations
+
+import csv
+import json
+import math
+import platform
+import shutil
+import time
+from pathlib import Path
+
+import equinox
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+from tqdm import tqdm
+
+from logpush_env.env import check_rho
+from logpush_env.params import preset as preset_params
+from logpush_env.registration import MAX_EPISODE_STEPS
+
+from ..evaluation.evaluate import run_suite, summarize
+from ..evaluation.runs import EVAL_FILE, EVAL_KEYS, RUN_FILE
+from ..evaluation.suites import preset_of, standard_suite
+from .agent import FirstOrderAgent, save_model
+from .hyperparams import _positive_int, check_algo, hyperparams
+from .iteration import Spec, init_state, iteration
+
+PROGRESS_FILE = "progress.csv"
+PROGRESS_KEYS = ("iteration", "env_steps", "train_rho", "actor_loss", "grad_norm", "critic_loss", "reward_mean",
+                 "episodes", "successes")
+
+
+def schedule(rho: float, rho_start, fraction: float):
+    """rho (N m) as a function of training progress in [0, 1]: constant, or the SB3 runs'
+    geometric curriculum (``agents.rl.curriculum.RhoCurriculum``) from ``rho_start``."""
+    if rho_start is None:
+        return lambda progress: rho
+    from ..rl.curriculum import RhoCurriculum
+
+    return RhoCurriculum(rho_start, rho, fraction)
+
+
+def check_train_args(algo, env_id, timesteps, n_envs, seed, rho, obs_type, overrides):
+    """Checked (algo, preset name, timesteps, hyperparameters, target rho); a ValueError names a bad value."""
+    algo = check_algo(algo)
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
+    preset = preset_of(env_id)
+    if obs_type != "state":
+        raise ValueError(f"first-order learners observe the state only, got obs_type={obs_type!r}")
+    timesteps = _positive_int("timesteps", timesteps)
+    overrides = dict(overrides or {})
+    if n_envs is not None:
+        overrides["n_envs"] = _positive_int("n_envs", n_envs)
+    hp = hyperparams(env_id, overrides)
+    rho = check_rho(rho) if rho is not None else preset_params(preset).rho
+    return algo, preset, timesteps, hp, rho
+
+
+def train(algo: str, env_id: str, timesteps: int, out, n_envs: int | None = None, seed: int = 0, rho=None,
+          rho_start=None, curriculum_fraction: float = 0.5, overrides: dict | None = None,
+          eval_freq: int | None = None, n_eval_tasks: int | None = None, progress: bool = True,
+          obs_type: str = "state") -> dict:
+    """Train ``algo`` ("shac" or "apg") on ``env_id`` for at least ``timesteps`` env steps (whole
+    iterations of n_envs x window steps) at ``rho`` (N m; the preset's by default), or from
+    ``rho_start`` down to ``rho`` over the first ``curriculum_fraction`` of training.
+    Evaluation every ``eval_freq`` env steps (default timesteps / 20) and at the end, on the
+    validation suite at ``rho``.  Returns the run summary (run.json)."""
+    algo, preset, timesteps, hp, rho = check_train_args(algo, env_id, timesteps, n_envs, seed, rho, obs_type,
+                                                        overrides)
+    seed = int(seed)
+    rho_at = schedule(rho, rho_start, curriculum_fraction)
+    eval_freq = _positive_int("eval_freq", eval_freq) if eval_freq is not None else max(timesteps // 20, 1)
+    suite = standard_suite(env_id, "validation", n_eval_tasks)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+
+    spec = Spec.create(preset_params(preset), algo, hp, MAX_EPISODE_STEPS)
+    per_iteration = hp["n_envs"] * hp["window"]
+    iterations = math.ceil(timesteps / per_iteration)
+    history, best = [], None
+    with (out / EVAL_FILE).open("w", newline="") as f:
+        csv.writer(f).writerow(EVAL_KEYS)
+    log = (out / PROGRESS_FILE).open("w", newline="")
+    writer = csv.writer(log)
+    writer.writerow(PROGRESS_KEYS)
+    start = time.perf_counter()
+    eval_time, last_eval, steps = 0.0, 0, 0
+    state = init_state(spec, jnp.asarray(seed))
+    bar = tqdm(total=iterations * per_iteration, unit="step", unit_scale=True, dynamic_ncols=True, disable=not progress)
+    for i in range(iterations):
+        train_rho = float(rho_at(steps / (iterations * per_iteration)))
+        state, metrics = iteration(spec, state, jnp.asarray(train_rho))
+        steps += per_iteration
+        writer.writerow([i, steps, train_rho] + [float(metrics[k]) for k in PROGRESS_KEYS[3:]])
+        bar.update(per_iteration)
+        if steps - last_eval >= eval_freq or i == iterations - 1:
+            tick = time.perf_counter()
+            agent = FirstOrderAgent(state.actor, state.norm, env_id, rho)
+            record = {"timesteps": steps, "wall_time_s": tick - start, "train_rho": train_rho,
+                      **summarize(run_suite(agent, suite, rho=rho))}
+            history.append(record)
+            with (out / EVAL_FILE).open("a", newline="") as f:
+                csv.writer(f).writerow([record[k] for k in EVAL_KEYS])
+            score = (record["success_rate"], record["final_coverage_mean"])
+            if best is None or score > best:
+                best = score
+                save_model(out / "best", state.actor, state.norm)
+            last_eval = steps
+            eval_time += time.perf_counter() - tick
+            bar.set_postfix(success=f"{record['success_rate']:.2f}", loss=f"{float(metrics['actor_loss']):.3g}",
+                            rho=f"{train_rho:.1e}")
+    bar.close()
+    log.close()
+    wall = time.perf_counter() - start
+    save_model(out, state.actor, state.norm)
+    summary = {
+        "algo": algo,
+        "env_id": env_id,
+        "preset": preset,
+        "obs_type": "state",
+        "rho": rho,
+        "curriculum": rho_at.as_dict() if rho_start is not None else None,
+        "seed": seed,
+        "timesteps_requested": timesteps,
+        "env_steps": steps,
+        "iterations": iterations,
+        "wall_time_s": wall,
+        "eval_time_s": eval_time,
+        "steps_per_s": steps / wall,
+        "hyperparams": hp,
+        "network_dtype": "float64",
+        "eval_suite": suite.name,
+        "eval_freq": eval_freq,
+        "last_eval": history[-1],
+        "best_eval_success_rate": best[0],
+        "versions": {
+            "python": platform.python_version(),
+            "jax": jax.__version__,
+            "equinox": equinox.__version__,
+            "optax": optax.__version__,
+            "numpy": np.__version__,
+        },
+    }
+    (out / RUN_FILE).write_text(json.dumps(summary, indent=2))
+    shutil.copy(out / RUN_FILE, out / "best" / RUN_FILE)
+    return summary

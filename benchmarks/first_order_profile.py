@@ -1,0 +1,73 @@
+"""Where a first-order training iteration spends its time: the physics' forward pass over a
+window, its backward pass (the implicit-function gradients), and the networks (actor, critic
+fits, Adam).
+
+The physics alone is timed with the window loss of a 1-unit actor and no critic (network
+cost nil): its forward pass, then its value and gradient; the full SHAC and APG iterations
+with the default networks give the rest.  Times per iteration (n_envs x window env steps),
+medians of ``--repeats`` calls after a compile.
+
+    nice -n 5 python benchmarks/first_order_profile.py --env logpush_env/PushBox-v0
+"""
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+
+import logpush_env  # noqa: F401  (float64)
+from agents.evaluation.suites import preset_of
+from agents.first_order.hyperparams import hyperparams
+from agents.first_order.iteration import Spec, init_state, iteration, window_loss
+from logpush_env.params import preset
+from logpush_env.registration import MAX_EPISODE_STEPS
+
+
+def median_time(fn, repeats: int) -> float:
+    """Median wall time of ``fn()`` (s), after one untimed call (the compile)."""
+    jax.block_until_ready(fn())
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        jax.block_until_ready(fn())
+        times.append(time.perf_counter() - start)
+    return statistics.median(times)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--env", default="logpush_env/PushBox-v0")
+    parser.add_argument("--repeats", type=int, default=10)
+    parser.add_argument("--rho", type=float, default=1e-4)
+    args = parser.parse_args()
+    params = preset(preset_of(args.env))
+    hp = hyperparams(args.env)
+    rho = jnp.asarray(args.rho)
+    bare = Spec.create(params, "apg", {**hp, "hidden": (1,)}, MAX_EPISODE_STEPS)
+    state = init_state(bare, jnp.asarray(0))
+    noise = jnp.zeros((bare.window, bare.n_envs, 2))
+    forward = eqx.filter_jit(window_loss)
+    both = eqx.filter_jit(eqx.filter_value_and_grad(window_loss, has_aux=True))
+    t_forward = median_time(lambda: forward(state.actor, bare, state, rho, noise)[0], args.repeats)
+    t_both = median_time(lambda: both(state.actor, bare, state, rho, noise)[0][0], args.repeats)
+    rows = [("physics forward (window rollout)", t_forward), ("physics backward (implicit gradients)", t_both - t_forward)]
+    for algo in ("apg", "shac"):
+        spec = Spec.create(params, algo, hp, MAX_EPISODE_STEPS)
+        full = init_state(spec, jnp.asarray(0))
+        t_iter = median_time(lambda: iteration(spec, full, rho)[1]["actor_loss"], args.repeats)
+        rows.append((f"{algo}: networks, critic, Adam (rest)", t_iter - t_both))
+        rows.append((f"{algo}: whole iteration", t_iter))
+    steps = hp["n_envs"] * hp["window"]
+    print(f"{args.env}, {hp['n_envs']} copies x {hp['window']} steps = {steps} env steps per iteration, "
+          f"rho {args.rho:g} N m, actor {hp['hidden']}, critic {hp['critic_hidden']} x {hp['critic_iters']} epochs")
+    print(f"{'part':42s} {'ms/iter':>9s} {'us/step':>9s}")
+    for name, t in rows:
+        print(f"{name:42s} {1e3 * t:9.1f} {1e6 * t / steps:9.2f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,137 @@
+"""First-order learners (SHAC, APG): the window loss's gradient through the step against
+finite differences, reproducibility of one compiled iteration, a real decrease of the loss
+on a fixed start, a saved model acting through the controller interface, and argument
+checks.  One tiny shape (4 box copies, windows of 4 steps, 8-unit networks) is shared."""
+import math
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import logpush_env  # noqa: F401  (float64)
+from agents.evaluation.evaluate import run_suite, summarize
+from agents.evaluation.runs import EVAL_FILE, EVAL_KEYS, RUN_FILE
+from agents.evaluation.suites import standard_suite
+from agents.first_order.agent import FirstOrderAgent
+from agents.first_order.hyperparams import hyperparams
+from agents.first_order.iteration import Spec, init_state, iteration, window_loss
+from agents.first_order.train import train
+from agents.models import load_agent
+from logpush_env import functional as F
+from logpush_env.params import preset
+
+BOX = "logpush_env/PushBox-v0"
+TINY = dict(n_envs=4, window=4, hidden=(8,), critic_hidden=(8,), critic_iters=1, critic_batches=2, actor_lr=1e-2,
+            log_std_init=-2.0)
+
+
+@pytest.fixture(scope="module")
+def spec():
+    return Spec.create(preset("box"), "shac", hyperparams(BOX, TINY), 300)
+
+
+@pytest.fixture(scope="module")
+def loss_and_grad():
+    return eqx.filter_jit(eqx.filter_value_and_grad(window_loss, has_aux=True))
+
+
+def fixed_start(spec, state):
+    """Every copy at the same box start: pusher left of the box, box off the goal (m)."""
+    q = jnp.array([-0.15, 0.05, -0.05, 0.08])
+    env = jax.vmap(lambda _: F.reset_state(spec.params, q, F.default_goal(spec.params)))(jnp.arange(spec.n_envs))
+    return state._replace(env=env, elapsed=jnp.zeros(spec.n_envs, jnp.int32))
+
+
+def test_window_gradient_matches_central_differences(spec, loss_and_grad):
+    state = fixed_start(spec, init_state(spec, jnp.asarray(0)))
+    rho = jnp.asarray(1e-3)
+    noise = jax.random.normal(jax.random.PRNGKey(1), (spec.window, spec.n_envs, 2))
+    (_, _), grads = loss_and_grad(state.actor, spec, state, rho, noise)
+    params, static = eqx.partition(state.actor, eqx.is_array)
+    leaves, treedef = jax.tree.flatten(params)
+    g = jnp.concatenate([x.ravel() for x in jax.tree.leaves(eqx.filter(grads, eqx.is_array))])
+    assert float(jnp.linalg.norm(g)) > 1e-6  # the gradient is not trivially zero
+    eps = 1e-4
+    for k in range(3):
+        keys = jax.random.split(jax.random.PRNGKey(10 + k), len(leaves))
+        direction = [jax.random.normal(key, x.shape) for key, x in zip(keys, leaves)]
+        norm = math.sqrt(sum(float(jnp.sum(d**2)) for d in direction))
+        direction = [d / norm for d in direction]
+
+        def loss_at(step):
+            moved = jax.tree.unflatten(treedef, [x + step * d for x, d in zip(leaves, direction)])
+            return float(loss_and_grad(eqx.combine(moved, static), spec, state, rho, noise)[0][0])
+
+        numeric = (loss_at(eps) - loss_at(-eps)) / (2 * eps)
+        analytic = float(sum(jnp.vdot(a.ravel(), d.ravel()) for a, d in
+                             zip(jax.tree.leaves(eqx.filter(grads, eqx.is_array)), direction)))
+        assert numeric == pytest.approx(analytic, rel=2e-3, abs=1e-7 * float(jnp.linalg.norm(g)))
+
+
+def leaves_of(tree):
+    return [np.asarray(x) for x in jax.tree.leaves(eqx.filter(tree, eqx.is_array))]
+
+
+def test_one_iteration_is_bit_identical_twice(spec):
+    runs = [iteration(spec, init_state(spec, jnp.asarray(3)), jnp.asarray(1e-4)) for _ in range(2)]
+    first, second = (leaves_of(r) for r in runs)
+    assert len(first) == len(second) > 10
+    assert all(np.array_equal(a, b, equal_nan=True) for a, b in zip(first, second))
+    other = leaves_of(iteration(spec, init_state(spec, jnp.asarray(4)), jnp.asarray(1e-4)))
+    assert not all(np.array_equal(a, b, equal_nan=True) for a, b in zip(first, other))  # the seed matters
+
+
+def test_iterations_lower_the_loss_on_a_fixed_box_start(spec):
+    state = fixed_start(spec, init_state(spec, jnp.asarray(0)))
+    key, losses = state.key, []
+    for _ in range(30):  # the same start and noise each time: a fixed objective
+        state, metrics = iteration(spec, fixed_start(spec, state._replace(key=key)), jnp.asarray(1e-4))
+        losses.append(float(metrics["actor_loss"]))
+    assert np.all(np.isfinite(losses))
+    assert min(losses[-5:]) < losses[0] - 0.1 * abs(losses[0]), losses
+
+
+def test_a_saved_model_loads_and_acts_through_the_controller_interface(spec, tmp_path):
+    out = tmp_path / "run"
+    summary = train("shac", BOX, 2 * spec.n_envs * spec.window, out, overrides=TINY, seed=1, eval_freq=16,
+                    n_eval_tasks=2, progress=False)
+    assert summary["env_steps"] == 2 * spec.n_envs * spec.window and summary["algo"] == "shac"
+    assert str(tmp_path) not in (out / RUN_FILE).read_text()
+    lines = (out / EVAL_FILE).read_text().splitlines()
+    assert lines[0].split(",") == list(EVAL_KEYS) and len(lines) == 3
+    agent = load_agent(out)
+    assert isinstance(agent, FirstOrderAgent) and agent.batched and agent.env_id == BOX
+    obs = np.random.default_rng(0).uniform(-0.3, 0.3, (3, 4)).astype(np.float32)
+    actions = agent.act(obs)
+    assert actions.shape == (3, 2) and np.all(np.abs(actions) <= 1)
+    best = FirstOrderAgent.load(out / "best")
+    np.testing.assert_array_equal(best.act(obs[0]), best.act(obs[:1])[0])
+    rows = run_suite(agent, standard_suite(BOX, "validation", 2), rho=agent.rho)
+    assert len(rows) == 2 and summarize(rows)["n_tasks"] == 2
+    # the trained actor, not a fresh one, was saved
+    fresh = FirstOrderAgent(init_state(spec, jnp.asarray(1)).actor, agent.norm)
+    assert not np.allclose(fresh.act(obs), actions)
+
+
+@pytest.mark.parametrize("kwargs, name", [
+    (dict(overrides=dict(window=0)), "window"),
+    (dict(n_envs=0), "n_envs"),
+    (dict(overrides=dict(n_envs=2.5)), "n_envs"),
+    (dict(rho=0.0), "rho"),
+    (dict(rho=float("nan")), "rho"),
+    (dict(rho=-1e-4, rho_start=1e-3), "rho"),
+    (dict(algo="ddpg"), "ddpg"),
+    (dict(overrides=dict(bogus=1)), "bogus"),
+    (dict(overrides=dict(activation="relu")), "relu"),
+    (dict(obs_type="pixels"), "obs_type"),
+    (dict(timesteps=0), "timesteps"),
+    (dict(env_id="CartPole-v1"), "CartPole-v1"),
+])
+def test_bad_arguments_raise_value_errors_naming_them(kwargs, name, tmp_path):
+    args = dict(algo="shac", env_id=BOX, timesteps=64, out=tmp_path / "never")
+    args.update(kwargs)
+    with pytest.raises(ValueError, match=name):
+        train(**args)
+    assert not (tmp_path / "never").exists()
