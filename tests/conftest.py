@@ -1,7 +1,34 @@
-"""Shared fixtures: jitted functions are built once per session (compiles cost seconds)."""
-import gymnasium
-import jax
-import pytest
+"""Shared fixtures: jitted functions are built once per session (compiles cost seconds).
+
+The suite starts with an empty JAX persistent compilation cache of its own (unless
+``$LOGPUSH_COMPILE_CACHE`` names one), shared by the pytest-xdist workers and by every
+process the tests start (Ray workers, spawned env workers, fresh interpreters), so that a
+kernel one of them compiled is not compiled again by the others.  It is set here, before
+JAX is imported."""
+import os
+import tempfile
+from pathlib import Path
+
+from agents.executor import CACHE_VARIABLE, cache_env
+
+
+def _suite_cache() -> str:
+    """One new directory per test run (the xdist workers of a run share it)."""
+    run = os.environ.get("PYTEST_XDIST_TESTRUNUID")
+    if run is None:
+        return tempfile.mkdtemp(prefix="logpush-test-jax-cache-")
+    path = Path(tempfile.gettempdir()) / f"logpush-test-jax-cache-{run}"
+    path.mkdir(exist_ok=True)
+    return str(path)
+
+
+if CACHE_VARIABLE not in os.environ:
+    os.environ[CACHE_VARIABLE] = _suite_cache()
+os.environ.update(cache_env(os.environ[CACHE_VARIABLE]))
+
+import gymnasium  # noqa: E402  (after the cache variables)
+import jax  # noqa: E402
+import pytest  # noqa: E402
 
 import logpush_env  # noqa: F401  (turns on float64, registers the envs)
 from logpush_env.dynamics import step

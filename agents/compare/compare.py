@@ -62,6 +62,7 @@ SUMMARY_KEYS = ("method", "success_rate", "success_ci", "runs", "final_coverage_
 CURRICULUM_START = 1e-2  # N m: the RL curriculum's first rho
 QUICK = dict(tasks=3, timesteps=4096, sweep=(1e-3, 1e-5), max_steps=150)
 QUICK_DEMOS = 2  # planner demonstrations behind the quick mode's BC
+QUICK_EVAL_FREQ = 10**12  # env steps: the quick RL runs evaluate only when training ends
 FULL = dict(tasks=20, timesteps=None, sweep=(1e-2, 1e-3, 1e-4, 1e-5, 1e-6), max_steps=300)
 
 
@@ -132,8 +133,10 @@ def rl_methods(preset: str, quick: bool, models: Path, out: Path, timesteps: int
             continue
         folder = (out / "quick_models" if quick else models) / f"{preset}_{algo}_{'curriculum' if curriculum else 'none'}"
         if quick:
+            # evaluated once, at the end: one PPO rollout (copies x n_steps) is longer than a quick budget,
+            # and an eval_freq of ``timesteps`` evaluated every few steps inside it
             run = train(algo, env_id, timesteps, folder, rho_start=CURRICULUM_START if curriculum else None,
-                        n_eval_tasks=2, eval_freq=timesteps, progress=progress)
+                        n_eval_tasks=2, eval_freq=QUICK_EVAL_FREQ, progress=progress)
             note = f"quick: trained {run['env_steps']} steps on the spot"
         elif seed_dirs(folder):
             for run_dir in seed_dirs(folder):

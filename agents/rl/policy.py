@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+import torch
 from stable_baselines3.common.vec_env import VecNormalize
 
 from ..evaluation.runs import RUN_FILE
@@ -34,14 +35,20 @@ class SB3Agent:
         self.env_id, self.rho, self.obs_type = env_id, rho, obs_type
 
     @classmethod
-    def load(cls, model_dir, model_file: str = MODEL_FILE, normalizer_file: str = NORMALIZER_FILE) -> "SB3Agent":
-        """The agent saved by ``logpush train`` in ``model_dir`` (its model, normalizer and run.json)."""
+    def load(cls, model_dir, model_file: str = MODEL_FILE, normalizer_file: str = NORMALIZER_FILE,
+             torch_threads: int | None = 1) -> "SB3Agent":
+        """The agent saved by ``logpush train`` in ``model_dir`` (its model, normalizer and run.json).
+        ``torch_threads`` sets torch's (process-wide) thread count unless None: one observation
+        per call runs fastest on one thread (here 3 ms per step against 11 ms with two threads
+        on two busy cores, for the 256x256 push-T policy)."""
         model_dir = Path(model_dir)
         run_path = model_dir / RUN_FILE
         if not run_path.is_file():
             raise ValueError(f"no {RUN_FILE} in model directory {str(model_dir)!r}: not a `logpush train` output")
         run = json.loads(run_path.read_text())
         algo = ALGORITHMS[check_algo(run["algo"])]
+        if torch_threads is not None:
+            torch.set_num_threads(int(torch_threads))
         model = algo.load(model_dir / model_file, device="cpu")
         obs_type = run.get("obs_type", "state")  # runs written before observation types were state runs
         normalizer = None

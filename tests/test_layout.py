@@ -1,0 +1,116 @@
+"""The package layout: imports point one way (the env knows nothing of planners or agents,
+planners nothing of agents), no module imports its importer (no circle, counting imports
+inside functions too), every module imports in a fresh interpreter, and the old flat module
+paths of ``agents`` are gone."""
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = ("logpush_env", "planners", "agents")
+
+
+def modules() -> dict:
+    """Module name -> source path, for every module of the three packages."""
+    found = {}
+    for package in PACKAGES:
+        for path in sorted((ROOT / package).rglob("*.py")):
+            parts = path.relative_to(ROOT).with_suffix("").parts
+            found[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = path
+    return found
+
+
+def imports_of(name: str, path: Path, known) -> set:
+    """The package modules that ``name`` imports anywhere in its source (relative imports resolved)."""
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            targets = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                anchor = package.split(".")[: len(package.split(".")) - node.level + 1]
+                base = ".".join(anchor + ([base] if base else []))
+            targets = [base] + [f"{base}.{a.name}" for a in node.names]
+        else:
+            continue
+        out.update(t for t in targets if t in known and t != name)
+    return out
+
+
+@pytest.fixture(scope="module")
+def graph():
+    known = modules()
+    return {name: imports_of(name, path, known) for name, path in known.items()}
+
+
+def cycle(graph) -> list:
+    """One import circle as a list of modules, or [] (depth-first search)."""
+    state, stack = {}, []
+
+    def visit(node):
+        state[node] = "open"
+        stack.append(node)
+        for nxt in sorted(graph[node]):
+            if state.get(nxt) == "open":
+                return stack[stack.index(nxt):] + [nxt]
+            if nxt not in state and (found := visit(nxt)):
+                return found
+        stack.pop()
+        state[node] = "done"
+        return []
+
+    for node in sorted(graph):
+        if node not in state and (found := visit(node)):
+            return found
+    return []
+
+
+def test_the_cycle_finder_finds_a_circle():
+    assert cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
+    assert cycle({"a": {"b"}, "b": set()}) == []
+
+
+def test_no_module_imports_its_importer(graph):
+    assert cycle(graph) == []
+
+
+def test_subpackages_of_agents_import_each_other_one_way(graph):
+    """Between the rooms of agents/ (and its top-level modules) the imports form no circle either."""
+    def room(name):
+        parts = name.split(".")
+        return ".".join(parts[:2]) if len(parts) > 1 else name
+
+    rooms = {}
+    for name, targets in graph.items():
+        if name.startswith("agents."):
+            rooms.setdefault(room(name), set()).update(room(t) for t in targets
+                                                       if t.startswith("agents.") and room(t) != room(name))
+    assert cycle(rooms) == []
+
+
+@pytest.mark.parametrize("low, high", [("logpush_env", ("planners", "agents")), ("planners", ("agents",))])
+def test_arrows_point_down(graph, low, high):
+    upward = {(name, t) for name, targets in graph.items() if name.split(".")[0] == low
+              for t in targets if t.split(".")[0] in high}
+    assert not upward
+
+
+def test_every_module_imports_in_a_fresh_interpreter():
+    """Every module, imported one after the other in a new interpreter (the circle test above
+    is the static half: with no circle, the order does not matter)."""
+    names = sorted(n for n in modules() if not n.endswith("__main__"))
+    code = f"import importlib\nfor name in {names!r}:\n    importlib.import_module(name)\n"
+    done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-3000:]
+
+
+def test_the_flat_agents_modules_are_gone():
+    moved = ("compare_plots", "suites", "evaluate", "statistics", "plots", "demos", "datasets", "lerobot_export",
+             "imitation", "dagger", "vec_env", "hyperparams", "train", "sweep", "callbacks", "curriculum", "policy",
+             "pixel_encoder")
+    assert not [m for m in moved if (ROOT / "agents" / f"{m}.py").exists()]

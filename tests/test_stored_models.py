@@ -1,0 +1,64 @@
+"""Every model stored in ``models/`` still loads through ``agents.models.load_agent`` (the
+class paths its files record included) and acts; where its test-suite CSV is stored, it
+replays the first task of that CSV to the same outcome."""
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from agents.evaluation.evaluate import run_suite
+from agents.evaluation.runs import RUN_FILE, SEED_PREFIX
+from agents.evaluation.suites import get_suite, preset_of
+from agents.models import load_agent
+from logpush_env.vector_env import make_batched
+
+MODELS = Path(__file__).resolve().parents[1] / "models"
+RUN_DIRS = sorted(p.parent for p in MODELS.rglob(RUN_FILE) if "best" not in p.parts)
+
+
+def stored_rows(run_dir: Path):
+    """(suite name, rows) of the run's stored test-suite CSV, or None."""
+    found = sorted(run_dir.glob("eval_*_test.csv"))
+    if not found:
+        return None
+    with found[0].open() as f:
+        rows = list(csv.DictReader(f))
+    return found[0].stem[len("eval_"):].replace("_test", "/test"), rows
+
+
+FIRST_RUNS = sorted(r for r in {(p.parent if p.name.startswith(SEED_PREFIX) else p): p
+                                 for p in reversed(RUN_DIRS)}.values() if stored_rows(r))  # BC stores summaries only
+
+
+def test_there_are_stored_models():
+    assert len(RUN_DIRS) >= 40 and len(FIRST_RUNS) >= 10
+
+
+@pytest.mark.parametrize("run_dir", RUN_DIRS, ids=lambda p: str(p.relative_to(MODELS)))
+def test_stored_model_loads_and_acts(run_dir):
+    agent = load_agent(run_dir)
+    run = json.loads((run_dir / RUN_FILE).read_text())
+    assert (agent.env_id, agent.rho) == (run["env_id"], run["rho"])
+    env = make_batched(preset_of(agent.env_id), 1, rho=agent.rho, obs_type=agent.obs_type)
+    env.seed(0)
+    obs, _ = env.reset()
+    agent.reset()
+    action = np.asarray(agent.act(obs))
+    assert action.shape == (1, 2) and np.all(np.abs(action) <= 1.0)
+
+
+@pytest.mark.parametrize("run_dir", FIRST_RUNS, ids=lambda p: str(p.relative_to(MODELS)))
+def test_stored_model_replays_its_first_test_task(run_dir):
+    """One run per stored folder (a sweep: its first seed): the first task of its stored
+    test-suite CSV to the same outcome (success, steps; coverage to rounding, as the stored
+    numbers came from a batch of 100 tasks)."""
+    stored = stored_rows(run_dir)
+    agent = load_agent(run_dir)
+    row = run_suite(agent, get_suite(stored[0], 1), rho=agent.rho)[0]
+    first = stored[1][0]
+    assert row["seed"] == int(first["seed"])
+    assert row["success"] == (first["success"] == "True")
+    assert row["steps"] == int(first["steps"])
+    assert row["final_coverage"] == pytest.approx(float(first["final_coverage"]), abs=1e-4)
