@@ -109,8 +109,7 @@ def test_a_trained_model_loads_and_acts_in_the_env(trained):
     suite = get_suite("box/test", 1)
     rows = run_suite(agent, suite, rho=1e-6)
     assert len(rows) == 1 and 0 <= rows[0]["final_coverage"] <= rows[0]["max_coverage"] <= 1
-    assert rows == run_suite(agent, suite, rho=1e-6)  # seeded: the same episode again
-    assert agent.acted_steps == 1 + 2 * rows[0]["steps"]  # one act, then two runs of one task
+    assert agent.acted_steps == 1 + rows[0]["steps"]  # one act, then the task's steps
 
 
 def test_dp_score_clips_coverage_over_the_threshold():

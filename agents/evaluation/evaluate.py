@@ -17,7 +17,7 @@ from .suites import Suite, get_suite, preset_of, standard_suite
 
 DEFAULT_OUT = Path("logpush_out/eval")  # evaluation outputs, per model directory
 ROW_KEYS = ("seed", "success", "steps_to_success", "steps", "return", "final_coverage", "final_pos_error",
-            "final_angle_error")
+            "final_angle_error", "max_coverage")
 
 
 def run_suite(agent, suite: Suite, rho=None, progress: bool = False) -> list[dict]:
@@ -25,7 +25,8 @@ def run_suite(agent, suite: Suite, rho=None, progress: bool = False) -> list[dic
     at ``rho`` (N m; the suite's, else the env's).  Agents with ``batched = True`` get all
     tasks at once (obs (N, n_obs)), others one task at a time (obs (n_obs,)); observations
     are of the agent's ``obs_type`` (``state`` when it has none).
-    Rows: ROW_KEYS (errors in m and rad; steps_to_success is None on failure)."""
+    Rows: ROW_KEYS (errors in m and rad; steps_to_success is None on failure; max_coverage:
+    the largest coverage over the episode's steps)."""
     seeds = list(suite.seeds)
     size = len(seeds) if getattr(agent, "batched", False) else 1
     rho = suite.rho if rho is None else rho
@@ -48,6 +49,7 @@ def _rollout(agent, env, seeds, bar) -> list[dict]:
     n = env.num_envs
     done, steps, ret = np.zeros(n, bool), np.zeros(n, np.int64), np.zeros(n)
     final = {k: np.zeros(n) for k in TASK_KEYS}
+    best = np.zeros(n)  # the largest coverage so far
     while not done.all():
         actions = agent.act(obs) if getattr(agent, "batched", False) else agent.act(obs[0])[None]
         out = env.step(np.asarray(actions).reshape(n, 2))
@@ -56,6 +58,7 @@ def _rollout(agent, env, seeds, bar) -> list[dict]:
         steps[live] = env.elapsed[live]
         for k in TASK_KEYS:
             final[k][live] = out[k][live]
+        best[live] = np.maximum(best[live], out["coverage"][live])
         ended = live & (out["terminated"] | out["truncated"])
         done |= ended
         bar.update(int(ended.sum()))
@@ -71,6 +74,7 @@ def _rollout(agent, env, seeds, bar) -> list[dict]:
             "final_coverage": float(final["coverage"][i]),
             "final_pos_error": float(final["pos_error"][i]),
             "final_angle_error": float(final["angle_error"][i]),
+            "max_coverage": float(best[i]),
         }
         for i, seed in enumerate(seeds)
     ]

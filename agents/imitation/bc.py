@@ -218,6 +218,24 @@ def dataset_planning_time(path: Path, data) -> float:
                  else data.meta["planning_time_s"].sum())
 
 
+def dataset_record(data, path: Path, params) -> dict:
+    """The run.json entries of the dataset ``data`` read from ``path`` with env ``params``:
+    episodes, workspace and u_max (m), the planning time that made it (s), torch's version."""
+    return {"episodes": int(data.n_episodes), "workspace": float(params.workspace), "u_max": float(params.u_max),
+            "dataset_planning_time_s": dataset_planning_time(path, data), "versions": {"torch": torch.__version__}}
+
+
+def read_run(model_dir, algo: str) -> dict:
+    """The run.json of ``model_dir``, a ValueError where there is none or it is of another ``algo``."""
+    run_path = Path(model_dir) / RUN_FILE
+    if not run_path.is_file():
+        raise ValueError(f"no {RUN_FILE} in model directory {str(model_dir)!r}: not a {algo} training output")
+    run = json.loads(run_path.read_text())
+    if run.get("algo") != algo:
+        raise ValueError(f"{str(model_dir)!r} holds a {run.get('algo')!r} model, not {algo!r}")
+    return run
+
+
 def train_bc(dataset, out, seed: int = 0, torch_threads: int = 1, progress: bool = True, obs_type: str = "state",
              **settings) -> dict:
     """Fit the chunk policy on the replay buffer ``dataset`` (a ``demos.zarr`` or a
@@ -250,18 +268,14 @@ def train_bc(dataset, out, seed: int = 0, torch_threads: int = 1, progress: bool
         "env_id": data.attrs["env_id"],
         "rho": float(data.attrs["rho"]),
         "dataset": str(path),
-        "episodes": int(data.n_episodes),
         "samples": int(len(x)),
         "settings": {**s, "hidden": list(s["hidden"])},
         "seed": int(seed),
         "obs_mean": mean.tolist(),
         "obs_std": std.tolist(),
-        "workspace": float(params.workspace),
-        "u_max": float(params.u_max),
         "final_loss": final_loss,
         "wall_time_s": wall,
-        "dataset_planning_time_s": dataset_planning_time(path, data),
-        "versions": {"torch": torch.__version__},
+        **dataset_record(data, path, params),
     }
     save_model(out, policy, summary)
     return summary
@@ -271,6 +285,16 @@ def is_bc_model(model_dir) -> bool:
     """Whether ``model_dir`` holds a model saved by ``train_bc``."""
     path = Path(model_dir) / RUN_FILE
     return path.is_file() and json.loads(path.read_text()).get("algo") == "bc"
+
+
+def command_action(entries, pusher, target) -> np.ndarray:
+    """Env actions (N, 2) of chunk entries (N, 2) with the pusher at ``pusher`` (N, 2), m:
+    with ``target`` = (w, u_max) (m, m) a commanded position (over the half width w)
+    becomes the move to it, clipped; with None the entries are the actions."""
+    if target is None:
+        return np.asarray(entries)
+    w, u_max = target
+    return np.clip((w * np.asarray(entries) - np.asarray(pusher)) / u_max, -1.0, 1.0)
 
 
 class BCAgent:
@@ -294,12 +318,7 @@ class BCAgent:
         unless None: one sample per call runs fastest on one thread (here 78 us per step
         against 590 us on two busy cores)."""
         model_dir = Path(model_dir)
-        run_path = model_dir / RUN_FILE
-        if not run_path.is_file():
-            raise ValueError(f"no {RUN_FILE} in model directory {str(model_dir)!r}: not a BC training output")
-        run = json.loads(run_path.read_text())
-        if run.get("algo") != "bc":
-            raise ValueError(f"{str(model_dir)!r} holds a {run.get('algo')!r} model, not 'bc'")
+        run = read_run(model_dir, "bc")
         s = _check_settings({**run["settings"], **({} if execute is None else {"execute": execute})})
         if torch_threads is not None:
             torch.set_num_threads(int(torch_threads))
@@ -331,12 +350,7 @@ class BCAgent:
         return np.asarray(obs)[:, :2]
 
     def to_action(self, entries, pusher) -> np.ndarray:
-        """Env actions (N, 2) of chunk entries (N, 2) with the pusher at ``pusher`` (N, 2), m:
-        a commanded position (over the half width w) becomes the move to it, clipped."""
-        if self.target is None:
-            return np.asarray(entries)
-        w, u_max = self.target
-        return np.clip((w * np.asarray(entries) - np.asarray(pusher)) / u_max, -1.0, 1.0)
+        return command_action(entries, pusher, self.target)
 
     def act(self, obs) -> np.ndarray:
         obs = np.asarray(obs)
@@ -357,10 +371,16 @@ def evaluate_bc(model_dir, n_tasks: int | None = None, rho=None, progress: bool 
     """The BC agent in ``model_dir`` on ``suite`` (``"<preset>/<split>"``; default its env's
     test suite) at ``rho`` (default: the dataset's): the summary of ``evaluate.summarize``
     with a 95% bootstrap interval of the success rate over tasks, and the per-task rows."""
+    return evaluate_loaded(BCAgent.load(model_dir), model_dir, n_tasks, rho, progress, suite)
+
+
+def evaluate_loaded(agent, model_dir, n_tasks: int | None = None, rho=None, progress: bool = True,
+                    suite: str | None = None) -> dict:
+    """``evaluate_bc`` of an agent already loaded from ``model_dir`` (any imitation agent)."""
     from ..evaluation.evaluate import evaluate_agent, summarize
     from ..evaluation.statistics import interval_estimates
 
-    suite, rho, rows, wall = evaluate_agent(BCAgent.load(model_dir), suite, n_tasks, rho, progress)
+    suite, rho, rows, wall = evaluate_agent(agent, suite, n_tasks, rho, progress)
     successes = np.array([[float(r["success"])] for r in rows])
     estimate = interval_estimates({"bc": successes})["bc"]
     return {"model": str(model_dir), "suite": suite.name, "rho": rho, **summarize(rows),

@@ -29,11 +29,11 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from .bc import MODEL_FILE, PREDICT, RUN_FILE, command_action, dataset_planning_time, demo_samples, save_model
+from .bc import MODEL_FILE, PREDICT, RUN_FILE, command_action, dataset_record, demo_samples, read_run, save_model
 from .unet import ConditionalUnet1D
 
 DEFAULTS = dict(n_obs_steps=2, horizon=16, execute=8, down_dims=(32, 64, 128), kernel=5, step_dim=64,
-                train_steps=100, inference_steps=10, epochs=100, batch_size=128, lr=1e-3, weight_decay=1e-6,
+                train_steps=100, inference_steps=10, epochs=16, batch_size=64, lr=1e-3, weight_decay=1e-6,
                 warmup_steps=200, ema_power=0.75, predict="target")
 INTEGER_SETTINGS = ("n_obs_steps", "horizon", "execute", "kernel", "step_dim", "train_steps", "inference_steps",
                     "epochs", "batch_size")
@@ -217,23 +217,19 @@ def train_diffusion(dataset, out, seed: int = 0, torch_threads: int = 1, progres
         "env_id": data.attrs["env_id"],
         "rho": float(data.attrs["rho"]),
         "dataset": "/".join(path.resolve().parts[-2:]),  # its folder and name only: no paths of this machine
-        "episodes": int(data.n_episodes),
         "samples": int(len(chunks)),
         "settings": {**s, "down_dims": list(s["down_dims"])},
         "seed": int(seed),
         "parameters": int(sum(p.numel() for p in model.parameters())),
         "obs_norm": obs_norm.to_json(),
         "chunk_norm": chunk_norm.to_json(),
-        "workspace": float(params.workspace),
-        "u_max": float(params.u_max),
         "initial_loss": initial_loss,
         "final_loss": mean_loss(model, ddpm, chunks, cond, seed),
         "epoch_losses": epoch_losses,
         "gradient_steps": s["epochs"] * steps_per_epoch,
         "torch_threads": int(torch_threads),
         "wall_time_s": wall,
-        "dataset_planning_time_s": dataset_planning_time(path, data),
-        "versions": {"torch": torch.__version__},
+        **dataset_record(data, path, params),
     }
     save_model(out, model, summary)
     return summary
@@ -272,12 +268,7 @@ class DiffusionAgent:
         ``inference_steps``) replace the trained settings.  ``torch_threads`` sets torch's
         (process-wide) thread count unless None."""
         model_dir = Path(model_dir)
-        run_path = model_dir / RUN_FILE
-        if not run_path.is_file():
-            raise ValueError(f"no {RUN_FILE} in model directory {str(model_dir)!r}: not a diffusion training output")
-        run = json.loads(run_path.read_text())
-        if run.get("algo") != "diffusion":
-            raise ValueError(f"{str(model_dir)!r} holds a {run.get('algo')!r} model, not 'diffusion'")
+        run = read_run(model_dir, "diffusion")
         unknown = set(overrides) - {"execute", "inference_steps"}
         if unknown:
             raise ValueError(f"only execute and inference_steps can be overridden at load, got {sorted(unknown)}")
