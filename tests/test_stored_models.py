@@ -62,3 +62,17 @@ def test_stored_model_replays_its_first_test_task(run_dir):
     assert row["success"] == (first["success"] == "True")
     assert row["steps"] == int(first["steps"])
     assert row["final_coverage"] == pytest.approx(float(first["final_coverage"]), abs=1e-4)
+
+
+def absolute_paths(value) -> list:
+    """The strings in a JSON value that are absolute file paths."""
+    if isinstance(value, dict):
+        return [p for v in value.values() for p in absolute_paths(v)]
+    if isinstance(value, list):
+        return [p for v in value for p in absolute_paths(v)]
+    return [value] if isinstance(value, str) and value.startswith("/") else []
+
+
+def test_stored_results_name_no_path_of_the_machine_that_made_them():
+    found = {str(p.relative_to(MODELS)): absolute_paths(json.loads(p.read_text())) for p in MODELS.rglob("*.json")}
+    assert {k: v for k, v in found.items() if v} == {}

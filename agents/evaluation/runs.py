@@ -22,3 +22,9 @@ def seed_dirs(path) -> list[Path]:
         if suffix.isdigit() and (child / RUN_FILE).is_file():
             found.append((int(suffix), child))
     return [child for _, child in sorted(found)]
+
+
+def stored_path(path) -> str:
+    """How a result file names an input path: its folder and file name only
+    (``pusht200/demos.zarr``), never a path of the machine that made it."""
+    return "/".join(Path(path).resolve().parts[-2:])

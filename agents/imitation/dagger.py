@@ -37,7 +37,7 @@ from planners.ilqr import ILQROptions, solve
 from planners.initial_guess import heuristic_controls
 from planners.plan import target_goal
 
-from ..evaluation.runs import RUN_FILE
+from ..evaluation.runs import RUN_FILE, stored_path
 from ..evaluation.suites import get_suite, preset_of
 from .bc import (
     BCAgent,
@@ -199,7 +199,7 @@ def dagger(model, dataset, out, seed: int = 0, progress: bool = True, planner: d
                         "rollout_wall_time_s": rollout_wall, "training_time_s": train_wall, "final_loss": loss})
         save_model(out, agent.policy, {})
         np.savez_compressed(out / SAMPLES_FILE, states=all_states, labels=all_labels)
-        summary = {**run, "dataset": str(path), "samples": int(len(x)), "final_loss": loss,
+        summary = {**run, "dataset": stored_path(path), "samples": int(len(x)), "final_loss": loss,
                    "settings": {**bc, "hidden": list(bc["hidden"])},
                    "wall_time_s": run["wall_time_s"] + sum(h.get("training_time_s", 0.0) for h in history),
                    "dataset_planning_time_s": run["dataset_planning_time_s"]

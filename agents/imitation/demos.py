@@ -25,6 +25,7 @@ from logpush_env.env import check_rho
 from planners import CONTROLLER_NAMES as PLANNERS
 from planners import make_controller
 
+from ..evaluation.runs import stored_path
 from ..evaluation.suites import PRESET_ENV, get_suite
 from .datasets import EPISODE_FIELDS, ZarrWriter, episode_arrays, full_state
 
@@ -98,7 +99,7 @@ def make_demos(preset: str, episodes: int, out, planner: str = "ipopt", rho: flo
         writer = ZarrWriter(out / name, {**attrs, "successful": kept}, images)
         for r in chosen:
             writer.append(r["steps"], **{k: r[k] for k in EPISODE_FIELDS})
-        files[name] = str(writer.close())
+        files[name] = stored_path(writer.close())
     successes = sum(r["success"] for r in results)
     summary = {
         **attrs,

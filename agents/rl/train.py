@@ -130,7 +130,6 @@ def train(algo: str, env_id: str, timesteps: int, out, n_envs: int | None = None
             "gymnasium": gymnasium.__version__,
             "numpy": np.__version__,
         },
-        "out": str(out),
     }
     text = json.dumps(summary, indent=2, default=str)
     (out / RUN_FILE).write_text(text)
