@@ -183,17 +183,19 @@ def test_gradients_match_finite_differences(params):
         return step(dataclasses.replace(params, rho=rho), q, u, rtol=1e-12).q_next
 
     f = jax.jit(q_next)
+    jacobians = jax.jit(jax.jacfwd(q_next, argnums=(0, 1, 2)))  # compiled once for the three states
+    reverse = jax.jit(jax.grad(lambda x, u, rho: q_next(x, u, rho)[2]))
     for _ in range(3):
         q = contact_start(params, rng.uniform(-0.03, 0.03), standoff=0.003)
         u = rng.uniform(-1, 1, 2) * params.u_max
         rho = float(params.rho) * 10
-        jq, ju, jr = jax.jit(jax.jacfwd(q_next, argnums=(0, 1, 2)))(jnp.asarray(q), jnp.asarray(u), rho)
+        jq, ju, jr = jacobians(jnp.asarray(q), jnp.asarray(u), rho)
         np.testing.assert_allclose(jq, finite_difference(lambda x: f(x, u, rho), q, 1e-7), atol=1e-5)
         np.testing.assert_allclose(ju, finite_difference(lambda x: f(q, x, rho), u, 1e-7), atol=1e-5)
         fd_rho = (np.asarray(f(q, u, rho * 1.001)) - np.asarray(f(q, u, rho / 1.001))) / (rho * 1.001 - rho / 1.001)
         np.testing.assert_allclose(jr, fd_rho, rtol=1e-3, atol=1e-3)
         # reverse mode agrees with forward mode
-        vjp = jax.jit(jax.grad(lambda x: q_next(x, u, rho)[2]))(jnp.asarray(q))
+        vjp = reverse(jnp.asarray(q), jnp.asarray(u), rho)
         np.testing.assert_allclose(vjp, jq[2], atol=1e-10)
 
 
