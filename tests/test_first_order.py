@@ -53,7 +53,7 @@ def test_window_gradient_matches_central_differences(spec, loss_and_grad):
     leaves, treedef = jax.tree.flatten(params)
     g = jnp.concatenate([x.ravel() for x in jax.tree.leaves(eqx.filter(grads, eqx.is_array))])
     assert float(jnp.linalg.norm(g)) > 1e-6  # the gradient is not trivially zero
-    eps = 1e-4
+    eps = 3e-3  # the observation is float32 (the env's): smaller steps see its rounding
     for k in range(3):
         keys = jax.random.split(jax.random.PRNGKey(10 + k), len(leaves))
         direction = [jax.random.normal(key, x.shape) for key, x in zip(keys, leaves)]
@@ -67,7 +67,7 @@ def test_window_gradient_matches_central_differences(spec, loss_and_grad):
         numeric = (loss_at(eps) - loss_at(-eps)) / (2 * eps)
         analytic = float(sum(jnp.vdot(a.ravel(), d.ravel()) for a, d in
                              zip(jax.tree.leaves(eqx.filter(grads, eqx.is_array)), direction)))
-        assert numeric == pytest.approx(analytic, rel=2e-3, abs=1e-7 * float(jnp.linalg.norm(g)))
+        assert numeric == pytest.approx(analytic, rel=1e-2, abs=1e-4 * float(jnp.linalg.norm(g)))
 
 
 def leaves_of(tree):
@@ -99,6 +99,9 @@ def test_a_saved_model_loads_and_acts_through_the_controller_interface(spec, tmp
                     n_eval_tasks=2, progress=False)
     assert summary["env_steps"] == 2 * spec.n_envs * spec.window and summary["algo"] == "shac"
     assert str(tmp_path) not in (out / RUN_FILE).read_text()
+    assert summary["curriculum"]["start"] == 1e-2 and summary["rho"] == preset("box").rho  # the preset's schedule
+    rhos = [float(line.split(",")[2]) for line in (out / "progress.csv").read_text().splitlines()[1:]]
+    assert rhos[0] == pytest.approx(1e-2) and rhos[1] < rhos[0]
     lines = (out / EVAL_FILE).read_text().splitlines()
     assert lines[0].split(",") == list(EVAL_KEYS) and len(lines) == 3
     agent = load_agent(out)

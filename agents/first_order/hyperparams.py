@@ -15,6 +15,7 @@ Override any key with ``--hp key=value`` (a Python literal).  Keys:
 - ``truncation``: APG only, cut the gradient (stop_gradient on the state) every this many
   steps (None: never).
 - ``reward_type``: the training reward, one of ``functional.REWARD_TYPES``.
+- ``rho_start``: the rho curriculum's start (N m) when ``train`` gets none (None: no curriculum).
 """
 from __future__ import annotations
 
@@ -45,8 +46,12 @@ DEFAULTS = dict(
     target_alpha=0.2,
     truncation=None,
     reward_type="dense",
+    rho_start=None,
 )
-PRESETS = {env_id: {} for env_id in ENV_IDS}
+# Box, seed 0, SHAC at these defaults: without a curriculum (rho 1e-4 throughout) 0% validation
+# success after 1.2M steps (APG: 0-2% after 2.5M); from rho_start 1e-2 over half of 2.5M steps
+# 75% at 0.5M, 100% from 1.5M on.
+PRESETS = {env_id: dict(rho_start=1e-2) for env_id in ENV_IDS}
 
 
 def check_algo(algo: str) -> str:
@@ -77,6 +82,8 @@ def _check(hp: dict) -> None:
         _positive_int(key, hp[key])
     if hp["truncation"] is not None:
         _positive_int("truncation", hp["truncation"])
+    if hp["rho_start"] is not None and (not _finite(hp["rho_start"]) or hp["rho_start"] <= 0):
+        raise ValueError(f"rho_start must be a finite number > 0 or None, got {hp['rho_start']!r}")
     for key in ("actor_lr", "critic_lr", "grad_clip"):
         if not _finite(hp[key]) or hp[key] <= 0:
             raise ValueError(f"{key} must be a finite number > 0, got {hp[key]!r}")

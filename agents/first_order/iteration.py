@@ -219,7 +219,7 @@ def iteration(spec: Spec, state: TrainState, rho):
         targets = td_lambda(spec, reward, done, v_next)
         critic, critic_opt, critic_loss = _fit_critic(spec, critic, critic_opt, state.norm, obs, targets, k_critic)
         target = _soft_update(spec.target_alpha, target, critic)
-    metrics = dict(actor_loss=loss, grad_norm=optax.global_norm(grads), critic_loss=critic_loss,
+    metrics = dict(actor_loss=loss, grad_norm=optax.tree.norm(grads), critic_loss=critic_loss,
                    reward_mean=jnp.mean(reward), episodes=jnp.sum(done), successes=jnp.sum(terminated & success))
     new = TrainState(actor=actor, critic=critic, target=target, actor_opt=actor_opt, critic_opt=critic_opt,
                      norm=state.norm.update(obs), env=env, task_keys=task_keys, elapsed=elapsed, key=key)

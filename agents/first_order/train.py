@@ -72,12 +72,15 @@ def train(algo: str, env_id: str, timesteps: int, out, n_envs: int | None = None
           obs_type: str = "state") -> dict:
     """Train ``algo`` ("shac" or "apg") on ``env_id`` for at least ``timesteps`` env steps (whole
     iterations of n_envs x window steps) at ``rho`` (N m; the preset's by default), or from
-    ``rho_start`` down to ``rho`` over the first ``curriculum_fraction`` of training.
+    ``rho_start`` (default: the preset's ``rho_start`` if above ``rho``) down to ``rho`` over the first
+    ``curriculum_fraction`` of training.
     Evaluation every ``eval_freq`` env steps (default timesteps / 20) and at the end, on the
     validation suite at ``rho``.  Returns the run summary (run.json)."""
     algo, preset, timesteps, hp, rho = check_train_args(algo, env_id, timesteps, n_envs, seed, rho, obs_type,
                                                         overrides)
     seed = int(seed)
+    if rho_start is None and hp["rho_start"] is not None and hp["rho_start"] > rho:
+        rho_start = hp["rho_start"]  # the preset's curriculum, when it lowers rho
     rho_at = schedule(rho, rho_start, curriculum_fraction)
     eval_freq = _positive_int("eval_freq", eval_freq) if eval_freq is not None else max(timesteps // 20, 1)
     suite = standard_suite(env_id, "validation", n_eval_tasks)
