@@ -146,8 +146,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
-    result = args.func(args)
+    """Run a subcommand and print its JSON summary; bad input (a ValueError) ends it with one
+    line, ``logpush <command>: error: ...``, and exit status 2, as argparse does for its own."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        result = args.func(args)
+    except ValueError as error:
+        parser.exit(2, f"{parser.prog} {args.command}: error: {error}\n")
     print(json.dumps(result, indent=2))
     return 0
 

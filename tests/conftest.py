@@ -58,3 +58,22 @@ def box_env():
 @pytest.fixture(params=PRESETS)
 def params(request):
     return preset(request.param)
+
+
+@pytest.fixture
+def cli_error(capsys):
+    """Run ``logpush`` with ``argv`` expecting bad input: returns its one-line error message
+    (``logpush <command>: error: ...``) after checking exit status 2 and that no traceback
+    was printed."""
+    from logpush_env.cli import main
+
+    def run(argv):
+        capsys.readouterr()
+        with pytest.raises(SystemExit) as ended:
+            main(argv)
+        err = capsys.readouterr().err.strip()
+        assert ended.value.code == 2 and "Traceback" not in err and len(err.splitlines()) == 1, err
+        assert err.startswith(f"logpush {argv[0]}: error: "), err
+        return err
+
+    return run

@@ -21,12 +21,11 @@ def read_csv(path):
         return reader.fieldnames, list(reader)
 
 
-def test_quick_compare_writes_every_file_with_the_right_columns(tmp_path, capsys):
+def test_quick_compare_writes_every_file_with_the_right_columns(tmp_path, capsys, cli_error):
     """The planner first, then the RL agents and behaviour cloning appended to the same folder."""
     args = ["compare", "--preset", "box", "--quick", "--tasks", "1", "--timesteps", "256", "--sweep", "1e-3",
             "--max-steps", "25", "--horizon", "25", "--no-progress", "--out", str(tmp_path)]
-    with pytest.raises(ValueError, match="no earlier run to keep"):
-        main(args + ["--methods", "rl", "--append"])
+    assert "no earlier run to keep" in cli_error(args + ["--methods", "rl", "--append"])
     main(args + ["--methods", "planner"])
     first = json.loads(capsys.readouterr().out)
     assert [row["method"] for row in first["summary"]] == ["planner open-loop", "planner MPC"]
@@ -158,14 +157,14 @@ def test_compare_and_planner_suite_through_ray_match_the_in_process_runs(tmp_pat
 
 
 @pytest.mark.skipif(not HAVE_RAY, reason="Ray is not installed (the scale extra)")
-def test_compare_refuses_a_ray_address_that_does_not_answer(tmp_path):
+def test_compare_refuses_a_ray_address_that_does_not_answer(tmp_path, cli_error):
     from test_sweep import closed_port
 
     address = f"127.0.0.1:{closed_port()}"
     start = time.perf_counter()
-    with pytest.raises(ValueError, match=f"no Ray cluster answers at '{address}'"):
-        main(["compare", "--preset", "box", "--quick", "--tasks", "1", "--methods", "MPPI", "--no-progress",
-              "--out", str(tmp_path), "--executor", "ray", "--address", address])
+    assert f"no Ray cluster answers at '{address}'" in cli_error(
+        ["compare", "--preset", "box", "--quick", "--tasks", "1", "--methods", "MPPI", "--no-progress",
+         "--out", str(tmp_path), "--executor", "ray", "--address", address])
     assert time.perf_counter() - start < 10
     with pytest.raises(ValueError, match="tasks per job must be an integer >= 1, got 0"):
         compare("box", quick=True, out=tmp_path, methods=("MPPI",), tasks_per_job=0)

@@ -12,7 +12,6 @@ from agents.imitation.datasets import EPISODE_FIELDS, ZarrWriter, read_zarr, rep
 from agents.imitation.demos import make_demos, solve_episode  # noqa: E402
 from agents.imitation.lerobot_export import lerobot_dataset_class, write_lerobot  # noqa: E402
 from agents.evaluation.suites import get_suite  # noqa: E402
-from logpush_env.cli import main  # noqa: E402
 from logpush_env.params import preset  # noqa: E402
 from logpush_env.rendering import block_polygon  # noqa: E402
 
@@ -179,8 +178,7 @@ def test_lerobot_writer_bad_arguments(kwargs, match, dataset, tmp_path):
         write_lerobot(dataset, tmp_path / "lerobot", **kwargs)
 
 
-def test_lerobot_writer_needs_a_new_root(dataset, tmp_path):
+def test_lerobot_writer_needs_a_new_root(dataset, tmp_path, cli_error):
     with pytest.raises(ValueError, match="exists"):
         write_lerobot(dataset, tmp_path)
-    with pytest.raises(ValueError, match="exists"):  # through the command line
-        main(["export-lerobot", str(dataset), str(tmp_path)])
+    assert "exists" in cli_error(["export-lerobot", str(dataset), str(tmp_path)])  # through the command line

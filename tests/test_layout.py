@@ -114,3 +114,12 @@ def test_the_flat_agents_modules_are_gone():
              "imitation", "dagger", "vec_env", "hyperparams", "train", "sweep", "callbacks", "curriculum", "policy",
              "pixel_encoder")
     assert not [m for m in moved if (ROOT / "agents" / f"{m}.py").exists()]
+
+
+@pytest.mark.parametrize("argv, named", [
+    (["mission", "--tasks", "0"], "tasks must be >= 1, got 0"),
+    (["train", "--algo", "dqn", "--out", "unused"], "'dqn'"),
+    (["evaluate", "--model", "no/such/dir"], "no/such/dir"),
+])
+def test_bad_input_on_the_command_line_is_one_line_naming_it(cli_error, argv, named):
+    assert named in cli_error(argv)
