@@ -5,7 +5,7 @@ fits, Adam).
 The physics alone is timed with the window loss of a 1-unit actor and no critic (network
 cost nil): its forward pass, then its value and gradient; the full SHAC and APG iterations
 with the default networks give the rest.  Times per iteration (n_envs x window env steps),
-medians of ``--repeats`` calls after a compile.
+medians of ``--repeats`` calls after a compile, taken in turn.
 
     nice -n 5 python benchmarks/first_order_profile.py --env logpush_env/PushBox-v0
 """
@@ -27,15 +27,18 @@ from logpush_env.params import preset
 from logpush_env.registration import MAX_EPISODE_STEPS
 
 
-def median_time(fn, repeats: int) -> float:
-    """Median wall time of ``fn()`` (s), after one untimed call (the compile)."""
-    jax.block_until_ready(fn())
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
+def median_times(fns: dict, repeats: int) -> dict:
+    """Median wall time (s) of each ``fn()`` after one untimed call (the compile), the calls
+    taken in turn so that a changing load on the machine weighs on all of them alike."""
+    for fn in fns.values():
         jax.block_until_ready(fn())
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
+    times = {name: [] for name in fns}
+    for _ in range(repeats):
+        for name, fn in fns.items():
+            start = time.perf_counter()
+            jax.block_until_ready(fn())
+            times[name].append(time.perf_counter() - start)
+    return {name: statistics.median(t) for name, t in times.items()}
 
 
 def main() -> None:
@@ -52,21 +55,24 @@ def main() -> None:
     noise = jnp.zeros((bare.window, bare.n_envs, 2))
     forward = eqx.filter_jit(window_loss)
     both = eqx.filter_jit(eqx.filter_value_and_grad(window_loss, has_aux=True))
-    t_forward = median_time(lambda: forward(state.actor, bare, state, rho, noise)[0], args.repeats)
-    t_both = median_time(lambda: both(state.actor, bare, state, rho, noise)[0][0], args.repeats)
-    rows = [("physics forward (window rollout)", t_forward), ("physics backward (implicit gradients)", t_both - t_forward)]
+    fns = {"forward": lambda: forward(state.actor, bare, state, rho, noise)[0],
+           "both": lambda: both(state.actor, bare, state, rho, noise)[0][0]}
     for algo in ("apg", "shac"):
         spec = Spec.create(params, algo, hp, MAX_EPISODE_STEPS)
-        full = init_state(spec, jnp.asarray(0))
-        t_iter = median_time(lambda: iteration(spec, full, rho)[1]["actor_loss"], args.repeats)
-        rows.append((f"{algo}: networks, critic, Adam (rest)", t_iter - t_both))
-        rows.append((f"{algo}: whole iteration", t_iter))
+        fns[algo] = (lambda spec, full: lambda: iteration(spec, full, rho)[1]["actor_loss"])(
+            spec, init_state(spec, jnp.asarray(0)))
+    t = median_times(fns, args.repeats)
+    rows = [("physics forward (window rollout)", t["forward"]),
+            ("physics backward (implicit gradients)", t["both"] - t["forward"])]
+    for algo in ("apg", "shac"):
+        rows.append((f"{algo}: networks, critic, Adam (rest)", t[algo] - t["both"]))
+        rows.append((f"{algo}: whole iteration", t[algo]))
     steps = hp["n_envs"] * hp["window"]
     print(f"{args.env}, {hp['n_envs']} copies x {hp['window']} steps = {steps} env steps per iteration, "
           f"rho {args.rho:g} N m, actor {hp['hidden']}, critic {hp['critic_hidden']} x {hp['critic_iters']} epochs")
     print(f"{'part':42s} {'ms/iter':>9s} {'us/step':>9s}")
-    for name, t in rows:
-        print(f"{name:42s} {1e3 * t:9.1f} {1e6 * t / steps:9.2f}")
+    for name, seconds in rows:
+        print(f"{name:42s} {1e3 * seconds:9.1f} {1e6 * seconds / steps:9.2f}")
 
 
 if __name__ == "__main__":
