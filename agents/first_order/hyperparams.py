@@ -48,9 +48,10 @@ DEFAULTS = dict(
     reward_type="dense",
     rho_start=None,
 )
-# Box, seed 0, SHAC at these defaults: without a curriculum (rho 1e-4 throughout) 0% validation
-# success after 1.2M steps (APG: 0-2% after 2.5M); from rho_start 1e-2 over half of 2.5M steps
-# 75% at 0.5M, 100% from 1.5M on.
+# Box, seed 0, validation success: APG at rho 1e-4 at most 2% after 2.5M steps; SHAC from
+# rho_start 1e-2 over half of 2.5M steps 75% at 0.5M, 100% from 1.5M on (over half of 1.5M:
+# 0% for seeds 0 and 1).  The 5-seed box sweep at 2.5M: test success 1, 1, 0.13, 1, 0; the
+# push-T presets got no tuning (docs/first_order.md).
 PRESETS = {env_id: dict(rho_start=1e-2) for env_id in ENV_IDS}
 
 
