@@ -12,6 +12,7 @@ medians of ``--repeats`` calls after a compile, taken in turn.
 from __future__ import annotations
 
 import argparse
+import functools
 import statistics
 import time
 
@@ -57,10 +58,13 @@ def main() -> None:
     both = eqx.filter_jit(eqx.filter_value_and_grad(window_loss, has_aux=True))
     fns = {"forward": lambda: forward(state.actor, bare, state, rho, noise)[0],
            "both": lambda: both(state.actor, bare, state, rho, noise)[0][0]}
+
+    def one_iteration(spec, full):
+        return iteration(spec, full, rho)[1]["actor_loss"]
+
     for algo in ("apg", "shac"):
         spec = Spec.create(params, algo, hp, MAX_EPISODE_STEPS)
-        fns[algo] = (lambda spec, full: lambda: iteration(spec, full, rho)[1]["actor_loss"])(
-            spec, init_state(spec, jnp.asarray(0)))
+        fns[algo] = functools.partial(one_iteration, spec, init_state(spec, jnp.asarray(0)))
     t = median_times(fns, args.repeats)
     rows = [("physics forward (window rollout)", t["forward"]),
             ("physics backward (implicit gradients)", t["both"] - t["forward"])]

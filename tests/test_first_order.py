@@ -60,7 +60,7 @@ def test_window_gradient_matches_central_differences(spec, loss_and_grad):
         norm = math.sqrt(sum(float(jnp.sum(d**2)) for d in direction))
         direction = [d / norm for d in direction]
 
-        def loss_at(step):
+        def loss_at(step, direction=direction):
             moved = jax.tree.unflatten(treedef, [x + step * d for x, d in zip(leaves, direction)])
             return float(loss_and_grad(eqx.combine(moved, static), spec, state, rho, noise)[0][0])
 
