@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from ..evaluation.runs import stored_path
 from .bc import MODEL_FILE, PREDICT, RUN_FILE, command_action, dataset_record, demo_samples, read_run, save_model
 from .unet import ConditionalUnet1D
 
@@ -216,7 +217,7 @@ def train_diffusion(dataset, out, seed: int = 0, torch_threads: int = 1, progres
         "obs_type": obs_type,
         "env_id": data.attrs["env_id"],
         "rho": float(data.attrs["rho"]),
-        "dataset": "/".join(path.resolve().parts[-2:]),  # its folder and name only: no paths of this machine
+        "dataset": stored_path(path),
         "samples": int(len(chunks)),
         "settings": {**s, "down_dims": list(s["down_dims"])},
         "seed": int(seed),
