@@ -33,6 +33,7 @@ import torch
 
 from logpush_env import functional as F
 
+from ..evaluation.runs import stored_path
 from ..rl.pixel_encoder import conv_encoder, pusher_from_frames
 from .datasets import IMAGE_SIZE as PIXELS
 from .datasets import config_of, read_zarr, replay_path
@@ -267,7 +268,7 @@ def train_bc(dataset, out, seed: int = 0, torch_threads: int = 1, progress: bool
         "obs_type": obs_type,
         "env_id": data.attrs["env_id"],
         "rho": float(data.attrs["rho"]),
-        "dataset": str(path),
+        "dataset": stored_path(path),
         "samples": int(len(x)),
         "settings": {**s, "hidden": list(s["hidden"])},
         "seed": int(seed),
