@@ -6,6 +6,8 @@ from logpush_env.registration import ENV_IDS
 from .executor import add_executor_arguments
 from .rl.hyperparams import parse_overrides
 
+TRAIN_ALGOS = ("ppo", "sac", "shac", "apg", "bc", "diffusion")
+
 
 def _train(args) -> dict:
     if args.algo == "bc":
@@ -62,8 +64,9 @@ def _evaluate(args) -> dict:
 def add_subcommands(subparsers) -> None:
     """Add ``train`` and ``evaluate`` to an argparse subparsers object (each sets ``func``,
     which takes the Namespace and returns a JSON-able summary)."""
-    tr = subparsers.add_parser("train", help="train an SB3 baseline (PPO or SAC) on the batched env")
-    tr.add_argument("--algo", required=True,
+    tr = subparsers.add_parser("train", help="train a learner: SB3 (PPO, SAC), first-order (SHAC, APG) or "
+                                             "imitation of demonstrations (BC, diffusion)")
+    tr.add_argument("--algo", required=True, choices=TRAIN_ALGOS,
                     help="ppo, sac, shac or apg (first-order, through the smoothed step), or bc (behaviour cloning "
                          "of a --dataset), or diffusion (diffusion policy of a --dataset)")
     tr.add_argument("--dataset", default=None, help="bc, diffusion: a `logpush demos` output directory or its demos.zarr")

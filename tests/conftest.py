@@ -62,9 +62,9 @@ def params(request):
 
 @pytest.fixture
 def cli_error(capsys):
-    """Run ``logpush`` with ``argv`` expecting bad input: returns its one-line error message
-    (``logpush <command>: error: ...``) after checking exit status 2 and that no traceback
-    was printed."""
+    """Run ``logpush`` with ``argv`` expecting bad input: returns its error line
+    (``logpush <command>: error: ...``, the last line printed) after checking exit status 2
+    and that no traceback was printed."""
     from logpush_env.cli import main
 
     def run(argv):
@@ -72,8 +72,9 @@ def cli_error(capsys):
         with pytest.raises(SystemExit) as ended:
             main(argv)
         err = capsys.readouterr().err.strip()
-        assert ended.value.code == 2 and "Traceback" not in err and len(err.splitlines()) == 1, err
-        assert err.startswith(f"logpush {argv[0]}: error: "), err
-        return err
+        assert ended.value.code == 2 and "Traceback" not in err, err
+        last = err.splitlines()[-1]  # argparse's own errors print the usage line before it
+        assert last.startswith(f"logpush {argv[0]}: error: "), err
+        return last
 
     return run
