@@ -50,10 +50,12 @@ RL_METHODS = (("ppo", False), ("ppo", True), ("sac", False), ("sac", True))
 PLANNER_NAMES = ("planner open-loop", "planner MPC")  # IPOPT (the transcription)
 SHOOTING_NAMES = ("iLQR MPC", "MPPI")  # on the differentiable step
 RL_NAMES = tuple(f"{algo}{'+curriculum' if curriculum else ''}" for algo, curriculum in RL_METHODS)
-IMITATION_NAMES = ("bc", "dagger")
-METHOD_NAMES = PLANNER_NAMES + SHOOTING_NAMES + RL_NAMES + IMITATION_NAMES
+FIRST_ORDER_NAMES = ("shac",)  # learning through the smoothed step
+IMITATION_NAMES = ("bc", "dagger", "diffusion")
+METHOD_NAMES = PLANNER_NAMES + SHOOTING_NAMES + RL_NAMES + FIRST_ORDER_NAMES + IMITATION_NAMES
 METHOD_GROUPS = {"all": METHOD_NAMES, "planner": PLANNER_NAMES, "shooting": SHOOTING_NAMES, "rl": RL_NAMES,
-                 "imitation": IMITATION_NAMES}
+                 "first_order": FIRST_ORDER_NAMES, "imitation": IMITATION_NAMES}
+STORED_FOLDERS = {"shac": "{preset}_shac", "diffusion": "diffusion_{preset}"}  # under --models
 RESULT_KEYS = ("method", "train_seed", "exec_rho", "seed", "success", "steps_to_success", "steps", "final_coverage",
                "final_pos_error_m", "final_angle_error_rad", "compute_s")
 SUMMARY_KEYS = ("method", "success_rate", "success_ci", "runs", "final_coverage_mean", "pos_error_mean_mm", "angle_error_mean_deg",
@@ -63,6 +65,7 @@ CURRICULUM_START = 1e-2  # N m: the RL curriculum's first rho
 QUICK = dict(tasks=3, timesteps=4096, sweep=(1e-3, 1e-5), max_steps=150)
 QUICK_DEMOS = 2  # planner demonstrations behind the quick mode's BC
 QUICK_EVAL_FREQ = 10**12  # env steps: the quick RL runs evaluate only when training ends
+QUICK_N_ENVS = 8  # copies of the env in a quick RL run (the presets' 64-128 make one PPO rollout 8k-16k steps)
 FULL = dict(tasks=20, timesteps=None, sweep=(1e-2, 1e-3, 1e-4, 1e-5, 1e-6), max_steps=300)
 
 
@@ -133,10 +136,11 @@ def rl_methods(preset: str, quick: bool, models: Path, out: Path, timesteps: int
             continue
         folder = (out / "quick_models" if quick else models) / f"{preset}_{algo}_{'curriculum' if curriculum else 'none'}"
         if quick:
-            # evaluated once, at the end: one PPO rollout (copies x n_steps) is longer than a quick budget,
-            # and an eval_freq of ``timesteps`` evaluated every few steps inside it
-            run = train(algo, env_id, timesteps, folder, rho_start=CURRICULUM_START if curriculum else None,
-                        n_eval_tasks=2, eval_freq=QUICK_EVAL_FREQ, progress=progress)
+            # evaluated once, at the end: with the presets' copies one PPO rollout was longer than a quick
+            # budget, and an eval_freq of ``timesteps`` evaluated every few steps inside it
+            run = train(algo, env_id, timesteps, folder, n_envs=QUICK_N_ENVS,
+                        rho_start=CURRICULUM_START if curriculum else None, n_eval_tasks=2,
+                        eval_freq=QUICK_EVAL_FREQ, progress=progress)
             note = f"quick: trained {run['env_steps']} steps on the spot"
         elif seed_dirs(folder):
             for run_dir in seed_dirs(folder):
@@ -201,15 +205,42 @@ def dagger_methods(preset: str, quick: bool, models: Path, names):
     return [bc_method("dagger", folder, run, f"stored model {folder.name}", data)]
 
 
-def bc_method(name: str, folder: Path, run: dict, note: str, data: str) -> Method:
-    """The Method of the BC model in ``folder`` (its ``run.json``: ``run``): compute is the
-    planning that made its data plus its training; ``data`` says what it learned from."""
+def stored_methods(preset: str, quick: bool, models: Path, names):
+    """SHAC and Diffusion Policy (those among ``names``; full mode only), loaded from
+    ``models/<preset>_shac`` (a sweep: one Method per seed) and ``models/diffusion_<preset>``
+    by ``agents.models.load_agent``.  Compute: SHAC's training; diffusion's demonstrations'
+    planning plus its training (as BC's)."""
+    from ..evaluation.runs import seed_dirs
+
+    methods = []
+    for name in (n for n in STORED_FOLDERS if n in names and not quick):
+        folder = models / STORED_FOLDERS[name].format(preset=preset)
+        runs = seed_dirs(folder) or ([folder] if (folder / "run.json").is_file() else [])
+        if not runs:
+            print(f"skipping {name}: no trained model in {folder} (train it with `logpush train --algo {name}`)")
+        for run_dir in runs:
+            run = json.loads((run_dir / "run.json").read_text())
+            make = partial(stored_agent, cls=None, path=str(run_dir.resolve()))
+            if name == "diffusion":
+                methods.append(bc_method(name, run_dir, run, f"stored model {folder.name}", f"{run['episodes']} demos",
+                                         make))
+            else:
+                methods.append(Method(name, make, False, run["wall_time_s"], run["env_steps"],
+                                      f"stored {'sweep ' if len(runs) > 1 else ''}{folder.name} (training per seed)",
+                                      run["seed"] if len(runs) > 1 else None))
+    return methods
+
+
+def bc_method(name: str, folder: Path, run: dict, note: str, data: str, make=None) -> Method:
+    """The Method of the imitation model in ``folder`` (its ``run.json``: ``run``; ``make``
+    its controller factory, BC's by default): compute is the planning that made its data
+    plus its training; ``data`` says what it learned from."""
     from ..imitation.bc import BCAgent
 
     note += f"; {data}, planning {run['dataset_planning_time_s']:.0f} s + training {run['wall_time_s']:.0f} s"
     compute = run["wall_time_s"] + run["dataset_planning_time_s"]
-    return Method(name, partial(stored_agent, cls=BCAgent, path=str(folder.resolve())), False, compute, run["samples"],
-                  note)
+    make = make or partial(stored_agent, cls=BCAgent, path=str(folder.resolve()))
+    return Method(name, make, False, compute, run["samples"], note)
 
 
 def planner_methods(plan_rho: float, horizon: Optional[int], names):
@@ -227,7 +258,12 @@ def planner_methods(plan_rho: float, horizon: Optional[int], names):
 
 
 def stored_agent(env, cls, path: str):
-    """``cls.load(path)``: a stored agent as a controller factory (``env`` unused)."""
+    """``cls.load(path)`` (``cls`` None: ``agents.models.load_agent(path)``): a stored agent as a
+    controller factory (``env`` unused)."""
+    if cls is None:
+        from ..models import load_agent
+
+        return load_agent(path)
     return cls.load(path)
 
 
@@ -373,7 +409,8 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
         raise ValueError(f"append: the earlier run in {str(out)!r} has other settings than {settings}")
     methods = planner_methods(base_rho, horizon, names) + rl_methods(
         preset, quick, Path(models), out, int(timesteps or mode["timesteps"] or 0), progress, names
-    ) + imitation_methods(preset, quick, Path(models), out, progress, names) + dagger_methods(preset, quick, Path(models), names)
+    ) + imitation_methods(preset, quick, Path(models), out, progress, names) + dagger_methods(
+        preset, quick, Path(models), names) + stored_methods(preset, quick, Path(models), names)
     cells = [(method, rho) for method in methods for rho in rhos]
     jobs, owners = [], []
     for k, (method, rho) in enumerate(cells):
