@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from .compare import METHOD_NAMES, compare
 
-MISSION_TASKS = 2
+MISSION_TASKS = 3
 MISSION_METHODS = tuple(n for n in METHOD_NAMES if n not in ("planner open-loop", "ppo+curriculum", "sac+curriculum"))
 
 
