@@ -3,6 +3,7 @@ every learner: ``run.json`` (settings and summary), ``evaluations.csv`` (the lea
 on the validation suite, columns ``EVAL_KEYS``), ``sweep.json``."""
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 RUN_FILE = "run.json"
@@ -28,3 +29,9 @@ def stored_path(path) -> str:
     """How a result file names an input path: its folder and file name only
     (``pusht200/demos.zarr``), never a path of the machine that made it."""
     return "/".join(Path(path).resolve().parts[-2:])
+
+
+def saved_algo(model_dir) -> str | None:
+    """The ``algo`` in ``model_dir/run.json``, or None where there is no run.json."""
+    path = Path(model_dir) / RUN_FILE
+    return json.loads(path.read_text()).get("algo") if path.is_file() else None

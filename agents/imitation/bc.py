@@ -33,7 +33,7 @@ import torch
 
 from logpush_env import functional as F
 
-from ..evaluation.runs import stored_path
+from ..evaluation.runs import saved_algo, stored_path
 from ..rl.pixel_encoder import conv_encoder, pusher_from_frames
 from .datasets import IMAGE_SIZE as PIXELS
 from .datasets import config_of, read_zarr, replay_path
@@ -284,8 +284,7 @@ def train_bc(dataset, out, seed: int = 0, torch_threads: int = 1, progress: bool
 
 def is_bc_model(model_dir) -> bool:
     """Whether ``model_dir`` holds a model saved by ``train_bc``."""
-    path = Path(model_dir) / RUN_FILE
-    return path.is_file() and json.loads(path.read_text()).get("algo") == "bc"
+    return saved_algo(model_dir) == "bc"
 
 
 def command_action(entries, pusher, target) -> np.ndarray:

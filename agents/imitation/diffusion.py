@@ -22,15 +22,22 @@ settings, normalisation, the dataset's name, the loss per epoch, the training ti
 """
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from ..evaluation.runs import stored_path
-from .bc import MODEL_FILE, PREDICT, RUN_FILE, command_action, dataset_record, demo_samples, read_run, save_model
+from ..evaluation.runs import saved_algo, stored_path
+from .bc import (
+    MODEL_FILE,
+    PREDICT,
+    command_action,
+    dataset_record,
+    demo_samples,
+    read_run,
+    save_model,
+)
 from .unet import ConditionalUnet1D
 
 DEFAULTS = dict(n_obs_steps=2, horizon=16, execute=8, down_dims=(32, 64, 128), kernel=5, step_dim=64,
@@ -238,8 +245,7 @@ def train_diffusion(dataset, out, seed: int = 0, torch_threads: int = 1, progres
 
 def is_diffusion_model(model_dir) -> bool:
     """Whether ``model_dir`` holds a model saved by ``train_diffusion``."""
-    path = Path(model_dir) / RUN_FILE
-    return path.is_file() and json.loads(path.read_text()).get("algo") == "diffusion"
+    return saved_algo(model_dir) == "diffusion"
 
 
 class DiffusionAgent:
