@@ -14,9 +14,16 @@ import torch
 from stable_baselines3 import PPO
 from test_agents import run_cli
 
-from agents.executor import CACHE_VARIABLE, check_reachable, chunks, compile_cache_dir, environment
-from agents.rl.sweep import check_seeds, sweep
 from agents.evaluation.runs import seed_dirs
+from agents.executor import (
+    CACHE_VARIABLE,
+    check_reachable,
+    chunks,
+    compile_cache_dir,
+    environment,
+)
+from agents.rl.sweep import sweep
+from agents.seed_sweep import check_seeds
 
 BOX = "logpush_env/PushBox-v0"
 # 2 copies and 2 evaluation tasks: one batch shape, so each process compiles the step once

@@ -25,6 +25,8 @@ import math
 from logpush_env.functional import REWARD_TYPES
 from logpush_env.registration import ENV_IDS
 
+from ..seed_sweep import positive_int
+
 ALGOS = ("shac", "apg")
 ACTIVATIONS = ("tanh", "elu")
 DEFAULTS = dict(
@@ -80,9 +82,9 @@ def hyperparams(env_id: str, overrides: dict | None = None) -> dict:
 
 def _check(hp: dict) -> None:
     for key in ("n_envs", "window", "critic_iters", "critic_batches"):
-        _positive_int(key, hp[key])
+        positive_int(key, hp[key])
     if hp["truncation"] is not None:
-        _positive_int("truncation", hp["truncation"])
+        positive_int("truncation", hp["truncation"])
     if hp["rho_start"] is not None and (not _finite(hp["rho_start"]) or hp["rho_start"] <= 0):
         raise ValueError(f"rho_start must be a finite number > 0 or None, got {hp['rho_start']!r}")
     for key in ("actor_lr", "critic_lr", "grad_clip"):
@@ -100,7 +102,7 @@ def _check(hp: dict) -> None:
         if not (isinstance(hp[key], (tuple, list)) and hp[key]):
             raise ValueError(f"{key} must be a non-empty list of layer widths, got {hp[key]!r}")
         for width in hp[key]:
-            _positive_int(f"{key} width", width)
+            positive_int(f"{key} width", width)
     if hp["activation"] not in ACTIVATIONS:
         raise ValueError(f"unknown activation {hp['activation']!r}; choose one of {list(ACTIVATIONS)}")
     if not isinstance(hp["stochastic"], bool):
@@ -114,9 +116,3 @@ def _check(hp: dict) -> None:
 
 def _finite(value) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-
-
-def _positive_int(name: str, value) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
-        raise ValueError(f"{name} must be a positive integer, got {value!r}")
-    return value

@@ -30,8 +30,9 @@ from logpush_env.registration import MAX_EPISODE_STEPS
 from ..evaluation.evaluate import run_suite, summarize
 from ..evaluation.runs import EVAL_FILE, EVAL_KEYS, RUN_FILE
 from ..evaluation.suites import preset_of, standard_suite
+from ..seed_sweep import positive_int
 from .agent import FirstOrderAgent, save_model
-from .hyperparams import _positive_int, check_algo, hyperparams
+from .hyperparams import check_algo, hyperparams
 from .iteration import Spec, init_state, iteration
 
 PROGRESS_FILE = "progress.csv"
@@ -57,10 +58,10 @@ def check_train_args(algo, env_id, timesteps, n_envs, seed, rho, obs_type, overr
     preset = preset_of(env_id)
     if obs_type != "state":
         raise ValueError(f"first-order learners observe the state only, got obs_type={obs_type!r}")
-    timesteps = _positive_int("timesteps", timesteps)
+    timesteps = positive_int("timesteps", timesteps)
     overrides = dict(overrides or {})
     if n_envs is not None:
-        overrides["n_envs"] = _positive_int("n_envs", n_envs)
+        overrides["n_envs"] = positive_int("n_envs", n_envs)
     hp = hyperparams(env_id, overrides)
     rho = check_rho(rho) if rho is not None else preset_params(preset).rho
     return algo, preset, timesteps, hp, rho
@@ -82,7 +83,7 @@ def train(algo: str, env_id: str, timesteps: int, out, n_envs: int | None = None
     if rho_start is None and hp["rho_start"] is not None and hp["rho_start"] > rho:
         rho_start = hp["rho_start"]  # the preset's curriculum, when it lowers rho
     rho_at = schedule(rho, rho_start, curriculum_fraction)
-    eval_freq = _positive_int("eval_freq", eval_freq) if eval_freq is not None else max(timesteps // 20, 1)
+    eval_freq = positive_int("eval_freq", eval_freq) if eval_freq is not None else max(timesteps // 20, 1)
     suite = standard_suite(env_id, "validation", n_eval_tasks)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

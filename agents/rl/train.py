@@ -28,17 +28,12 @@ from logpush_env.env import check_rho
 
 from ..evaluation.runs import RUN_FILE
 from ..evaluation.suites import preset_of, standard_suite
+from ..seed_sweep import positive_int
 from .callbacks import ProgressBar, SuiteEvalCallback
 from .curriculum import RhoCurriculum, RhoCurriculumCallback
 from .hyperparams import ALGORITHMS, OWN_KEYS, check_algo, hyperparams
 from .policy import MODEL_FILE, NORMALIZER_FILE
 from .vec_env import LogPushSB3VecEnv
-
-
-def _positive_int(name: str, value) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value <= 0:
-        raise ValueError(f"{name} must be a positive integer, got {value!r}")
-    return int(value)
 
 
 def make_training_env(env_id: str, n_envs: int, rho, seed: int, normalize: dict | None, reward_type: str,
@@ -62,10 +57,10 @@ def train(algo: str, env_id: str, timesteps: int, out, n_envs: int | None = None
     it, see ``agents.rl.hyperparams``).  Returns the run summary (run.json)."""
     algo = check_algo(algo)
     preset = preset_of(env_id)
-    timesteps = _positive_int("timesteps", timesteps)
+    timesteps = positive_int("timesteps", timesteps)
     hp = hyperparams(algo, env_id, overrides, obs_type)
     if n_envs is not None:
-        hp["n_envs"] = _positive_int("n_envs", n_envs)
+        hp["n_envs"] = positive_int("n_envs", n_envs)
     seed = int(seed)
     rho = check_rho(rho) if rho is not None else None
     curriculum = None
@@ -74,9 +69,9 @@ def train(algo: str, env_id: str, timesteps: int, out, n_envs: int | None = None
 
         curriculum = RhoCurriculum(rho_start, rho if rho is not None else preset_params(preset).rho,
                                    curriculum_fraction)
-    eval_freq = _positive_int("eval_freq", eval_freq) if eval_freq is not None else max(timesteps // 20, 1)
+    eval_freq = positive_int("eval_freq", eval_freq) if eval_freq is not None else max(timesteps // 20, 1)
     suite = standard_suite(env_id, "validation", n_eval_tasks)
-    torch.set_num_threads(_positive_int("torch_threads", torch_threads))
+    torch.set_num_threads(positive_int("torch_threads", torch_threads))
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
 
@@ -90,7 +85,7 @@ def train(algo: str, env_id: str, timesteps: int, out, n_envs: int | None = None
     evaluator = SuiteEvalCallback(suite, target_rho, eval_freq, out, bar, obs_type)
     callbacks = [evaluator]
     if checkpoint_freq is not None:
-        callbacks.append(CheckpointCallback(max(_positive_int("checkpoint_freq", checkpoint_freq) // hp["n_envs"], 1),
+        callbacks.append(CheckpointCallback(max(positive_int("checkpoint_freq", checkpoint_freq) // hp["n_envs"], 1),
                                             str(out / "checkpoints"), name_prefix="model",
                                             save_vecnormalize=hp["normalize"] is not None))
     if curriculum:
