@@ -10,11 +10,11 @@ import torch
 
 import logpush_env  # noqa: F401
 from agents.cli import add_subcommands
-from agents.evaluation.evaluate import run_suite
-from agents.evaluation.suites import get_suite, standard_suite
 from agents.rl.curriculum import RhoCurriculum
+from agents.evaluation.evaluate import run_suite
 from agents.rl.hyperparams import hyperparams, parse_overrides
 from agents.rl.policy import SB3Agent
+from agents.evaluation.suites import get_suite, standard_suite
 from agents.rl.train import make_training_env, train
 from agents.rl.vec_env import LogPushSB3VecEnv
 

@@ -5,13 +5,7 @@ import pytest
 
 import logpush_env  # noqa: F401  (registers the ids)
 from logpush_env.scripted import push_start
-from planners import (
-    CONTROLLER_NAMES,
-    ILQRController,
-    MPCController,
-    MPPIController,
-    make_controller,
-)
+from planners import CONTROLLER_NAMES, ILQRController, MPCController, MPPIController, make_controller
 
 SMALL = {  # the same shapes as tests/test_ilqr.py and tests/test_mppi.py, so their compiles are shared
     "ipopt": dict(horizon=8, replan_every=3, min_horizon=4),

@@ -8,10 +8,10 @@ import pytest
 
 pytest.importorskip("zarr")
 
-from agents.evaluation.suites import get_suite  # noqa: E402
 from agents.imitation.datasets import EPISODE_FIELDS, ZarrWriter, read_zarr, replay  # noqa: E402
 from agents.imitation.demos import make_demos, solve_episode  # noqa: E402
 from agents.imitation.lerobot_export import lerobot_dataset_class, write_lerobot  # noqa: E402
+from agents.evaluation.suites import get_suite  # noqa: E402
 from logpush_env.params import preset  # noqa: E402
 from logpush_env.rendering import block_polygon  # noqa: E402
 

@@ -13,14 +13,8 @@ from agents.evaluation.evaluate import run_suite  # noqa: E402
 from agents.evaluation.suites import get_suite  # noqa: E402
 from agents.imitation.bc import command_action  # noqa: E402
 from agents.imitation.datasets import ZarrWriter, episode_arrays, full_state  # noqa: E402
-from agents.imitation.diffusion import (  # noqa: E402
-    DiffusionAgent,
-    dp_score,
-    edge_padded,
-    history_index,
-    is_diffusion_model,
-    train_diffusion,
-)
+from agents.imitation.diffusion import (DiffusionAgent, dp_score, edge_padded, history_index,  # noqa: E402
+                                        is_diffusion_model, train_diffusion)
 from logpush_env.scripted import push_actions, push_start  # noqa: E402
 
 BOX = "logpush_env/PushBox-v0"

@@ -5,14 +5,7 @@ import pytest
 
 import logpush_env  # noqa: F401  (registers the ids)
 from logpush_env.scripted import push_start
-from planners.ilqr import (
-    ILQROptions,
-    box_qp,
-    control_bounds,
-    dynamics,
-    iteration_rhos,
-    solve,
-)
+from planners.ilqr import ILQROptions, box_qp, control_bounds, dynamics, iteration_rhos, solve
 
 HORIZON = 12
 OPTIONS = ILQROptions(horizon=HORIZON, iterations=5, final_iterations=10)

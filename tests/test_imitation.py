@@ -8,16 +8,10 @@ import torch
 
 pytest.importorskip("zarr")
 
-from agents.evaluation.evaluate import run_suite  # noqa: E402
-from agents.evaluation.suites import get_suite  # noqa: E402
-from agents.imitation.bc import (  # noqa: E402
-    BCAgent,
-    chunk_targets,
-    is_bc_model,
-    observations,
-    train_bc,
-)
 from agents.imitation.datasets import ZarrWriter, episode_arrays, full_state  # noqa: E402
+from agents.evaluation.evaluate import run_suite  # noqa: E402
+from agents.imitation.bc import BCAgent, chunk_targets, is_bc_model, observations, train_bc  # noqa: E402
+from agents.evaluation.suites import get_suite  # noqa: E402
 from logpush_env.scripted import push_actions, push_start  # noqa: E402
 
 BOX = "logpush_env/PushBox-v0"
@@ -197,8 +191,8 @@ def dagger_run(dataset, tmp_path_factory):
 
 
 def test_a_dagger_round_adds_the_visited_states_with_planner_labels(dataset, dagger_run):
-    from agents.evaluation.suites import get_suite
     from agents.imitation.datasets import config_of, targets
+    from agents.evaluation.suites import get_suite
     from planners import make_controller
 
     out, summary = dagger_run

@@ -6,12 +6,7 @@ import json
 import numpy as np
 import pytest
 
-from agents.evaluation.curves import (
-    mean_curve,
-    plot_learning_curves,
-    read_runs,
-    run_label,
-)
+from agents.evaluation.curves import mean_curve, plot_learning_curves, read_runs, run_label
 
 FIELDS = ("timesteps", "success_rate", "final_pos_error_mean_m")
 
