@@ -8,7 +8,7 @@ import pytest
 
 from agents.evaluation.curves import mean_curve, plot_learning_curves, read_runs, run_label
 
-FIELDS = ("timesteps", "success_rate", "final_pos_error_mean_m")
+FIELDS = ("timesteps", "wall_time_s", "success_rate")
 
 
 def fake_run(path, seed, successes, net=(256, 256)):
@@ -20,7 +20,7 @@ def fake_run(path, seed, successes, net=(256, 256)):
         writer = csv.writer(f)
         writer.writerow(FIELDS)
         for i, success in enumerate(successes):
-            writer.writerow([(i + 1) * 1000, success, 0.1 / (i + 1)])
+            writer.writerow([(i + 1) * 1000, (i + 1) * 10.0 + seed, success])
 
 
 @pytest.fixture
@@ -38,6 +38,8 @@ def test_a_sweep_is_read_as_its_seeds_and_averaged_where_all_reached(sweep_and_r
     steps, mean = mean_curve(groups[0], "success_rate")
     assert steps == [1000, 2000]
     np.testing.assert_allclose(mean, [0.1, 0.4])
+    wall, _ = mean_curve(groups[0], "success_rate", "wall_time_s")
+    np.testing.assert_allclose(wall, [10.5, 20.5])
     assert run_label(groups[0][0][0]) == "ppo 256x256, rho 1e-04" and run_label(groups[1][0][0]).startswith("ppo 64x64")
 
 

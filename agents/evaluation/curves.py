@@ -12,15 +12,16 @@ from pathlib import Path
 from .figures import save_figure
 from .runs import EVAL_FILE, RUN_FILE
 
-PANELS = (("success_rate", "success rate (coverage >= 0.95)", (-0.02, 1.02)),
-          ("final_pos_error_mean_m", "final position error (mean), m", (0.0, None)))
+SUCCESS = "success_rate"
+X_AXES = (("timesteps", "env steps"), ("wall_time_s", "training wall time, s"))  # one row each
 
 
 def run_label(run: dict) -> str:
     """'ppo 64x64, rho 1e-02 -> 1e-04' or 'sac 256x256, rho 1e-04'."""
     cur = run.get("curriculum")
     rho = f"rho {cur['start']:.0e} -> {cur['end']:.0e}" if cur else f"rho {run['rho']:.0e}"
-    net = ((run.get("hyperparams") or {}).get("policy_kwargs") or {}).get("net_arch")
+    hp = run.get("hyperparams") or {}
+    net = (hp.get("policy_kwargs") or {}).get("net_arch") or hp.get("hidden")
     net = "x".join(map(str, net)) if isinstance(net, list) and all(isinstance(n, int) for n in net) else None
     return f"{run['algo']}{' ' + net if net else ''}, {rho}"
 
@@ -37,17 +38,16 @@ def read_runs(run_dirs) -> list[list[tuple[dict, list[dict]]]]:
     return groups
 
 
-def mean_curve(runs, key: str) -> tuple[list[int], list[float]]:
-    """Env steps and the mean of ``key`` over ``runs`` at each evaluation all of them reached."""
+def mean_curve(runs, key: str, x: str = "timesteps") -> tuple[list[float], list[float]]:
+    """The means over ``runs`` of ``x`` and of ``key`` at each evaluation all of them reached."""
     n = min(len(rows) for _, rows in runs)
-    steps = [int(r["timesteps"]) for r in runs[0][1][:n]]
-    return steps, [sum(float(rows[i][key]) for _, rows in runs) / len(runs) for i in range(n)]
+    return tuple([sum(float(rows[i][k]) for _, rows in runs) / len(runs) for i in range(n)] for k in (x, key))
 
 
 def plot_learning_curves(run_dirs, path) -> Path:
-    """One column per preset, rows: validation success rate and final position error against
-    env steps.  A sweep directory is drawn as its seeds (thin) and their mean (bold, labelled
-    with the number of seeds)."""
+    """One column per preset, rows: validation success rate against env steps and against
+    training wall time (s, evaluations included).  A sweep directory is drawn as its seeds
+    (thin) and their mean (bold, labelled with the number of seeds)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -55,21 +55,21 @@ def plot_learning_curves(run_dirs, path) -> Path:
 
     groups = read_runs(run_dirs)
     presets = list(dict.fromkeys(runs[0][0]["preset"] for runs in groups))
-    fig, axes = plt.subplots(len(PANELS), len(presets), figsize=(4.5 * len(presets), 6.5), squeeze=False)
+    fig, axes = plt.subplots(len(X_AXES), len(presets), figsize=(4.5 * len(presets), 6.5), squeeze=False)
     for index, runs in enumerate(groups):
         first = runs[0][0]
         col, color = presets.index(first["preset"]), f"C{index % 10}"
         label = run_label(first) + (f", {len(runs)} seeds (mean)" if len(runs) > 1 else "")
-        for row, (key, name, ylim) in enumerate(PANELS):
+        for row, (x, name) in enumerate(X_AXES):
             ax = axes[row][col]
             if len(runs) > 1:
                 for _, rows in runs:
-                    ax.plot([int(r["timesteps"]) for r in rows], [float(r[key]) for r in rows], color=color,
+                    ax.plot([float(r[x]) for r in rows], [float(r[SUCCESS]) for r in rows], color=color,
                             alpha=0.3, lw=0.8)
-            ax.plot(*mean_curve(runs, key), color=color, lw=2, marker=".", label=label)
-            ax.set_ylabel(name)
-            ax.set_xlabel("env steps")
-            ax.set_ylim(*ylim)
+            ax.plot(*mean_curve(runs, SUCCESS, x), color=color, lw=2, marker=".", label=label)
+            ax.set_ylabel("validation success (coverage >= 0.95)")
+            ax.set_xlabel(name)
+            ax.set_ylim(-0.02, 1.02)
             ax.set_title(f"{first['preset']} ({first['eval_suite']})" if row == 0 else "")
             ax.grid(alpha=0.3)
     for ax in axes[0]:
