@@ -12,6 +12,11 @@ and the update does not depend on the cost's scale (Williams et al. 2017; the
 noise-free sample makes it predictive sampling's "keep the best" when the
 temperature is small, Howell et al. 2022).  Between control steps the nominal
 is shifted by one step (``shift``).  Seeded: the same key gives the same plan.
+
+Two options from iCEM (Pinneri et al., CoRL 2020), off by default: ``noise_beta`` > 0
+samples time-correlated ("coloured") perturbations whose power spectrum along the horizon
+falls as 1/f^beta (beta 0: white; 2: Brownian-like, smooth pushes), scaled to the same
+std; ``keep_elite`` carries each iteration's best sample into the next one's candidates.
 """
 from __future__ import annotations
 
@@ -42,6 +47,8 @@ class MPPIOptions(CostWeights):
     env at rho = 1e-6, 7/8 where 0.5 gave 1/8; at 1e-4 both 8/8).  temperature: of the
     softmax, relative to the spread of the sample costs (see the module docstring).
     iterations: per control step; first_iterations: of an episode's first plan.
+    noise_beta: the perturbations' spectral exponent along the horizon (0: white noise).
+    keep_elite: the best sample of an iteration is a candidate of the next.
     model_rho: N m, the rho of the internal rollouts (None: the env's).  smoothing: m,
     the model geometry's smoothing (None: the env's).  seed: of the sampling.  Cost
     weights as in ``CostWeights`` (default: the IPOPT planner's plus a small approach
@@ -54,6 +61,8 @@ class MPPIOptions(CostWeights):
     temperature: float = 0.1
     iterations: int = 2
     first_iterations: int = 20
+    noise_beta: float = 0.0
+    keep_elite: bool = False
     model_rho: Optional[float] = None
     smoothing: Optional[float] = None
     seed: int = 0
@@ -67,6 +76,11 @@ class MPPIOptions(CostWeights):
         check_int("seed", self.seed, 0)
         check_number("noise", self.noise)
         check_number("temperature", self.temperature)
+        check_number("noise_beta", self.noise_beta, strict=False)
+        if not isinstance(self.keep_elite, bool):
+            raise ValueError(f"MPPI option keep_elite must be True or False, got {self.keep_elite!r}")
+        if self.keep_elite and self.samples < 3:
+            raise ValueError(f"keep_elite needs samples >= 3 (nominal, elite and one draw), got {self.samples!r}")
         check_number("model_rho", self.model_rho, allow_none=True)
         check_number("smoothing", self.smoothing, strict=False, allow_none=True)
         super().__post_init__()  # the weights
@@ -85,39 +99,57 @@ class Improvement(NamedTuple):
     costs: jax.Array
 
 
-def iterate(params, weights, samples: int, iterations: int, q0, goal, nominal, key, noise, temperature) -> Improvement:
+def perturbations(key, shape, beta: float):
+    """Standard-normal perturbations (K, H, d) (beta 0), or time-correlated ones with power
+    spectrum 1/f^beta along H, scaled to unit std over the batch."""
+    if beta == 0:
+        return jax.random.normal(key, shape)
+    n, horizon, dim = shape
+    freqs = jnp.fft.rfftfreq(horizon)
+    amplitude = jnp.where(freqs > 0, freqs, freqs[1] if horizon > 1 else 1.0) ** (-beta / 2)
+    real, imag = jax.random.normal(key, (2, n, freqs.size, dim))
+    series = jnp.fft.irfft(amplitude[None, :, None] * (real + 1j * imag), n=horizon, axis=1)
+    return series / jnp.maximum(jnp.std(series, axis=(0, 1), keepdims=True), 1e-12)
+
+
+def iterate(params, weights, samples: int, iterations: int, beta: float, keep_elite: bool, q0, goal, nominal, key,
+            noise, temperature) -> Improvement:
     """``iterations`` MPPI updates with ``samples`` sequences of ``nominal`` (H, 2) m from
-    ``q0`` (nq,) toward ``goal`` (3,); ``noise`` in units of u_max."""
+    ``q0`` (nq,) toward ``goal`` (3,); ``noise`` in units of u_max; ``beta`` and
+    ``keep_elite`` as ``MPPIOptions.noise_beta`` and ``keep_elite``."""
     sigma0 = jnp.zeros(params.n_rows)
+    fresh = samples - 2 if keep_elite else samples - 1  # besides the nominal (and the elite)
 
     def cost_of(us):
         states, _ = rollout(params, q0, us, sigma0)
         return trajectory_cost(params, weights, states, us, goal)
 
-    def one(us, k):
-        eps = noise * params.u_max * jax.random.normal(k, (samples - 1,) + us.shape)
-        candidates = jnp.clip(jnp.concatenate([us[None], us[None] + eps]), -params.u_max, params.u_max)
+    def one(carry, k):
+        us, elite = carry
+        eps = noise * params.u_max * perturbations(k, (fresh,) + us.shape, beta)
+        kept = [us[None], elite[None]] if keep_elite else [us[None]]
+        candidates = jnp.clip(jnp.concatenate(kept + [us[None] + eps]), -params.u_max, params.u_max)
         costs = jax.vmap(cost_of)(candidates)
         costs = jnp.where(jnp.isfinite(costs), costs, jnp.inf)
         best = jnp.min(costs)
         spread = jnp.maximum(jnp.mean(jnp.where(jnp.isfinite(costs), costs, best)) - best, 1e-12)
         w = jax.nn.softmax(-(costs - best) / (temperature * spread))
-        return jnp.tensordot(w, candidates, axes=1), costs
+        return (jnp.tensordot(w, candidates, axes=1), candidates[jnp.argmin(costs)]), costs
 
-    controls, costs = jax.lax.scan(one, nominal, jax.random.split(key, iterations))
+    (controls, _), costs = jax.lax.scan(one, (nominal, nominal), jax.random.split(key, iterations))
     return Improvement(controls, cost_of(controls), costs)
 
 
 @lru_cache(maxsize=16)
-def compiled(weights: CostWeights, samples: int, iterations: int):
-    """``iterate`` jitted for one cost, sample count and iteration count."""
-    return jax.jit(lambda params, *args: iterate(params, weights, samples, iterations, *args))
+def compiled(weights: CostWeights, samples: int, iterations: int, beta: float = 0.0, keep_elite: bool = False):
+    """``iterate`` jitted for one cost, sample count, iteration count and noise colour."""
+    return jax.jit(lambda params, *args: iterate(params, weights, samples, iterations, beta, keep_elite, *args))
 
 
 def improve(params, options: MPPIOptions, q0, goal, nominal, key, iterations: int) -> Improvement:
     """Run ``iterations`` MPPI updates (jitted once per shape): params of the model
     (its rho and smoothing already chosen), q0 (nq,), goal (3,), nominal (H, 2) m."""
-    run = compiled(options.weights, options.samples, iterations)
+    run = compiled(options.weights, options.samples, iterations, float(options.noise_beta), options.keep_elite)
     out = run(params, jnp.asarray(q0, jnp.float64), jnp.asarray(goal, jnp.float64), jnp.asarray(nominal, jnp.float64),
               key, float(options.noise), float(options.temperature))
     return Improvement(np.asarray(out.controls), float(out.cost), np.asarray(out.costs))

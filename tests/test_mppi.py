@@ -6,7 +6,7 @@ import pytest
 import logpush_env  # noqa: F401  (float64)
 from logpush_env.params import preset
 from logpush_env.scripted import push_start
-from planners.mppi import MPPIOptions, improve, model_params, shift
+from planners.mppi import MPPIOptions, improve, model_params, perturbations, shift
 
 OPTIONS = MPPIOptions(samples=32, horizon=10, noise=0.5)
 ITERATIONS = 4
@@ -40,6 +40,25 @@ def test_mppi_is_reproducible_with_a_seed(task, improved):
     assert not np.allclose(other.controls, improved.controls)
 
 
+def test_coloured_perturbations_have_unit_std_and_are_correlated_in_time():
+    white = np.asarray(perturbations(jax.random.PRNGKey(0), (512, 32, 2), 0.0))
+    brown = np.asarray(perturbations(jax.random.PRNGKey(0), (512, 32, 2), 2.0))
+
+    def lag_one(x):
+        return float(np.mean(x[:, 1:] * x[:, :-1]) / np.mean(x * x))
+
+    assert np.std(brown) == pytest.approx(1.0, rel=1e-6) and np.std(white) == pytest.approx(1.0, rel=0.05)
+    assert abs(lag_one(white)) < 0.05 and lag_one(brown) > 0.7
+
+
+def test_the_elite_of_an_iteration_is_a_candidate_of_the_next(task):
+    params, start, goal, nominal = task
+    options = OPTIONS.replace(keep_elite=True, noise_beta=2.0)
+    out = improve(params, options, start, goal, nominal, jax.random.PRNGKey(0), ITERATIONS)
+    np.testing.assert_allclose(out.costs[1:, 1], out.costs[:-1].min(axis=1), rtol=1e-9)
+    assert out.cost < 0.5 * out.costs[0, 0]
+
+
 def test_the_model_rho_is_the_option(task):
     params = task[0]
     assert model_params(params, OPTIONS).rho == params.rho
@@ -54,7 +73,8 @@ def test_shift_drops_the_first_control_and_holds_still_at_the_end():
 @pytest.mark.parametrize(
     "changes, bad",
     [(dict(samples=1), "1"), (dict(noise=0.0), "0.0"), (dict(temperature=-1.0), "-1.0"),
-     (dict(model_rho=float("inf")), "inf"), (dict(horizon=2.0), "2.0"), (dict(sample=3), "sample")],
+     (dict(model_rho=float("inf")), "inf"), (dict(horizon=2.0), "2.0"), (dict(sample=3), "sample"),
+     (dict(noise_beta=-1.0), "-1.0"), (dict(keep_elite=1), "keep_elite"), (dict(keep_elite=True, samples=2), "samples")],
 )
 def test_bad_options_name_the_bad_value(changes, bad):
     with pytest.raises(ValueError, match=bad):
