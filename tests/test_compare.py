@@ -99,20 +99,34 @@ def test_sweeps_pool_over_seeds_and_planners_get_an_interval_over_tasks():
     assert pooled["ppo"]["success_ci"].startswith("0.58 [")
     assert pooled["planner MPC"]["success_rate"] == 0.75 and pooled["planner MPC"]["runs"] is None
     assert pooled["planner MPC"]["success_ci"].startswith("0.75 [")
+    for row in pooled.values():
+        assert row["success_low"] <= row["success_rate"] <= row["success_high"]
+        assert row["success_ci"].endswith(f"[{row['success_low']:.2f}, {row['success_high']:.2f}]")
     # every curriculum seed (1.0) beats 4 of the 5 PPO seeds and ties one
     improvement = curriculum_improvement(results, rho)
     assert list(improvement) == ["ppo+curriculum vs ppo"]
     assert improvement["ppo+curriculum vs ppo"]["probability"] == pytest.approx(4.5 / 5)
 
 
+def test_total_compute_adds_training_to_the_test_episodes_planning_or_inference():
+    from agents.compare.plots import total_compute_s
+
+    planner = {"training_s": None, "test_compute_s": 120.0, "planning_s_per_task": 1.2}
+    learner = {"training_s": 800.0, "test_compute_s": 3.5, "planning_s_per_task": None}
+    assert total_compute_s(planner) == 120.0 and total_compute_s(learner) == 803.5
+    older = {"training_s": 800.0, "planning_s_per_task": None, "inference_us_per_step": 500.0,
+             "steps_to_success_mean": None}  # a run stored before test_compute_s: 300 steps of inference
+    assert total_compute_s(older) == pytest.approx(800.15)
+
+
 HAVE_RAY = importlib.util.find_spec("ray") is not None
 REPO = Path(__file__).resolve().parents[1]
-# two tasks, IPOPT MPC, the standard rho only; the planner suite: IPOPT MPC and open loop
-TINY_COMPARE = dict(preset="box", quick=True, tasks=2, sweep=(1e-4,), max_steps=40, horizon=25,
+# two tasks, IPOPT MPC, the first of them also at rho 1e-3; the planner suite: IPOPT MPC and open loop
+TINY_COMPARE = dict(preset="box", quick=True, tasks=2, sweep=(1e-3,), sweep_tasks=1, max_steps=40, horizon=25,
                     methods=("planner MPC",), progress=False)
 TINY_SUITE = ["--presets", "box", "--tasks", "2", "--batch", "0", "--ipopt-variants", "log_domain",
               "--mpc-steps", "30", "--horizon", "25"]
-WALL_TIMES = {"compute_s", "planning_s_per_task", "inference_us_per_step", "plan_time_s", "solve_s"}
+WALL_TIMES = {"compute_s", "planning_s_per_task", "inference_us_per_step", "test_compute_s", "plan_time_s", "solve_s"}
 
 
 def planner_suite():
@@ -144,6 +158,9 @@ def test_compare_and_planner_suite_through_ray_match_the_in_process_runs(tmp_pat
     assert any(cache.iterdir())
     local = compare(out=tmp_path / "local", **TINY_COMPARE)
     assert [r["method"] for r in local["summary"]] == ["planner MPC"]
+    _, rows = read_csv(tmp_path / "local" / "results.csv")
+    assert [(float(r["exec_rho"]), int(r["seed"])) for r in rows] == [(1e-4, 1_000_000), (1e-4, 1_000_001),
+                                                                       (1e-3, 1_000_000)]
     for name in ("results.csv", "summary.csv", "rho_sweep.csv"):
         assert rows_without_wall_times(ray_out / name) == rows_without_wall_times(tmp_path / "local" / name)
     with np.load(ray_out / "trajectories.npz") as ray, np.load(tmp_path / "local" / "trajectories.npz") as here:

@@ -58,15 +58,17 @@ METHOD_GROUPS = {"all": METHOD_NAMES, "planner": PLANNER_NAMES, "shooting": SHOO
 STORED_FOLDERS = {"shac": "{preset}_shac", "diffusion": "diffusion_{preset}"}  # under --models
 RESULT_KEYS = ("method", "train_seed", "exec_rho", "seed", "success", "steps_to_success", "steps", "final_coverage",
                "final_pos_error_m", "final_angle_error_rad", "compute_s")
-SUMMARY_KEYS = ("method", "success_rate", "success_ci", "runs", "final_coverage_mean", "pos_error_mean_mm", "angle_error_mean_deg",
-                "steps_to_success_mean", "planning_s_per_task", "training_s", "training_env_steps",
-                "inference_us_per_step", "note")
+TABLE_KEYS = ("method", "success_rate", "success_ci", "runs", "final_coverage_mean", "pos_error_mean_mm",
+              "angle_error_mean_deg", "steps_to_success_mean", "planning_s_per_task", "training_s", "training_env_steps",
+              "inference_us_per_step", "note")  # summary.md
+# summary.csv adds the interval's bounds and the compute over the test episodes (s: planning or inference)
+SUMMARY_KEYS = TABLE_KEYS + ("success_low", "success_high", "test_compute_s")
 CURRICULUM_START = 1e-2  # N m: the RL curriculum's first rho
-QUICK = dict(tasks=3, timesteps=4096, sweep=(1e-3, 1e-5), max_steps=150)
+QUICK = dict(tasks=3, sweep_tasks=3, timesteps=4096, sweep=(1e-3, 1e-5), max_steps=150)
 QUICK_DEMOS = 2  # planner demonstrations behind the quick mode's BC
 QUICK_EVAL_FREQ = 10**12  # env steps: the quick RL runs evaluate only when training ends
 QUICK_N_ENVS = 8  # copies of the env in a quick RL run (the presets' 64-128 make one PPO rollout 8k-16k steps)
-FULL = dict(tasks=20, timesteps=None, sweep=(1e-2, 1e-3, 1e-4, 1e-5, 1e-6), max_steps=300)
+FULL = dict(tasks=100, sweep_tasks=20, timesteps=None, sweep=(1e-2, 1e-3, 1e-4, 1e-5, 1e-6), max_steps=300)
 
 
 @dataclass
@@ -82,6 +84,7 @@ class Method:
     training_env_steps: Optional[int] = None
     note: str = ""
     run: Optional[int] = None  # the training seed of one run of a sweep
+    run_dir: Optional[str] = None  # a training run's folder: its validation curve (evaluations.csv)
 
 
 def run_episode(env, controller, seed: int, max_steps: int):
@@ -147,7 +150,7 @@ def rl_methods(preset: str, quick: bool, models: Path, out: Path, timesteps: int
                 run = json.loads((run_dir / "run.json").read_text())
                 methods.append(Method(name, partial(stored_agent, cls=SB3Agent, path=str(run_dir.resolve())), False,
                                       run["wall_time_s"], run["env_steps"], f"stored sweep {folder.name} (training per seed)",
-                                      run["seed"]))
+                                      run["seed"], str(run_dir)))
             continue
         elif (folder / "run.json").is_file():
             run = json.loads((folder / "run.json").read_text())
@@ -156,7 +159,7 @@ def rl_methods(preset: str, quick: bool, models: Path, out: Path, timesteps: int
             print(f"skipping {name}: no trained model in {folder} (train it with `logpush train`)")
             continue
         methods.append(Method(name, partial(stored_agent, cls=SB3Agent, path=str(folder.resolve())), False, run["wall_time_s"],
-                              run["env_steps"], note))
+                              run["env_steps"], note, run_dir=str(folder)))
     return methods
 
 
@@ -227,7 +230,7 @@ def stored_methods(preset: str, quick: bool, models: Path, names):
             else:
                 methods.append(Method(name, make, False, run["wall_time_s"], run["env_steps"],
                                       f"stored {'sweep ' if len(runs) > 1 else ''}{folder.name} (training per seed)",
-                                      run["seed"] if len(runs) > 1 else None))
+                                      run["seed"] if len(runs) > 1 else None, str(run_dir)))
     return methods
 
 
@@ -283,6 +286,7 @@ def summarize(method: Method, rows, inference_steps: int) -> dict:
         "training_env_steps": method.training_env_steps,
         "inference_us_per_step": None if method.planner else 1e6 * compute / max(inference_steps, 1),
         "note": method.note,
+        "test_compute_s": compute,
     }
 
 
@@ -311,11 +315,15 @@ def pool_runs(rows, results, base_rho: float) -> list:
         runs = run_success(results, name, base_rho)
         if len(runs) > 1:
             est = interval_estimates({name: [[v] for v in runs.values()]})[name]
-            row.update(success_rate=est["iqm"], success_ci=format_interval(est["iqm"], est["iqm_ci"]), runs=len(runs))
+            point, ci = est["iqm"], est["iqm_ci"]
+            row.update(success_rate=point, runs=len(runs))
         else:
             tasks = [[float(r["success"])] for r in results if r["method"] == name and r["exec_rho"] == base_rho]
             est = interval_estimates({name: tasks})[name]
-            row.update(success_ci=format_interval(est["mean"], est["mean_ci"]), runs=None)
+            ci = est["mean_ci"]
+            row.update(runs=None)
+            point = est["mean"]
+        row.update(success_ci=format_interval(point, ci), success_low=ci[0], success_high=ci[1])
         pooled.append(row)
     return pooled
 
@@ -369,7 +377,7 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
             tasks: Optional[int] = None, timesteps: Optional[int] = None, sweep=None, max_steps: Optional[int] = None,
             horizon: Optional[int] = None, methods=("all",), append: bool = False, progress: bool = True,
             executor: str = "local", workers: Optional[int] = None, address: Optional[str] = None,
-            tasks_per_job: Optional[int] = None) -> dict:
+            tasks_per_job: Optional[int] = None, sweep_tasks: Optional[int] = None) -> dict:
     """Run the comparison and write its files into ``out``; returns the summary rows and paths.
 
     ``methods``: method and group names (see ``select_methods``).  ``append``: keep the
@@ -377,15 +385,17 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
     e.g. to re-run the RL agents after retraining without planning again.  The episodes run
     as jobs of ``executor`` (``agents.executor.run_jobs``; ``workers``, ``address`` as there):
     one per (method, execution rho), or per ``tasks_per_job`` tasks of it; the files are the
-    same whichever executor and chunking (but for wall times).  Quick mode trains its
-    models in this process first."""
+    same whichever executor and chunking (but for wall times).  The table is on ``tasks``
+    test tasks at the preset's rho, the rho sweep on the first ``sweep_tasks`` of them (full
+    mode: 100 and 20).  Quick mode trains its models in this process first."""
     if preset not in PRESET_ENV:
         raise ValueError(f"unknown preset {preset!r}; choose one of {sorted(PRESET_ENV)}")
     mode = QUICK if quick else FULL
     tasks = int(mode["tasks"] if tasks is None else tasks)
+    sweep_tasks = min(tasks, int(mode["sweep_tasks"] if sweep_tasks is None else sweep_tasks))
     sweep = tuple(mode["sweep"] if sweep is None else sweep)
     max_steps = int(mode["max_steps"] if max_steps is None else max_steps)
-    for name, value in (("tasks", tasks), ("max_steps", max_steps)):
+    for name, value in (("tasks", tasks), ("sweep_tasks", sweep_tasks), ("max_steps", max_steps)):
         if value < 1:
             raise ValueError(f"{name} must be >= 1, got {value!r}")
     if any(not float(r) > 0 for r in sweep):
@@ -399,7 +409,8 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
     base_rho = float(preset_params(preset).rho)
     seeds = standard_suite(env_id, "test", tasks).seeds
     rhos = (base_rho,) + tuple(r for r in sweep if not np.isclose(r, base_rho))
-    settings = {"preset": preset, "quick": quick, "tasks": tasks, "rhos": list(rhos), "max_steps": max_steps}
+    settings = {"preset": preset, "quick": quick, "tasks": tasks, "sweep_tasks": sweep_tasks, "rhos": list(rhos),
+                "max_steps": max_steps}
     kept = tuple(n for n in METHOD_NAMES if n not in names) if append else ()
     if append and not (out / "run.json").is_file():
         raise ValueError(f"append: no earlier run to keep in {str(out)!r} (its run.json and trajectories.npz are "
@@ -414,7 +425,7 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
     cells = [(method, rho) for method in methods for rho in rhos]
     jobs, owners = [], []
     for k, (method, rho) in enumerate(cells):
-        for chunk in chunks(seeds, tasks_per_job):
+        for chunk in chunks(seeds if rho == base_rho else seeds[:sweep_tasks], tasks_per_job):
             jobs.append(dict(env_id=env_id, make_controller=method.make, seeds=chunk,
                              episode=partial(run_episode, max_steps=max_steps), env_kwargs={"rho": rho}))
             owners.append(k)
@@ -441,19 +452,24 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
     }
     title = f"{preset}: {tasks} tasks of the test suite, executed at rho = {base_rho:g} N m" + (" (quick)" if quick else "")
     improvement = curriculum_improvement(results, base_rho)
-    (out / "summary.md").write_text(f"# {title}\n\n" + markdown_table(summary, SUMMARY_KEYS) + "".join(
+    (out / "summary.md").write_text(f"# {title}\n\n" + markdown_table(summary, TABLE_KEYS) + "".join(
         f"\nProbability of improvement, {pair}: {format_interval(p['probability'], p['ci'])}\n"
         for pair, p in improvement.items()))
     files["summary_md"] = out / "summary.md"
-    sweep_rows = [
+    sweep_rows = [  # the sweep's tasks at every rho, the base rho included
         {"method": name, "exec_rho": rho,
-         "success_rate": float(np.mean([r["success"] for r in results if r["method"] == name and r["exec_rho"] == rho]))}
+         "success_rate": float(np.mean([r["success"] for r in results if r["method"] == name and r["exec_rho"] == rho
+                                        and r["seed"] in seeds[:sweep_tasks]]))}
         for name in done for rho in rhos
     ]
     files["rho_sweep_csv"] = write_csv(out / "rho_sweep.csv", sweep_rows, ("method", "exec_rho", "success_rate"))
     from .plots import plot_all
 
-    files.update(plot_all(out, preset, summary, results, sweep_rows, trajectories, base_rho))
+    curves = {}  # method -> its training runs' folders (validation curves)
+    for method in methods:
+        if method.run_dir is not None:
+            curves.setdefault(method.name, []).append(method.run_dir)
+    files.update(plot_all(out, preset, summary, results, sweep_rows, trajectories, base_rho, curves))
     return {"preset": preset, "quick": quick, "tasks": tasks, "summary": summary,
             "probability_of_improvement": improvement, "files": {k: str(v) for k, v in files.items()}}
 
@@ -461,7 +477,8 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
 def _run(args) -> dict:
     return compare(args.preset, args.quick, args.out, args.models, args.tasks, args.timesteps, args.sweep,
                    args.max_steps, args.horizon, args.methods, args.append, progress=not args.no_progress,
-                   executor=args.executor, workers=args.workers, address=args.address, tasks_per_job=args.tasks_per_job)
+                   executor=args.executor, workers=args.workers, address=args.address, tasks_per_job=args.tasks_per_job,
+                   sweep_tasks=args.sweep_tasks)
 
 
 def add_subcommands(subparsers) -> None:
@@ -474,6 +491,8 @@ def add_subcommands(subparsers) -> None:
     cmd.add_argument("--tasks", type=int, default=None, help=f"tasks of the test suite (quick {QUICK['tasks']}, full {FULL['tasks']})")
     cmd.add_argument("--timesteps", type=int, default=None, help=f"quick mode's RL budget per agent ({QUICK['timesteps']})")
     cmd.add_argument("--sweep", type=float, nargs="+", default=None, help="execution rhos of the sweep, N m")
+    cmd.add_argument("--sweep-tasks", type=int, default=None,
+                     help=f"first tasks the rho sweep runs (quick: all, full {FULL['sweep_tasks']})")
     cmd.add_argument("--max-steps", type=int, default=None, help="episode cap (quick 150, full 300)")
     cmd.add_argument("--horizon", type=int, default=None, help="planner horizon (the planner's default)")
     cmd.add_argument("--methods", nargs="+", default=["all"], help=f"methods or groups: {list(METHOD_GROUPS)} or names")

@@ -16,26 +16,47 @@ from logpush_env.params import preset as preset_params  # noqa: E402
 from logpush_env.rendering import Renderer, block_pose, draw_trajectory  # noqa: E402
 
 
-def compute_per_task(row: dict) -> float:
-    """Seconds of compute behind one task: planning time, or training time plus inference."""
-    if row["planning_s_per_task"] is not None:
-        return row["planning_s_per_task"]
-    return (row["training_s"] or 0.0) + 1e-6 * row["inference_us_per_step"] * (row["steps_to_success_mean"] or 300)
+def total_compute_s(row: dict) -> float:
+    """CPU seconds behind a method's test results: training (and the demonstrations' planning,
+    for imitation) plus planning or inference over the test episodes."""
+    test = row.get("test_compute_s")
+    if test is None:  # a run written before the column: per-task and per-step figures
+        per_step = 1e-6 * (row["inference_us_per_step"] or 0.0) * (row["steps_to_success_mean"] or 300)
+        test = row["planning_s_per_task"] if row["planning_s_per_task"] is not None else per_step
+    return (row["training_s"] or 0.0) + test
 
 
-def plot_all(out: Path, preset: str, summary, results, sweep_rows, trajectories, base_rho) -> dict:
-    params = preset_params(preset)
-    files = {}
-    fig, ax = plt.subplots(figsize=(5.5, 4))
-    for row in summary:
-        x = compute_per_task(row)
-        ax.scatter(x, row["success_rate"], s=50)
-        ax.annotate(row["method"], (x, row["success_rate"]), textcoords="offset points", xytext=(4, 4), fontsize=8)
+def plot_success_vs_compute(ax, preset: str, summary, curves) -> None:
+    """Test success (95% interval) against ``total_compute_s`` per method, and for learners
+    with training runs in ``curves`` (method -> run folders) the validation success during
+    training against training wall time (the mean over the runs)."""
+    from ..evaluation.curves import SUCCESS, mean_curve, read_runs
+
+    for k, row in enumerate(summary):
+        color, x, y = f"C{k % 10}", total_compute_s(row), row["success_rate"]
+        low, high = row.get("success_low"), row.get("success_high")
+        yerr = [[y - low], [high - y]] if low is not None and high is not None else None
+        marker = "s" if row["planning_s_per_task"] is not None else "o"
+        ax.errorbar(x, y, yerr=yerr, fmt=marker, color=color, ms=7, capsize=3, label=row["method"])
+        if row["method"] in curves:
+            runs = [run for group in read_runs(curves[row["method"]]) for run in group]
+            wall, success = mean_curve(runs, SUCCESS, "wall_time_s")
+            ax.plot(wall, success, color=color, lw=1.2, alpha=0.7)
     ax.set_xscale("log")
-    ax.set_xlabel("compute per task (s): planning, or training + inference")
+    ax.set_xlabel("CPU seconds: training (+ demonstrations) + planning or inference on the test tasks")
     ax.set_ylabel("success rate")
     ax.set_ylim(-0.05, 1.05)
-    ax.set_title(f"{preset}: success against compute")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="best")
+    ax.set_title(f"{preset}: test success (markers: squares planners, circles learners; 95% CI)\n"
+                 "lines: validation success during training against its wall time", fontsize=9)
+
+
+def plot_all(out: Path, preset: str, summary, results, sweep_rows, trajectories, base_rho, curves=None) -> dict:
+    params = preset_params(preset)
+    files = {}
+    fig, ax = plt.subplots(figsize=(8, 5))
+    plot_success_vs_compute(ax, preset, summary, curves or {})
     files["success_vs_compute"] = _save(fig, out / "success_vs_compute.png")
 
     names = [row["method"] for row in summary]
