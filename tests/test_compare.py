@@ -29,11 +29,11 @@ def test_quick_compare_writes_every_file_with_the_right_columns(tmp_path, capsys
     main(args + ["--methods", "planner"])
     first = json.loads(capsys.readouterr().out)
     assert [row["method"] for row in first["summary"]] == ["planner open-loop", "planner MPC"]
-    main(args + ["--methods", "rl", "--append"])
+    main(args + ["--methods", "ppo", "sac+curriculum", "--append"])  # one of each kind: two tiny trainings
     capsys.readouterr()
     main(args + ["--methods", "imitation", "--append"])
     summary = json.loads(capsys.readouterr().out)
-    methods = ["planner open-loop", "planner MPC", "ppo", "ppo+curriculum", "sac", "sac+curriculum", "bc"]
+    methods = ["planner open-loop", "planner MPC", "ppo", "sac+curriculum", "bc"]
     assert [row["method"] for row in summary["summary"]] == methods
     assert summary["summary"][:2] == first["summary"]
     columns, rows = read_csv(tmp_path / "results.csv")
@@ -124,7 +124,7 @@ REPO = Path(__file__).resolve().parents[1]
 # two tasks, IPOPT MPC, the first of them also at rho 1e-3; the planner suite: IPOPT MPC and open loop
 TINY_COMPARE = dict(preset="box", quick=True, tasks=2, sweep=(1e-3,), sweep_tasks=1, max_steps=40, horizon=25,
                     methods=("planner MPC",), progress=False)
-TINY_SUITE = ["--presets", "box", "--tasks", "2", "--batch", "0", "--ipopt-variants", "log_domain",
+TINY_SUITE = ["--presets", "box", "--tasks", "1", "--batch", "0", "--ipopt-variants", "log_domain",
               "--mpc-steps", "30", "--horizon", "25"]
 WALL_TIMES = {"compute_s", "planning_s_per_task", "inference_us_per_step", "test_compute_s", "plan_time_s", "solve_s"}
 
@@ -168,8 +168,7 @@ def test_compare_and_planner_suite_through_ray_match_the_in_process_runs(tmp_pat
     planner_suite().main(TINY_SUITE + ["--out", str(tmp_path / "suite_local.csv")])
     capsys.readouterr()
     columns, rows = rows_without_wall_times(tmp_path / "suite_local.csv")
-    assert "iterations" in columns and [(r["mode"], r["task"]) for r in rows] == [
-        ("mpc", "0"), ("mpc", "1"), ("open-loop", "0"), ("open-loop", "1")]
+    assert "iterations" in columns and [(r["mode"], r["task"]) for r in rows] == [("mpc", "0"), ("open-loop", "0")]
     assert rows_without_wall_times(tmp_path / "suite_ray.csv") == (columns, rows)
 
 

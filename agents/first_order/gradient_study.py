@@ -190,28 +190,30 @@ def run_study(model_dir, rhos=RHOS, windows=WINDOWS, samples: int = 256, seed: i
 
 
 def plot_study(rows, path, title: str):
-    """Three panels against the window: per-sample variance of both estimators, cosine
-    between their means, and bias_z, one line per rho."""
+    """Three panels against the window, one line per rho: per-sample variance of both
+    estimators, the first-order mean against central differences (``fd_cosine``), and the
+    cosine between the first- and zeroth-order means."""
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
     rhos = sorted({r["rho"] for r in rows}, reverse=True)
-    colors = plt.cm.viridis(np.linspace(0, 0.9, len(rhos)))
-    for rho, color in zip(rhos, colors):
+    windows = sorted({r["window"] for r in rows})
+    for rho, color in zip(rhos, plt.cm.viridis(np.linspace(0, 0.9, len(rhos)))):
         sel = sorted((r for r in rows if r["rho"] == rho), key=lambda r: r["window"])
         w = [r["window"] for r in sel]
-        axes[0].plot(w, [r["fo_var"] for r in sel], "-o", color=color, label=f"first order, rho {rho:.0e}")
+        axes[0].plot(w, [r["fo_var"] for r in sel], "-o", color=color, label=f"rho {rho:.0e}")
         axes[0].plot(w, [r["zo_var"] for r in sel], "--s", color=color, alpha=0.6)
-        axes[1].plot(w, [r["cosine"] for r in sel], "-o", color=color, label=f"rho {rho:.0e}")
-        axes[2].plot(w, [r["bias_z"] for r in sel], "-o", color=color)
-    axes[0].set(yscale="log", ylabel="per-sample variance (trace)", title="variance: first order (solid), zeroth (dashed)")
-    axes[1].set(ylabel="cosine(first-order mean, zeroth-order mean)", ylim=(-1.05, 1.05), title="agreement")
-    axes[2].axhline(1.0, color="grey", lw=0.8)
-    axes[2].set(yscale="log", ylabel="|mean FO - mean ZO|^2 / expected", title="bias_z (1: agree within noise)")
+        axes[1].plot(w, [r["fd_cosine"] for r in sel], "-o", color=color)
+        axes[2].plot(w, [r["cosine"] for r in sel], "-o", color=color)
+    axes[0].set(yscale="log", ylabel="per-sample variance (trace)", title="first order (solid), zeroth order (dashed)")
+    axes[1].set(ylabel="cosine", ylim=(-1.05, 1.05),
+                title=f"first-order mean vs differences ({FD_STEP:g} x |theta| steps)")
+    axes[2].set(ylabel="cosine", ylim=(-1.05, 1.05), title="first-order mean vs zeroth-order mean")
     for ax in axes:
         ax.set(xscale="log", xlabel="window (steps)")
-        ax.set_xticks(sorted({r["window"] for r in rows}), [str(w) for w in sorted({r["window"] for r in rows})])
-    axes[1].legend(fontsize=7)
+        ax.set_xticks(windows, [f"{w:g}" for w in windows])
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7)
     fig.suptitle(title)
     return save_figure(fig, path)
 
