@@ -57,6 +57,19 @@ def test_two_episodes_round_trip_through_zarr(episodes, dataset):
     assert "img" not in read_zarr(dataset, images=False).data
 
 
+def test_the_first_episodes_are_a_dataset_of_their_own(episodes, dataset):
+    data = read_zarr(dataset, images=False)
+    first = data.first(1)
+    assert first.n_episodes == 1 and first.attrs["first_of"] == 2
+    for name, value in episodes[0]["steps"].items():
+        if name != "img":
+            np.testing.assert_array_equal(first.data[name], value)
+    assert all(len(v) == 1 for v in first.meta.values())
+    for bad in (0, 3, 1.5, True):
+        with pytest.raises(ValueError, match="episodes must be an integer in \\[1, 2\\]"):
+            data.first(bad)
+
+
 def test_replay_reproduces_the_states(dataset):
     data = read_zarr(dataset, images=False)
     for i in range(data.n_episodes):

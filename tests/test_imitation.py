@@ -87,8 +87,9 @@ def test_bc_trains_saves_loads_and_acts(dataset, trained):
 def test_predicted_targets_are_where_the_pusher_goes(dataset, tmp_path):
     """predict='target': the chunk holds commanded pusher positions; in free space the
     step's action takes the pusher there (the quasi-static pusher follows its command)."""
-    train_bc(dataset, tmp_path, chunk=4, execute=4, hidden=(32,), epochs=20, batch_size=16, predict="target",
-             progress=False)
+    run = train_bc(dataset, tmp_path, chunk=4, execute=4, hidden=(32,), epochs=20, batch_size=16, predict="target",
+                   episodes=1, progress=False)
+    assert run["episodes"] == 1 and run["dataset_planning_time_s"] == 1.5  # the first episode's planning only
     agent = BCAgent.load(tmp_path)
     env = gym.make(BOX, rho=1e-6).unwrapped
     obs, _ = env.reset(options={"reset_to_state": [0.0, -0.3, 0.2, 0.2]})  # far from the block
@@ -109,6 +110,7 @@ def test_predicted_targets_are_where_the_pusher_goes(dataset, tmp_path):
     (dict(chunk=2, execute=3), "execute"),
     (dict(epochs=1.5), "epochs"),
     (dict(depth=3), "unknown BC setting"),
+    (dict(episodes=3), "episodes must be an integer in"),
 ])
 def test_bad_settings(dataset, tmp_path, settings, match):
     with pytest.raises(ValueError, match=match):

@@ -40,7 +40,7 @@ from .datasets import config_of, read_zarr, replay_path
 
 MODEL_FILE, RUN_FILE = "model.pt", "run.json"
 DEFAULTS = dict(chunk=8, execute=4, hidden=(512, 512, 512), epochs=600, batch_size=256, lr=1e-3, weight_decay=1e-6,
-                obs_noise=0.0, predict="target")
+                obs_noise=0.0, predict="target", episodes=None)  # episodes: the dataset's first N (None: all)
 PREDICT = ("action", "target")  # what a chunk holds: env actions, or commanded pusher positions
 OBS_TYPES = ("state", "pixels")  # the env's observation the policy reads
 PIXEL_EPOCHS = 30  # the default epochs on pixels (each epoch is about 100x the state MLP's)
@@ -137,16 +137,19 @@ def check_obs_type(obs_type: str) -> str:
     return obs_type
 
 
-def demo_samples(dataset, chunk: int, predict: str = "target", obs_type: str = "state"):
+def demo_samples(dataset, chunk: int, predict: str = "target", obs_type: str = "state", episodes=None):
     """The training samples of a replay buffer (a ``demos.zarr`` or a ``logpush demos``
-    output directory): ``(data, path, params, goal, obs, labels (T, chunk, 2), mask (T,
-    chunk))``, obs the env's ``state`` observations (T, n_obs) float32 or its ``pixels``
-    frames (T, 96, 96, 3) uint8 (``data/img``), labels in the model's units (``label_scale``)."""
+    output directory), of its first ``episodes`` (None: all): ``(data, path, params, goal,
+    obs, labels (T, chunk, 2), mask (T, chunk))``, obs the env's ``state`` observations (T,
+    n_obs) float32 or its ``pixels`` frames (T, 96, 96, 3) uint8 (``data/img``), labels in
+    the model's units (``label_scale``)."""
     check_obs_type(obs_type)
     if dataset is None:
         raise ValueError("behaviour cloning needs a dataset (a `logpush demos` output directory), got None")
     path = replay_path(dataset)
     data = read_zarr(path, images=obs_type == "pixels")
+    if episodes is not None:
+        data = data.first(episodes)
     env = gym.make(data.attrs["env_id"]).unwrapped
     goals = np.repeat(data.meta["goal"], np.diff(data.meta["episode_ends"], prepend=0), axis=0)
     if obs_type == "pixels":
@@ -213,10 +216,11 @@ def save_model(out, policy, summary: dict) -> Path:
 
 
 def dataset_planning_time(path: Path, data) -> float:
-    """The planning time (s) that made the dataset at ``path``: its ``demos.json``, else the episodes' sum."""
+    """The planning time (s) that made ``data`` (read from ``path``): the ``demos.json`` beside a
+    whole dataset, else its episodes' sum (a part of it, or no demos.json)."""
     made = path.parent / "demos.json"
-    return float(json.loads(made.read_text())["planning_time_s"] if made.is_file()
-                 else data.meta["planning_time_s"].sum())
+    whole = made.is_file() and "first_of" not in data.attrs
+    return float(json.loads(made.read_text())["planning_time_s"] if whole else data.meta["planning_time_s"].sum())
 
 
 def dataset_record(data, path: Path, params) -> dict:
@@ -249,7 +253,7 @@ def train_bc(dataset, out, seed: int = 0, torch_threads: int = 1, progress: bool
     s = _check_settings(settings)
     if obs_type == "pixels" and s["obs_noise"] > 0:
         raise ValueError(f"obs_noise is for the state observation, got obs_noise={s['obs_noise']!r} on pixels")
-    data, path, params, _, obs, targets, mask = demo_samples(dataset, s["chunk"], s["predict"], obs_type)
+    data, path, params, _, obs, targets, mask = demo_samples(dataset, s["chunk"], s["predict"], obs_type, s["episodes"])
     torch.manual_seed(int(seed))
     torch.set_num_threads(int(torch_threads))
     if obs_type == "pixels":

@@ -111,6 +111,14 @@ class ReplayData(NamedTuple):
     def n_episodes(self) -> int:
         return len(self.meta["episode_ends"])
 
+    def first(self, n: int) -> "ReplayData":
+        """The first ``n`` episodes (1 <= n <= n_episodes; a ValueError names another n)."""
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1 <= n <= self.n_episodes:
+            raise ValueError(f"episodes must be an integer in [1, {self.n_episodes}] (the dataset's), got {n!r}")
+        steps = int(self.meta["episode_ends"][n - 1])
+        attrs = {**self.attrs, "n_episodes": int(n), "n_steps": steps, "first_of": self.n_episodes}
+        return ReplayData({k: v[:steps] for k, v in self.data.items()}, {k: v[:n] for k, v in self.meta.items()}, attrs)
+
     def episode(self, i: int) -> dict:
         """The step fields of episode ``i`` (0-based)."""
         if not (isinstance(i, (int, np.integer)) and 0 <= i < self.n_episodes):

@@ -42,7 +42,7 @@ from .unet import ConditionalUnet1D
 
 DEFAULTS = dict(n_obs_steps=2, horizon=16, execute=8, down_dims=(32, 64, 128), kernel=5, step_dim=64,
                 train_steps=100, inference_steps=10, epochs=16, batch_size=64, lr=1e-3, weight_decay=1e-6,
-                warmup_steps=200, ema_power=0.75, predict="target")
+                warmup_steps=200, ema_power=0.75, predict="target", episodes=None)  # episodes: as BC's
 INTEGER_SETTINGS = ("n_obs_steps", "horizon", "execute", "kernel", "step_dim", "train_steps", "inference_steps",
                     "epochs", "batch_size")
 GROUPS = 8  # GroupNorm groups: every width in down_dims is a multiple
@@ -185,7 +185,8 @@ def train_diffusion(dataset, out, seed: int = 0, torch_threads: int = 1, progres
 
     check_obs_type(obs_type)
     s = check_settings(settings)
-    data, path, params, _, obs, targets, mask = demo_samples(dataset, s["horizon"], s["predict"], obs_type)
+    data, path, params, _, obs, targets, mask = demo_samples(dataset, s["horizon"], s["predict"], obs_type,
+                                                             s["episodes"])
     obs_norm, chunk_norm = MinMax.fit(obs), MinMax.fit(edge_padded(targets, mask))
     chunks = torch.from_numpy(chunk_norm(edge_padded(targets, mask)))
     history = torch.from_numpy(history_index(data.meta["episode_ends"], s["n_obs_steps"]))
