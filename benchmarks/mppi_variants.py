@@ -26,13 +26,13 @@ from agents.evaluation.suites import get_suite
 from agents.executor import add_executor_arguments, chunks, run_jobs
 from planners.evaluation import controller_task, planner_controller, run_tasks
 
-VARIANTS = {
+VARIANTS = {  # the defaults are coloured noise (beta 2) with the elite kept
+    "white": dict(noise_beta=0.0, keep_elite=False),
     "default": {},
-    "colored": dict(noise_beta=2.0),
-    "colored_elite": dict(noise_beta=2.0, keep_elite=True),
+    "colored": dict(keep_elite=False),
     "more_samples": dict(samples=256),
     "longer": dict(horizon=40),
-    "icem": dict(noise_beta=2.0, keep_elite=True, samples=256, horizon=40),
+    "icem": dict(samples=256, horizon=40),
 }
 COLUMNS = ("variant", "success", "coverage_mean", "plan_s_median", "plan_s_mean", "steps_mean")
 

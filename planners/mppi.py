@@ -13,10 +13,12 @@ noise-free sample makes it predictive sampling's "keep the best" when the
 temperature is small, Howell et al. 2022).  Between control steps the nominal
 is shifted by one step (``shift``).  Seeded: the same key gives the same plan.
 
-Two options from iCEM (Pinneri et al., CoRL 2020), off by default: ``noise_beta`` > 0
+Two options from iCEM (Pinneri et al., CoRL 2020), on by default: ``noise_beta`` > 0
 samples time-correlated ("coloured") perturbations whose power spectrum along the horizon
-falls as 1/f^beta (beta 0: white; 2: Brownian-like, smooth pushes), scaled to the same
-std; ``keep_elite`` carries each iteration's best sample into the next one's candidates.
+falls as 1/f^beta (beta 0: white; 2, the default: Brownian-like, smooth pushes), scaled to
+the same std; ``keep_elite`` carries each iteration's best sample into the next one's
+candidates.  On the 20 first push-T validation tasks (MPC at rho 1e-4) white noise without
+the elite solved 18, the defaults 19, at the same planning time (benchmarks/mppi_variants.py).
 """
 from __future__ import annotations
 
@@ -61,8 +63,8 @@ class MPPIOptions(CostWeights):
     temperature: float = 0.1
     iterations: int = 2
     first_iterations: int = 20
-    noise_beta: float = 0.0
-    keep_elite: bool = False
+    noise_beta: float = 2.0
+    keep_elite: bool = True
     model_rho: Optional[float] = None
     smoothing: Optional[float] = None
     seed: int = 0
