@@ -66,3 +66,8 @@ def test_first_order_mean_matches_central_differences_of_the_mean_return():
 def test_bad_arguments_raise_value_errors_naming_them(kwargs, name):
     with pytest.raises(ValueError, match=name):
         G.run_study("no/such/model", **kwargs)
+
+
+def test_the_command_line_names_a_missing_model_in_one_line(cli_error, tmp_path):
+    line = cli_error(["policy-gradients", "--model", str(tmp_path / "none"), "--quick", "--out", str(tmp_path)])
+    assert line.startswith("logpush policy-gradients: error:") and "run.json" in line
