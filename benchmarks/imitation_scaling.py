@@ -7,7 +7,8 @@ and the Diffusion Policy score against N.
         --algos bc diffusion --hp bc:epochs=150 --out scaling/
 
 Each (algo, N) trains into OUT/<algo>_<N>/ (kept: a later run with the same OUT reuses a
-finished model), then OUT/scaling.csv and OUT/scaling.png.
+finished model), then OUT/scaling.csv (the rows of earlier runs into OUT kept, but for the
+points run again) and OUT/scaling.png of all its rows.
 """
 from __future__ import annotations
 
@@ -93,6 +94,12 @@ def main(argv=None) -> None:
     out.mkdir(parents=True, exist_ok=True)
     rows = [run_point(algo, args.dataset, n, out, args.tasks, settings[algo]) for algo in args.algos
             for n in args.episodes]
+    if (out / "scaling.csv").is_file():
+        done = {(r["algo"], r["episodes"]) for r in rows}
+        with (out / "scaling.csv").open(newline="") as f:
+            earlier = [{k: (v if k == "algo" else int(v) if k == "episodes" else float(v)) for k, v in r.items()}
+                       for r in csv.DictReader(f)]
+        rows = [r for r in earlier if (r["algo"], r["episodes"]) not in done] + rows
     with (out / "scaling.csv").open("w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=COLUMNS)
         writer.writeheader()
