@@ -68,10 +68,11 @@ def plot(rows, path):
         axes[0].errorbar(n, y, yerr=err, marker="o", capsize=3, color=f"C{k}", label=algo)
         axes[1].plot(n, [r["dp_score"] for r in sel], marker="o", color=f"C{k}", label=algo)
     axes[0].set(ylabel="test success (coverage >= 0.95), 95% CI", ylim=(-0.02, 1.02))
-    axes[1].set(ylabel="Diffusion Policy score (max coverage / 0.95, clipped)", ylim=(-0.02, 1.02))
+    axes[1].set(ylabel="Diffusion Policy score", ylim=(-0.02, 1.02))
     for ax in axes:
         ax.set(xscale="log", xlabel="demonstrations")
         ax.set_xticks(sorted({r["episodes"] for r in rows}), [str(e) for e in sorted({r["episodes"] for r in rows})])
+        ax.minorticks_off()
         ax.grid(alpha=0.3)
         ax.legend()
     return save_figure(fig, path)
