@@ -7,6 +7,9 @@ import logpush_env  # noqa: F401  (registers the ids)
 from logpush_env.scripted import push_start
 from planners import CONTROLLER_NAMES, ILQRController, MPCController, MPPIController, make_controller
 
+# one xdist worker runs the shooting planners' modules (--dist loadgroup): they share compiled shapes
+pytestmark = pytest.mark.xdist_group("shooting")
+
 SMALL = {  # the same shapes as tests/test_ilqr.py and tests/test_mppi.py, so their compiles are shared
     "ipopt": dict(horizon=8, replan_every=3, min_horizon=4),
     "ilqr": dict(horizon=12, iterations=5, final_iterations=10, replan_every=3),

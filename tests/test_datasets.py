@@ -15,6 +15,9 @@ from agents.evaluation.suites import get_suite  # noqa: E402
 from logpush_env.params import preset  # noqa: E402
 from logpush_env.rendering import block_polygon  # noqa: E402
 
+# one xdist worker runs this module (--dist loadgroup): its module fixtures and compiles are made once
+pytestmark = pytest.mark.xdist_group("datasets")
+
 BOX = "logpush_env/PushBox-v0"
 RHO = 1e-6
 

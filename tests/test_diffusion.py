@@ -17,6 +17,9 @@ from agents.imitation.diffusion import (DiffusionAgent, dp_score, edge_padded, h
                                         is_diffusion_model, train_diffusion)
 from logpush_env.scripted import push_actions, push_start  # noqa: E402
 
+# one xdist worker runs this module (--dist loadgroup): its module fixtures and compiles are made once
+pytestmark = pytest.mark.xdist_group("diffusion")
+
 BOX = "logpush_env/PushBox-v0"
 STEPS = 20
 TINY = dict(n_obs_steps=2, horizon=4, execute=3, down_dims=(32,), step_dim=16, train_steps=20, inference_steps=4,

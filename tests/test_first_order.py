@@ -22,6 +22,9 @@ from agents.models import load_agent
 from logpush_env import functional as F
 from logpush_env.params import preset
 
+# one xdist worker runs this module (--dist loadgroup): its module fixtures and compiles are made once
+pytestmark = pytest.mark.xdist_group("first_order")
+
 BOX = "logpush_env/PushBox-v0"
 TINY = dict(n_envs=4, window=4, hidden=(8,), critic_hidden=(8,), critic_iters=1, critic_batches=2, actor_lr=1e-2,
             log_std_init=-2.0)

@@ -7,6 +7,9 @@ import logpush_env  # noqa: F401  (registers the ids)
 from logpush_env.scripted import push_start
 from planners.ilqr import ILQROptions, box_qp, control_bounds, dynamics, iteration_rhos, solve
 
+# one xdist worker runs the shooting planners' modules (--dist loadgroup): they share compiled shapes
+pytestmark = pytest.mark.xdist_group("shooting")
+
 HORIZON = 12
 OPTIONS = ILQROptions(horizon=HORIZON, iterations=5, final_iterations=10)
 NEXT = jax.jit(lambda p, q, u: dynamics(p, q, u, np.zeros(p.n_rows))[0])  # params are an argument: one compile

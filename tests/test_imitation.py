@@ -14,6 +14,9 @@ from agents.imitation.bc import BCAgent, chunk_targets, is_bc_model, observation
 from agents.evaluation.suites import get_suite  # noqa: E402
 from logpush_env.scripted import push_actions, push_start  # noqa: E402
 
+# one xdist worker runs this module (--dist loadgroup): its module fixtures and compiles are made once
+pytestmark = pytest.mark.xdist_group("imitation")
+
 BOX = "logpush_env/PushBox-v0"
 STEPS = 25
 

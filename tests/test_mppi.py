@@ -8,6 +8,9 @@ from logpush_env.params import preset
 from logpush_env.scripted import push_start
 from planners.mppi import MPPIOptions, improve, model_params, perturbations, shift
 
+# one xdist worker runs the shooting planners' modules (--dist loadgroup): they share compiled shapes
+pytestmark = pytest.mark.xdist_group("shooting")
+
 OPTIONS = MPPIOptions(samples=32, horizon=10, noise=0.5)
 ITERATIONS = 4
 

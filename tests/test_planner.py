@@ -8,6 +8,9 @@ from logpush_env.dynamics import step
 from logpush_env.scripted import push_start
 from planners import MPCController, PlanOptions, plan
 
+# one xdist worker runs this module (--dist loadgroup): its module fixtures and compiles are made once
+pytestmark = pytest.mark.xdist_group("ipopt")
+
 
 @pytest.fixture(scope="module")
 def smoothed_box_env():

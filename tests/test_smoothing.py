@@ -8,6 +8,9 @@ import logpush_env  # noqa: F401  (float64)
 from logpush_env.params import preset
 from planners import smoothing
 
+# one xdist worker runs this module (--dist loadgroup): its module fixtures and compiles are made once
+pytestmark = pytest.mark.xdist_group("smoothing")
+
 TINY = dict(smoothing.QUICK, rhos=(1e-3, smoothing.HARD_RHO), sigmas=(2e-3,), u_points=9, samples=64,
             counts=(8, 128), repeats=32)
 
