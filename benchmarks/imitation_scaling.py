@@ -13,7 +13,6 @@ points run again) and OUT/scaling.png of all its rows.
 from __future__ import annotations
 
 import argparse
-import ast
 import csv
 import json
 from pathlib import Path
@@ -22,21 +21,21 @@ from agents.evaluation.figures import save_figure
 from agents.evaluation.runs import RUN_FILE
 from agents.imitation.bc import evaluate_bc, train_bc
 from agents.imitation.diffusion import dp_score, evaluate_diffusion, train_diffusion
+from agents.rl.hyperparams import parse_overrides
 
 ALGOS = {"bc": (train_bc, evaluate_bc), "diffusion": (train_diffusion, evaluate_diffusion)}
 COLUMNS = ("algo", "episodes", "success_rate", "ci_low", "ci_high", "dp_score", "training_s", "planning_s")
 
 
 def parse_settings(items, algos) -> dict:
-    """``["bc:epochs=150", ...]`` -> {"bc": {"epochs": 150}, ...} (values are Python literals)."""
-    out = {algo: {} for algo in algos}
+    """``["bc:epochs=150", ...]`` -> {"bc": {"epochs": 150}, ...} (values as ``parse_overrides``)."""
+    pairs = {algo: [] for algo in algos}
     for item in items:
-        algo, _, pair = item.partition(":")
-        key, eq, value = pair.partition("=")
-        if algo not in out or not eq:
-            raise ValueError(f"--hp takes ALGO:KEY=VALUE with ALGO one of {list(out)}, got {item!r}")
-        out[algo][key] = ast.literal_eval(value)
-    return out
+        algo, sep, pair = item.partition(":")
+        if algo not in pairs or not sep:
+            raise ValueError(f"--hp takes ALGO:KEY=VALUE with ALGO one of {list(pairs)}, got {item!r}")
+        pairs[algo].append(pair)
+    return {algo: parse_overrides(p) for algo, p in pairs.items()}
 
 
 def run_point(algo: str, dataset, episodes: int, out: Path, n_tasks, settings: dict) -> dict:
@@ -89,7 +88,7 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv)
     try:
         settings = parse_settings(args.hp, args.algos)
-    except (ValueError, SyntaxError) as exc:
+    except ValueError as exc:
         parser.error(str(exc))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -18,7 +18,8 @@ samples time-correlated ("coloured") perturbations whose power spectrum along th
 falls as 1/f^beta (beta 0: white; 2, the default: Brownian-like, smooth pushes), scaled to
 the same std; ``keep_elite`` carries each iteration's best sample into the next one's
 candidates.  On the 20 first push-T validation tasks (MPC at rho 1e-4) white noise without
-the elite solved 18, the defaults 19, at the same planning time (benchmarks/mppi_variants.py).
+the elite solved 18, the defaults 19, at a median 3.2 and 3.7 s of planning per episode
+(benchmarks/mppi_variants.py).
 """
 from __future__ import annotations
 
@@ -143,7 +144,7 @@ def iterate(params, weights, samples: int, iterations: int, beta: float, keep_el
 
 
 @lru_cache(maxsize=16)
-def compiled(weights: CostWeights, samples: int, iterations: int, beta: float = 0.0, keep_elite: bool = False):
+def compiled(weights: CostWeights, samples: int, iterations: int, beta: float, keep_elite: bool):
     """``iterate`` jitted for one cost, sample count, iteration count and noise colour."""
     return jax.jit(lambda params, *args: iterate(params, weights, samples, iterations, beta, keep_elite, *args))
 

@@ -320,9 +320,8 @@ def pool_runs(rows, results, base_rho: float) -> list:
         else:
             tasks = [[float(r["success"])] for r in results if r["method"] == name and r["exec_rho"] == base_rho]
             est = interval_estimates({name: tasks})[name]
-            ci = est["mean_ci"]
+            point, ci = est["mean"], est["mean_ci"]
             row.update(runs=None)
-            point = est["mean"]
         row.update(success_ci=format_interval(point, ci), success_low=ci[0], success_high=ci[1])
         pooled.append(row)
     return pooled

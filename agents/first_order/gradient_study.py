@@ -65,9 +65,10 @@ def _spec(env_id: str, window: int) -> Spec:
     return Spec.create(preset_params(preset_of(env_id)), "apg", hp, MAX_EPISODE_STEPS)
 
 
-def _is_mean_network(actor):
-    """Filter: the mean network's arrays (differentiated); the log std is not."""
-    return eqx.tree_at(lambda a: a.log_std, jax.tree.map(eqx.is_array, actor), False)
+def _mean_network(actor):
+    """(the mean network's arrays, the rest): the differentiated part and the fixed one (the
+    log std and the static fields)."""
+    return eqx.partition(actor, eqx.tree_at(lambda a: a.log_std, jax.tree.map(eqx.is_array, actor), False))
 
 
 def _one_copy(norm, env1, keys1) -> TrainState:
@@ -80,7 +81,7 @@ def _one_copy(norm, env1, keys1) -> TrainState:
 def sample_gradients(agent_actor, norm, spec: Spec, env, task_keys, rho, noise):
     """Per sample i of M: (return J_i, first-order gradient (P,), score sum_t grad log pi (P,)).
     env: states with leading shape (M, 1); task_keys (M, 1, 2); noise (M, window, 1, 2)."""
-    diff, static = eqx.partition(agent_actor, _is_mean_network(agent_actor))
+    diff, static = _mean_network(agent_actor)
 
     def one(env1, keys1, noise1):
         state = _one_copy(norm, env1, keys1)
@@ -106,7 +107,7 @@ def directional_differences(agent_actor, norm, spec: Spec, env, task_keys, rho, 
     """Central differences (K,) of the M samples' mean return along unit ``directions`` (K, P)
     of the mean network's parameters, with parameter step ``step``; same arguments otherwise
     as ``sample_gradients``."""
-    diff, static = eqx.partition(agent_actor, _is_mean_network(agent_actor))
+    diff, static = _mean_network(agent_actor)
     flat, unravel = ravel_pytree(diff)
 
     def mean_return(theta):
@@ -121,10 +122,9 @@ def directional_differences(agent_actor, norm, spec: Spec, env, task_keys, rho, 
     return jax.lax.map(along, directions)
 
 
-def parameter_norm(actor) -> float:
-    """Euclidean norm of the mean network's parameters."""
-    diff, _ = eqx.partition(actor, _is_mean_network(actor))
-    return float(jnp.linalg.norm(ravel_pytree(diff)[0]))
+def mean_parameters(actor) -> jax.Array:
+    """The mean network's parameters, flat (P,)."""
+    return ravel_pytree(_mean_network(actor)[0])[0]
 
 
 def estimator_stats(returns, first, score, directions, differences) -> dict:
@@ -166,7 +166,10 @@ def run_study(model_dir, rhos=RHOS, windows=WINDOWS, samples: int = 256, seed: i
         raise ValueError(f"samples must be at least 2, got {samples!r}")
     agent = FirstOrderAgent.load(model_dir)
     k_tasks, k_noise, k_dirs = jax.random.split(jax.random.PRNGKey(seed), 3)
-    step = FD_STEP * parameter_norm(agent.actor)
+    theta = mean_parameters(agent.actor)
+    step = FD_STEP * float(jnp.linalg.norm(theta))
+    directions = jax.random.normal(k_dirs, (FD_DIRECTIONS, theta.size))
+    directions = directions / jnp.linalg.norm(directions, axis=1, keepdims=True)
     rows = []
     bar = tqdm(total=len(rhos) * len(windows), unit="config", disable=not progress)
     for window in windows:
@@ -178,8 +181,6 @@ def run_study(model_dir, rhos=RHOS, windows=WINDOWS, samples: int = 256, seed: i
             tick = time.perf_counter()
             args = (agent.actor, agent.norm, spec, env, keys[:, None], jnp.asarray(rho), noise)
             returns, first, score = sample_gradients(*args)
-            directions = jax.random.normal(k_dirs, (FD_DIRECTIONS, first.shape[1]))
-            directions = directions / jnp.linalg.norm(directions, axis=1, keepdims=True)
             differences = directional_differences(*args, directions, step)
             rows.append(dict(rho=rho, window=window, **estimator_stats(returns, first, score, directions, differences),
                              seconds=time.perf_counter() - tick))
