@@ -199,11 +199,11 @@ def test_gradients_match_finite_differences(params):
         np.testing.assert_allclose(vjp, jq[2], atol=1e-10)
 
 
-def test_jit_and_vmap_over_params_agree_with_single_calls():
+def test_jit_and_vmap_over_params_agree_with_single_calls(jit_step):
     params = preset("pusht")
     q = contact_start(params, 0.02)
     u = np.array([0.0, 0.02])
     rhos = jnp.array([1e-2, 1e-3, 1e-4])
-    batched = jax.vmap(lambda rho: step(dataclasses.replace(params, rho=rho), q, u).q_next)(rhos)
+    batched = jax.jit(jax.vmap(lambda rho: step(dataclasses.replace(params, rho=rho), q, u).q_next))(rhos)
     for rho, row in zip(rhos, batched):
-        np.testing.assert_allclose(row, step(params.replace(rho=float(rho)), q, u).q_next, atol=1e-12)
+        np.testing.assert_allclose(row, jit_step(params.replace(rho=float(rho)), q, u).q_next, atol=1e-12)

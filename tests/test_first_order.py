@@ -113,7 +113,8 @@ def test_a_saved_model_loads_and_acts_through_the_controller_interface(spec, tmp
     actions = agent.act(obs)
     assert actions.shape == (3, 2) and np.all(np.abs(actions) <= 1)
     best = FirstOrderAgent.load(out / "best")
-    np.testing.assert_array_equal(best.act(obs[0]), best.act(obs[:1])[0])
+    # one observation and a batch of one act alike (to rounding: XLA may fuse the two shapes differently)
+    np.testing.assert_allclose(best.act(obs[0]), best.act(obs[:1])[0], rtol=1e-12, atol=1e-15)
     rows = run_suite(agent, standard_suite(BOX, "validation", 2), rho=agent.rho)
     assert len(rows) == 2 and summarize(rows)["n_tasks"] == 2
     # the trained actor, not a fresh one, was saved

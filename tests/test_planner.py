@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 
 import logpush_env  # noqa: F401  (registers the ids)
-from logpush_env.dynamics import step
 from logpush_env.scripted import push_start
 from planners import MPCController, PlanOptions, plan
 
@@ -52,11 +51,11 @@ def test_plan_shapes_and_units(box_env, straight_plan):
     np.testing.assert_allclose(result.controls, result.actions * params.u_max)
 
 
-def test_each_planned_step_is_the_env_step(box_env, straight_plan):
+def test_each_planned_step_is_the_env_step(box_env, straight_plan, jit_step):
     _, _, result = straight_plan
     params = box_env.unwrapped.params.replace(smoothing=result.rounds[-1].smoothing)
     for k in range(len(result.actions)):
-        nxt = step(params, result.states[k], result.controls[k]).q_next
+        nxt = jit_step(params, result.states[k], result.controls[k]).q_next
         np.testing.assert_allclose(np.asarray(nxt), result.states[k + 1], atol=1e-7)
 
 

@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 
 import logpush_env  # noqa: F401  (registers the ids)
-from logpush_env.dynamics import step
 from logpush_env.scripted import push_start
 from planners import MPCController, PlanOptions, plan
 
@@ -54,12 +53,12 @@ def test_relaxed_complementarity_holds_at_the_solution(smoothed_box_env, plans):
     np.testing.assert_allclose(s * lam, rho, rtol=1e-6)
 
 
-def test_relaxed_plan_is_the_env_step_and_replays(smoothed_box_env, task, plans):
+def test_relaxed_plan_is_the_env_step_and_replays(smoothed_box_env, task, plans, jit_step):
     start, goal = task
     for name, result in plans.items():
         params = smoothed_box_env.unwrapped.params
         for k in range(len(result.actions)):
-            nxt = step(params, result.states[k], result.controls[k]).q_next
+            nxt = jit_step(params, result.states[k], result.controls[k]).q_next
             np.testing.assert_allclose(np.asarray(nxt), result.states[k + 1], atol=1e-7, err_msg=name)
         smoothed_box_env.reset(options={"reset_to_state": start, "goal": goal})
         for k, action in enumerate(result.actions):

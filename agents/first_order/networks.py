@@ -25,7 +25,7 @@ class Normalizer(NamedTuple):
 
     @classmethod
     def create(cls, n_obs: int) -> "Normalizer":
-        return cls(jnp.zeros(n_obs), jnp.ones(n_obs), jnp.asarray(1e-4))
+        return cls(jnp.zeros(n_obs), jnp.ones(n_obs), jnp.asarray(1e-4, dtype=float))
 
     def __call__(self, obs):
         """``obs`` (..., n_obs) standardised and clipped."""
@@ -69,7 +69,7 @@ class Actor(eqx.Module):
 
     def __init__(self, n_obs: int, hidden, activation: str, log_std_init: float, key):
         self.mlp = MLP(n_obs, 2, hidden, activation, key)
-        self.log_std = jnp.full(2, float(log_std_init))
+        self.log_std = jnp.full(2, log_std_init, dtype=float)  # strongly typed, as the updates leave it
 
     def mean(self, x):
         """Pre-tanh mean (..., 2) of normalised observations x (..., n_obs)."""
