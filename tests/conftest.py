@@ -78,3 +78,16 @@ def cli_error(capsys):
         return last
 
     return run
+
+
+@pytest.fixture(scope="session")
+def local_sweep(tmp_path_factory):
+    """Two seeds (3, then 1) of a tiny PPO run on the box, one after another in this process,
+    through ``logpush train --seeds``: (the sweep's folder, its summary)."""
+    from test_agents import run_cli
+
+    out = tmp_path_factory.mktemp("sweep") / "box_ppo"
+    summary = run_cli("train", "--algo", "ppo", "--env", "logpush_env/PushBox-v0", "--timesteps", 512, "--n-envs", 2,
+                      "--seeds", 3, 1, "--eval-freq", 256, "--eval-tasks", 2, "--out", out, "--no-progress",
+                      "--hp", "n_steps=64", "--hp", "batch_size=64", "--hp", "n_epochs=1")
+    return out, summary

@@ -2,8 +2,6 @@
 import csv
 import importlib.util
 import json
-import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -139,37 +137,6 @@ def planner_suite():
 def rows_without_wall_times(path):
     columns, rows = read_csv(path)
     return columns, [{k: v for k, v in r.items() if k not in WALL_TIMES} for r in rows]
-
-
-@pytest.mark.skipif(not HAVE_RAY, reason="Ray is not installed (the scale extra)")
-def test_compare_and_planner_suite_through_ray_match_the_in_process_runs(tmp_path, capsys):
-    """One local Ray instance (1 worker, a fresh process; one task per job) in a subprocess
-    with a timeout, so that a hang fails the test: the same rows, order and numbers as in
-    this process (but for wall times), and the workers filled the compilation cache."""
-    ray_out, cache = tmp_path / "ray", tmp_path / "cache"
-    code = (f"import importlib.util; from agents.executor import ray_session; from agents.compare.compare import compare\n"
-            f"spec = importlib.util.spec_from_file_location('planner_suite', {str(REPO / 'benchmarks' / 'planner_suite.py')!r})\n"
-            f"suite = importlib.util.module_from_spec(spec); spec.loader.exec_module(suite)\n"
-            f"with ray_session(workers=1, compile_cache={str(cache)!r}):\n"
-            f"    compare(out={str(ray_out)!r}, executor='ray', workers=1, tasks_per_job=1, **{TINY_COMPARE!r})\n"
-            f"    suite.main({TINY_SUITE + ['--out', str(tmp_path / 'suite_ray.csv'), '--executor', 'ray', '--tasks-per-job', '1']!r})\n")
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=REPO)
-    assert done.returncode == 0, done.stderr[-3000:]
-    assert any(cache.iterdir())
-    local = compare(out=tmp_path / "local", **TINY_COMPARE)
-    assert [r["method"] for r in local["summary"]] == ["planner MPC"]
-    _, rows = read_csv(tmp_path / "local" / "results.csv")
-    assert [(float(r["exec_rho"]), int(r["seed"])) for r in rows] == [(1e-4, 1_000_000), (1e-4, 1_000_001),
-                                                                       (1e-3, 1_000_000)]
-    for name in ("results.csv", "summary.csv", "rho_sweep.csv"):
-        assert rows_without_wall_times(ray_out / name) == rows_without_wall_times(tmp_path / "local" / name)
-    with np.load(ray_out / "trajectories.npz") as ray, np.load(tmp_path / "local" / "trajectories.npz") as here:
-        assert ray.files == here.files and all(np.array_equal(ray[k], here[k]) for k in here.files)
-    planner_suite().main(TINY_SUITE + ["--out", str(tmp_path / "suite_local.csv")])
-    capsys.readouterr()
-    columns, rows = rows_without_wall_times(tmp_path / "suite_local.csv")
-    assert "iterations" in columns and [(r["mode"], r["task"]) for r in rows] == [("mpc", "0"), ("open-loop", "0")]
-    assert rows_without_wall_times(tmp_path / "suite_ray.csv") == (columns, rows)
 
 
 @pytest.mark.skipif(not HAVE_RAY, reason="Ray is not installed (the scale extra)")

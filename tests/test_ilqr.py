@@ -62,11 +62,15 @@ def test_plan_is_the_env_rollout_within_the_limits(box_env, batch):
         np.testing.assert_allclose(env.q, result.states[1, k + 1], atol=1e-8)
 
 
-def test_batched_plan_equals_one_by_one(batch):
+def test_a_plan_does_not_depend_on_the_other_tasks_of_its_batch(batch):
+    """Task 1's plan does not depend on the task beside it: planned next to a copy of itself
+    (the same batch shape, so no new compile) it is the plan it got next to task 0."""
     params, starts, goals, guesses, result = batch
-    one = solve(params, starts[1:], goals[1:], guesses[1:], OPTIONS)
-    np.testing.assert_allclose(one.controls[0], result.controls[1], atol=1e-10)
-    np.testing.assert_allclose(one.costs[0], result.costs[1], rtol=1e-10)
+    twice = [1, 1]
+    again = solve(params, starts[twice], goals[twice], guesses[twice], OPTIONS)
+    for k in range(2):
+        np.testing.assert_allclose(again.controls[k], result.controls[1], atol=1e-10)
+        np.testing.assert_allclose(again.costs[k], result.costs[1], rtol=1e-10)
 
 
 @pytest.mark.parametrize("rho", [1e-3, 1e-5])

@@ -31,6 +31,8 @@ TINY = dict(n_envs=2, eval_freq=256, n_eval_tasks=2, overrides=dict(n_steps=64, 
 HAVE_RAY = importlib.util.find_spec("ray") is not None
 
 torch.set_num_threads(1)
+# one xdist worker runs this module and tests/test_ray.py (--dist loadgroup): they share local_sweep
+pytestmark = pytest.mark.xdist_group("sweep")
 
 
 def files(folder):
@@ -39,16 +41,6 @@ def files(folder):
 
 def policy_parameters(run_dir):
     return torch.nn.utils.parameters_to_vector(PPO.load(run_dir / "model.zip", device="cpu").policy.parameters())
-
-
-@pytest.fixture(scope="module")
-def local_sweep(tmp_path_factory):
-    """Two seeds of a tiny PPO run, one after another in this process, through the CLI."""
-    out = tmp_path_factory.mktemp("sweep") / "box_ppo"
-    summary = run_cli("train", "--algo", "ppo", "--env", BOX, "--timesteps", 512, "--n-envs", 2, "--seeds", 3, 1,
-                      "--eval-freq", 256, "--eval-tasks", 2, "--out", out, "--no-progress",
-                      "--hp", "n_steps=64", "--hp", "batch_size=64", "--hp", "n_epochs=1")
-    return out, summary
 
 
 def test_sweep_writes_one_ordinary_run_per_seed(local_sweep):
@@ -78,22 +70,6 @@ def test_evaluate_a_sweep_per_seed_and_aggregated(local_sweep, tmp_path):
         assert (tmp_path / f"seed_{seed}" / "eval_box_test.csv").is_file()
     assert (tmp_path / "performance_profile.png").is_file()
     assert json.loads((tmp_path / "summary.json").read_text())["seeds"] == [1, 3]
-
-
-@pytest.mark.skipif(not HAVE_RAY, reason="Ray is not installed (the scale extra)")
-def test_sweep_through_local_ray_matches_the_in_process_runs(local_sweep, tmp_path):
-    """The same two jobs on a local Ray instance (a fresh worker process, 1 CPU: the jobs
-    share its compiled kernels), in a subprocess with a timeout so that a hang fails the
-    test: the same models."""
-    out, _ = local_sweep
-    code = (f"from agents.rl.sweep import sweep; sweep('ppo', {BOX!r}, 512, {str(tmp_path)!r}, [3, 1], "
-            f"executor='ray', workers=1, progress=False, **{TINY!r})")
-    environment = {**os.environ, CACHE_VARIABLE: str(tmp_path / "cache")}  # not the user's cache
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=240, env=environment)
-    assert done.returncode == 0, done.stderr[-3000:]
-    assert json.loads((tmp_path / "sweep.json").read_text())["executor"] == "ray"
-    for seed in (1, 3):
-        assert torch.equal(policy_parameters(tmp_path / f"seed_{seed}"), policy_parameters(out / f"seed_{seed}"))
 
 
 @pytest.mark.parametrize("kwargs, match", [

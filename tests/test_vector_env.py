@@ -72,13 +72,13 @@ def test_a_list_of_seeds_gives_each_copy_its_own_task():
 
 
 def test_vector_env_spaces_and_rho():
-    env = gym.make_vec("logpush_env/PushT-v0", num_envs=5, rho=1e-3)
+    env = gym.make_vec("logpush_env/PushT-v0", num_envs=3, rho=1e-3)  # the copies of the test above: one compile
     obs, info = env.reset(seed=0)
-    assert obs.shape == (5, 6) and env.action_space.shape == (5, 2)
+    assert obs.shape == (3, 6) and env.action_space.shape == (3, 2)
     assert env.observation_space.contains(obs)
     assert np.all(info["rho"] == 1e-3)
     env.unwrapped.set_rho(1e-5)
-    *_, info = env.step(np.zeros((5, 2)))
+    *_, info = env.step(np.zeros((3, 2)))
     assert np.all(info["rho"] == 1e-5)
 
 
