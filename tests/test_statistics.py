@@ -5,6 +5,7 @@ from PIL import Image
 from scipy.stats import trim_mean
 
 from agents.evaluation.statistics import (
+    METRICS,
     format_interval,
     interval_estimates,
     plot_performance_profiles,
@@ -37,6 +38,17 @@ def test_bootstrap_resamples_runs_within_each_task():
     assert set(resampled[:, :, 0].ravel()) <= set(scores[:, 0])
     assert set(resampled[:, :, 1].ravel()) <= set(scores[:, 1])
     assert len(set(resampled[:, :, 0].ravel())) > 1  # runs are drawn with replacement, not copied
+
+
+def test_intervals_are_those_of_the_bootstrap_of_rliables_metrics():
+    """The stacked metrics over all replications at once give the intervals of
+    ``stratified_bootstrap`` applied to rliable's own metric functions."""
+    scores = np.random.default_rng(4).uniform(0, 1, (6, 3))
+    est = interval_estimates({"x": scores}, reps=300, seed=7)["x"]
+    for key, func in METRICS.items():
+        samples = stratified_bootstrap(func, [scores], reps=300, seed=7)
+        np.testing.assert_allclose(est[f"{key}_ci"], np.percentile(samples, [2.5, 97.5]), rtol=1e-12)
+        assert est[key] == pytest.approx(func(scores))
 
 
 def test_probability_of_improvement_counts_pairs():

@@ -16,10 +16,14 @@ from pathlib import Path
 
 import numpy as np
 from rliable import metrics
+from scipy.stats import trim_mean
 
 REPS = 2000  # bootstrap replications
 CONFIDENCE = 0.95
 METRICS = {"iqm": metrics.aggregate_iqm, "mean": metrics.aggregate_mean}
+# the same metrics of each matrix in a stack (reps, n_runs, n_tasks), in one call
+STACKED = {"iqm": lambda s: trim_mean(s.reshape(len(s), -1), 0.25, axis=1),
+           "mean": lambda s: s.reshape(len(s), -1).mean(axis=1)}
 
 
 def _matrix(name: str, scores) -> np.ndarray:
@@ -36,11 +40,15 @@ def stratified_bootstrap(func, matrices, reps: int = REPS, seed: int = 0) -> np.
     each resampled independently with its runs drawn with replacement within each task.
     Returns (reps, ...) of func's values."""
     rng = np.random.default_rng(seed)
-    values = []
-    for _ in range(int(reps)):
-        resampled = [m[rng.integers(0, m.shape[0], m.shape), np.arange(m.shape[1])] for m in matrices]
-        values.append(func(*resampled))
-    return np.asarray(values)
+    return np.asarray([func(*(_resample(m, rng) for m in matrices)) for _ in range(int(reps))])
+
+
+def _resample(m: np.ndarray, rng, reps: int | None = None) -> np.ndarray:
+    """``m`` (n_runs, n_tasks) with its runs drawn with replacement within each task; with
+    ``reps``, a stack (reps, n_runs, n_tasks) of such draws (the same draws as ``reps``
+    calls without it)."""
+    shape = m.shape if reps is None else (int(reps), *m.shape)
+    return m[rng.integers(0, m.shape[0], shape), np.arange(m.shape[1])]
 
 
 def _interval(samples: np.ndarray) -> np.ndarray:
@@ -55,10 +63,11 @@ def interval_estimates(scores: dict, reps: int = REPS, seed: int = 0) -> dict:
     out = {}
     for name, raw in scores.items():
         m = _matrix(name, raw)
+        stack = _resample(m, np.random.default_rng(seed), reps)  # stratified_bootstrap's draws, at once
         out[name] = {"n_runs": int(m.shape[0])}
         for key, func in METRICS.items():
             out[name][key] = float(func(m))
-            out[name][f"{key}_ci"] = _interval(stratified_bootstrap(func, [m], reps, seed)).tolist()
+            out[name][f"{key}_ci"] = _interval(STACKED[key](stack)).tolist()
     return out
 
 
