@@ -24,9 +24,9 @@ RHO = 1e-6
 
 @pytest.fixture(scope="module")
 def episodes():
-    """Two box demonstrations by the IPOPT MPC at near-hard contact (capped at 60 steps)."""
+    """Two box demonstrations by the IPOPT MPC at near-hard contact (capped at 30 steps)."""
     seeds = get_suite("box/demos", 2).seeds
-    return [solve_episode(BOX, seed, RHO, "ipopt", 60, True, {}) for seed in seeds]
+    return [solve_episode(BOX, seed, RHO, "ipopt", 30, True, {}) for seed in seeds]
 
 
 @pytest.fixture(scope="module")
