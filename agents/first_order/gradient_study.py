@@ -117,7 +117,8 @@ def directional_differences(agent_actor, norm, spec: Spec, env, task_keys, rho, 
         return -jnp.mean(values)
 
     def along(v):
-        return (mean_return(flat + step * v) - mean_return(flat - step * v)) / (2 * step)
+        up, down = jax.vmap(mean_return)(jnp.stack([flat + step * v, flat - step * v]))  # one trace for both
+        return (up - down) / (2 * step)
 
     return jax.lax.map(along, directions)
 

@@ -92,6 +92,7 @@ def optimizer(lr: float, spec: Spec) -> optax.GradientTransformation:
         max_consecutive_errors=2**30)
 
 
+@eqx.filter_jit  # one compile where it is called outside a compiled iteration (the gradient study)
 def new_tasks(params: ModelParams, config: F.Config, keys):
     """Fresh episodes for keys (N, 2), split as the env's reset splits them: (next keys, states)."""
     split = jax.vmap(jax.random.split)(keys)
