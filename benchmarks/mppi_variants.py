@@ -33,7 +33,7 @@ VARIANTS = {  # the defaults are coloured noise (beta 2) with the elite kept
     "more_samples": dict(samples=256),
     "longer": dict(horizon=40),
     "icem": dict(samples=256, horizon=40),
-    "one_iteration": dict(iterations=1),  # half the planning per control step
+    "one_iteration": dict(iterations=1),  # per control step after the first plan (the default: 2)
     "fewer_samples": dict(samples=64),
 }
 COLUMNS = ("variant", "success", "coverage_mean", "plan_s_median", "plan_s_mean", "steps_mean")

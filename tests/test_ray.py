@@ -5,7 +5,6 @@ numbers and models as in this process (but for wall times), and the worker got t
 suite's compilation cache."""
 import importlib.util
 import json
-import os
 import subprocess
 import sys
 
@@ -16,7 +15,7 @@ from test_compare import REPO, TINY_COMPARE, TINY_SUITE, planner_suite, read_csv
 from test_sweep import BOX, TINY, policy_parameters
 
 from agents.compare.compare import compare
-from agents.executor import CACHE_VARIABLE, compile_cache_dir
+from agents.executor import compile_cache_dir
 
 # one xdist worker runs this module and tests/test_sweep.py (--dist loadgroup): they share local_sweep
 pytestmark = [pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason="Ray is not installed (the scale extra)"),
@@ -52,7 +51,7 @@ with ray_session(workers=1, compile_cache={cache!r}) as ray:
 
 
 def test_the_ray_worker_uses_the_compilation_cache_it_was_given(ray_out):
-    assert (ray_out / "worker_cache.txt").read_text() == compile_cache_dir(os.environ[CACHE_VARIABLE])
+    assert (ray_out / "worker_cache.txt").read_text() == compile_cache_dir()  # this suite's
 
 
 def test_compare_and_planner_suite_through_ray_match_the_in_process_runs(ray_out, tmp_path, capsys):
