@@ -4,9 +4,9 @@ from __future__ import annotations
 from logpush_env.registration import ENV_IDS
 
 from .executor import add_executor_arguments
-from .rl.hyperparams import parse_overrides
+from .rl.hyperparams import ALGORITHMS, parse_overrides
 
-TRAIN_ALGOS = ("ppo", "sac", "shac", "apg", "bc", "diffusion")
+TRAIN_ALGOS = ALGORITHMS + ("shac", "apg", "bc", "diffusion")
 
 
 def _train(args) -> dict:
@@ -64,10 +64,11 @@ def _evaluate(args) -> dict:
 def add_subcommands(subparsers) -> None:
     """Add ``train`` and ``evaluate`` to an argparse subparsers object (each sets ``func``,
     which takes the Namespace and returns a JSON-able summary)."""
-    tr = subparsers.add_parser("train", help="train a learner: SB3 (PPO, SAC), first-order (SHAC, APG) or "
+    tr = subparsers.add_parser("train", help="train a learner: SB3 (PPO, SAC; TQC, CrossQ with sb3-contrib), first-order (SHAC, APG) or "
                                              "imitation of demonstrations (BC, diffusion)")
     tr.add_argument("--algo", required=True, choices=TRAIN_ALGOS,
-                    help="ppo, sac, shac or apg (first-order, through the smoothed step), or bc (behaviour cloning "
+                    help="ppo, sac, tqc or crossq (SB3; the last two need sb3-contrib), shac or apg (first-order, "
+                         "through the smoothed step), or bc (behaviour cloning "
                          "of a --dataset), or diffusion (diffusion policy of a --dataset)")
     tr.add_argument("--dataset", default=None, help="bc, diffusion: a `logpush demos` output directory or its demos.zarr")
     tr.add_argument("--env", default="logpush_env/PushT-v0", help=f"env id, one of {sorted(ENV_IDS)}")
@@ -76,7 +77,7 @@ def add_subcommands(subparsers) -> None:
                     help="turn on the rho curriculum: start at this rho (N m) and lower it to --rho")
     tr.add_argument("--curriculum-fraction", type=float, default=0.5,
                     help="share of training over which the curriculum lowers rho (default 0.5)")
-    tr.add_argument("--timesteps", type=int, default=None, help="ppo, sac, shac, apg: env steps, all copies together")
+    tr.add_argument("--timesteps", type=int, default=None, help="the RL learners: env steps, all copies together")
     tr.add_argument("--n-envs", type=int, default=None, help="copies of the env (the preset's)")
     tr.add_argument("--seed", type=int, default=0)
     tr.add_argument("--obs-type", default="state",

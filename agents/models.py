@@ -10,7 +10,7 @@ from pathlib import Path
 from .evaluation import evaluate
 from .evaluation.runs import RUN_FILE, seed_dirs
 
-SB3_ALGOS = ("ppo", "sac")
+SB3_ALGOS = ("ppo", "sac", "tqc", "crossq")  # agents.rl.hyperparams.ALGORITHMS (not imported here: it imports SB3)
 FIRST_ORDER_ALGOS = ("shac", "apg")
 
 

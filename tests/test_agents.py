@@ -12,7 +12,8 @@ import logpush_env  # noqa: F401
 from agents.cli import add_subcommands
 from agents.rl.curriculum import RhoCurriculum
 from agents.evaluation.evaluate import run_suite
-from agents.rl.hyperparams import hyperparams, parse_overrides
+from agents.models import SB3_ALGOS, load_agent
+from agents.rl.hyperparams import ALGORITHMS, algorithm_class, hyperparams, parse_overrides
 from agents.rl.policy import SB3Agent
 from agents.evaluation.suites import get_suite, standard_suite
 from agents.rl.train import make_training_env, train
@@ -204,3 +205,27 @@ def test_train_on_other_observations_and_load_them_back(tmp_path, obs_type, poli
     assert agent.act(obs).shape == (2, 2)
     with pytest.raises(ValueError, match="'rgb'"):
         train("ppo", BOX, 64, tmp_path / "bad", obs_type="rgb", progress=False)
+
+
+@pytest.mark.parametrize("algo", ["tqc", "crossq"])
+def test_contrib_agents_train_save_load_and_act(tmp_path, algo):
+    """sb3-contrib's off-policy agents go through the same train, run.json and loader as SAC."""
+    pytest.importorskip("sb3_contrib", reason="the contrib extra (sb3-contrib) is not installed")
+    out = tmp_path / algo
+    run = train(algo, BOX, 128, out, n_envs=2, eval_freq=128, n_eval_tasks=2, progress=False,
+                overrides=dict(learning_starts=32, batch_size=16, gradient_steps=1, buffer_size=256, device="cpu"))
+    assert run["algo"] == algo and run["env_steps"] == 128 and json.loads((out / "run.json").read_text())["algo"] == algo
+    agent = load_agent(out)
+    assert type(agent.model).__name__ == {"tqc": "TQC", "crossq": "CrossQ"}[algo]
+    obs = LogPushSB3VecEnv(BOX, 3, seed=0).reset()
+    actions = agent.act(obs)
+    assert actions.shape == (3, 2) and np.all(np.abs(actions) <= 1) and np.array_equal(actions, agent.act(obs))
+
+
+def test_contrib_agents_name_what_they_lack(monkeypatch):
+    assert set(SB3_ALGOS) == set(ALGORITHMS)
+    with pytest.raises(ValueError, match="crossq has no policy for obs_type 'pixels'"):
+        hyperparams("crossq", BOX, obs_type="pixels")
+    monkeypatch.setitem(__import__("sys").modules, "sb3_contrib", None)  # as if it were not installed
+    with pytest.raises(ValueError, match=r"'tqc' needs sb3-contrib.*\.\[contrib\]"):
+        algorithm_class("tqc")

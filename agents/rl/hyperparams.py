@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import ast
 import copy
+import importlib
 import inspect
 
 from stable_baselines3 import PPO, SAC
@@ -20,7 +21,10 @@ from logpush_env.registration import ENV_IDS
 
 from .pixel_encoder import PixelFeatures
 
-ALGORITHMS = {"ppo": PPO, "sac": SAC}
+CORE_ALGORITHMS = {"ppo": PPO, "sac": SAC}
+# off-policy agents of sb3-contrib (the ``contrib`` extra), imported when asked for
+CONTRIB_ALGORITHMS = {"tqc": "TQC", "crossq": "CrossQ"}
+ALGORITHMS = tuple(CORE_ALGORITHMS) + tuple(CONTRIB_ALGORITHMS)
 OWN_KEYS = ("n_envs", "policy", "normalize", "reward_type")
 
 # PPO, chosen on the box preset (progress reward, seed 0, validation success at rho 1e-4):
@@ -86,9 +90,22 @@ _SAC = dict(
     policy_kwargs=dict(net_arch=[64, 64]),
 )
 
+# TQC (Kuznetsov et al., 2020: 2 critics of 25 quantiles, the top 2 of each dropped) and
+# CrossQ (Bhatt et al., ICLR 2024: batch-normalised critics, no target network, the actor
+# updated every 3rd step) on SAC's budget of updates.  Not the papers' widths: one update of
+# batch 256 on this 2-core machine (one torch thread, beside a PPO training) ran at 42/s for
+# SAC 256x256, 29/s for TQC 256x256, 33/s for CrossQ 256x256 and 6/s for CrossQ with
+# sb3-contrib's 1024x1024 critic (docs/rl.md), so their update-to-data ratio of 1 would cost
+# about 7 hours of updates per 1M env steps here.
+_TQC = dict(_SAC, top_quantiles_to_drop_per_net=2)
+_CROSSQ = {key: value for key, value in _SAC.items() if key != "tau"}  # no target network
+_CROSSQ["policy_kwargs"] = dict(net_arch=dict(pi=[64, 64], qf=[256, 256]))
+
 PRESETS = {
     "ppo": {**{env_id: _PPO for env_id in ENV_IDS}, "logpush_env/PushT-v0": _PPO_PUSHT},
     "sac": {env_id: _SAC for env_id in ENV_IDS},
+    "tqc": {env_id: _TQC for env_id in ENV_IDS},
+    "crossq": {env_id: _CROSSQ for env_id in ENV_IDS},
 }
 
 # Other observation types: the policy that reads them and what changes with it.  Pixels
@@ -96,15 +113,16 @@ PRESETS = {
 # observation normalization, and fewer steps per update and a smaller replay buffer, because
 # SB3 stores observations as float32 (PPO: 32 x 64 frames = 0.23 GB per rollout).
 _PIXEL_POLICY = dict(features_extractor_class=PixelFeatures, net_arch=[64, 64])  # agents/rl/pixel_encoder.py
-OBSERVATION_PRESETS = {
-    "state": {},
-    "environment_state_agent_pos": {algo: dict(policy="MultiInputPolicy") for algo in ALGORITHMS},
+_OFF_POLICY_PIXELS = dict(policy="CnnPolicy", buffer_size=50_000, normalize=None, policy_kwargs=_PIXEL_POLICY)
+OBSERVATION_PRESETS = {  # CrossQ has no policy but the MLP: absent from the other types
+    "state": {algo: {} for algo in ALGORITHMS},
+    "environment_state_agent_pos": {algo: dict(policy="MultiInputPolicy") for algo in ("ppo", "sac", "tqc")},
     "pixels": {
         "ppo": dict(policy="CnnPolicy", n_envs=32, n_steps=64, batch_size=512, n_epochs=4,
                     normalize=dict(norm_obs=False, norm_reward=True, gamma=0.99),
                     policy_kwargs=dict(_PIXEL_POLICY, log_std_init=-0.5)),
-        "sac": dict(policy="CnnPolicy", buffer_size=50_000, normalize=None,
-                    policy_kwargs=_PIXEL_POLICY),
+        "sac": _OFF_POLICY_PIXELS,
+        "tqc": _OFF_POLICY_PIXELS,
     },
 }
 
@@ -115,6 +133,19 @@ def check_algo(algo: str) -> str:
     if name not in ALGORITHMS:
         raise ValueError(f"unknown algorithm {algo!r}; choose one of {sorted(ALGORITHMS)}")
     return name
+
+
+def algorithm_class(algo: str):
+    """The SB3 (or sb3-contrib) class of ``algo``; a ValueError says how to install sb3-contrib."""
+    name = check_algo(algo)
+    if name in CORE_ALGORITHMS:
+        return CORE_ALGORITHMS[name]
+    try:
+        contrib = importlib.import_module("sb3_contrib")
+    except ImportError as error:
+        raise ValueError(f"algorithm {name!r} needs sb3-contrib, which cannot be imported here ({error}); "
+                         "install it with `pip install -e \".[contrib]\"`") from error
+    return getattr(contrib, CONTRIB_ALGORITHMS[name])
 
 
 def parse_overrides(items) -> dict:
@@ -145,8 +176,12 @@ def hyperparams(algo: str, env_id: str, overrides: dict | None = None, obs_type:
     algo = check_algo(algo)
     if env_id not in PRESETS[algo]:
         raise ValueError(f"no {algo} preset for env id {env_id!r}; known: {sorted(PRESETS[algo])}")
-    params = copy.deepcopy({**PRESETS[algo][env_id], **OBSERVATION_PRESETS[check_obs_type(obs_type)].get(algo, {})})
-    allowed = set(inspect.signature(ALGORITHMS[algo]).parameters) - {"env", "self"} | set(OWN_KEYS)
+    by_algo = OBSERVATION_PRESETS[check_obs_type(obs_type)]
+    if algo not in by_algo:
+        raise ValueError(f"{algo} has no policy for obs_type {obs_type!r}; choose one of "
+                         f"{[t for t in OBS_TYPES if algo in OBSERVATION_PRESETS[t]]}")
+    params = copy.deepcopy({**PRESETS[algo][env_id], **by_algo[algo]})
+    allowed = set(inspect.signature(algorithm_class(algo)).parameters) - {"env", "self"} | set(OWN_KEYS)
     for key in overrides or {}:
         if key not in allowed:
             raise ValueError(f"unknown {algo} hyperparameter {key!r}; known: {sorted(allowed)}")

@@ -10,7 +10,7 @@ import torch
 from stable_baselines3.common.vec_env import VecNormalize
 
 from ..evaluation.runs import RUN_FILE
-from .hyperparams import ALGORITHMS, check_algo
+from .hyperparams import algorithm_class
 from .vec_env import LogPushSB3VecEnv
 
 MODEL_FILE = "model.zip"
@@ -46,7 +46,7 @@ class SB3Agent:
         if not run_path.is_file():
             raise ValueError(f"no {RUN_FILE} in model directory {str(model_dir)!r}: not a `logpush train` output")
         run = json.loads(run_path.read_text())
-        algo = ALGORITHMS[check_algo(run["algo"])]
+        algo = algorithm_class(run["algo"])
         if torch_threads is not None:
             torch.set_num_threads(int(torch_threads))
         model = algo.load(model_dir / model_file, device="cpu")

@@ -1,4 +1,4 @@
-"""Training of PPO or SAC on a LogPush env id through the batched SB3 adapter.
+"""Training of PPO, SAC (or sb3-contrib's TQC or CrossQ) on a LogPush env id through the batched SB3 adapter.
 
 ``train(...)`` writes into ``out``: ``model.zip`` and ``vecnormalize.pkl`` (the
 final model and its normalization statistics), ``run.json`` (settings,
@@ -31,7 +31,7 @@ from ..evaluation.suites import preset_of, standard_suite
 from ..seed_sweep import positive_int
 from .callbacks import ProgressBar, SuiteEvalCallback
 from .curriculum import RhoCurriculum, RhoCurriculumCallback
-from .hyperparams import ALGORITHMS, OWN_KEYS, check_algo, hyperparams
+from .hyperparams import OWN_KEYS, algorithm_class, check_algo, hyperparams
 from .policy import MODEL_FILE, NORMALIZER_FILE
 from .vec_env import LogPushSB3VecEnv
 
@@ -48,7 +48,7 @@ def train(algo: str, env_id: str, timesteps: int, out, n_envs: int | None = None
           rho_start=None, curriculum_fraction: float = 0.5, overrides: dict | None = None,
           eval_freq: int | None = None, n_eval_tasks: int | None = None, checkpoint_freq: int | None = None,
           torch_threads: int = 1, progress: bool = True, obs_type: str = "state") -> dict:
-    """Train ``algo`` ("ppo" or "sac") on ``env_id`` for ``timesteps`` env steps (all copies
+    """Train ``algo`` ("ppo", "sac", or sb3-contrib's "tqc" or "crossq") on ``env_id`` for ``timesteps`` env steps (all copies
     together) at ``rho`` (N m; the preset's by default).  ``rho_start`` turns on the rho
     curriculum: rho falls geometrically from ``rho_start`` to ``rho`` over the first
     ``curriculum_fraction`` of training.  Evaluation runs every ``eval_freq`` steps (default
@@ -79,7 +79,7 @@ def train(algo: str, env_id: str, timesteps: int, out, n_envs: int | None = None
     env = make_training_env(env_id, hp["n_envs"], curriculum.start if curriculum else rho, seed, hp["normalize"],
                             hp["reward_type"], obs_type)
     target_rho = float(curriculum.end) if curriculum else env.get_attr("rho")[0]
-    model = ALGORITHMS[algo](hp["policy"], env, seed=seed, verbose=0, device="cpu", **kwargs)
+    model = algorithm_class(algo)(hp["policy"], env, seed=seed, verbose=0, **{"device": "cpu", **kwargs})  # --hp device=cuda
     model.set_logger(configure(str(out), ["csv", "tensorboard"]))
     bar = ProgressBar(timesteps) if progress else None
     evaluator = SuiteEvalCallback(suite, target_rho, eval_freq, out, bar, obs_type)
