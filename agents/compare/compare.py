@@ -50,12 +50,14 @@ RL_METHODS = (("ppo", False), ("ppo", True), ("sac", False), ("sac", True))
 PLANNER_NAMES = ("planner open-loop", "planner MPC")  # IPOPT (the transcription)
 SHOOTING_NAMES = ("iLQR MPC", "MPPI")  # on the differentiable step
 RL_NAMES = tuple(f"{algo}{'+curriculum' if curriculum else ''}" for algo, curriculum in RL_METHODS)
+LONG_RL_NAMES = ("ppo 10M",)  # PPO's full-budget sweep, where one is stored (push-T)
 FIRST_ORDER_NAMES = ("shac",)  # learning through the smoothed step
 IMITATION_NAMES = ("bc", "dagger", "diffusion")
-METHOD_NAMES = PLANNER_NAMES + SHOOTING_NAMES + RL_NAMES + FIRST_ORDER_NAMES + IMITATION_NAMES
-METHOD_GROUPS = {"all": METHOD_NAMES, "planner": PLANNER_NAMES, "shooting": SHOOTING_NAMES, "rl": RL_NAMES,
-                 "first_order": FIRST_ORDER_NAMES, "imitation": IMITATION_NAMES}
-STORED_FOLDERS = {"shac": "{preset}_shac", "diffusion": "diffusion_{preset}"}  # under --models
+METHOD_NAMES = PLANNER_NAMES + SHOOTING_NAMES + RL_NAMES + LONG_RL_NAMES + FIRST_ORDER_NAMES + IMITATION_NAMES
+METHOD_GROUPS = {"all": METHOD_NAMES, "planner": PLANNER_NAMES, "shooting": SHOOTING_NAMES,
+                 "rl": RL_NAMES + LONG_RL_NAMES, "first_order": FIRST_ORDER_NAMES, "imitation": IMITATION_NAMES}
+STORED_FOLDERS = {"ppo 10M": "{preset}_ppo_none_10M", "shac": "{preset}_shac",  # under --models
+                  "diffusion": "diffusion_{preset}"}
 RESULT_KEYS = ("method", "train_seed", "exec_rho", "seed", "success", "steps_to_success", "steps", "final_coverage",
                "final_pos_error_m", "final_angle_error_rad", "compute_s")
 TABLE_KEYS = ("method", "success_rate", "success_ci", "runs", "final_coverage_mean", "pos_error_mean_mm",
@@ -209,10 +211,11 @@ def dagger_methods(preset: str, quick: bool, models: Path, names):
 
 
 def stored_methods(preset: str, quick: bool, models: Path, names):
-    """SHAC and Diffusion Policy (those among ``names``; full mode only), loaded from
-    ``models/<preset>_shac`` (a sweep: one Method per seed) and ``models/diffusion_<preset>``
-    by ``agents.models.load_agent``.  Compute: SHAC's training; diffusion's demonstrations'
-    planning plus its training (as BC's)."""
+    """The 10M-step PPO sweep, SHAC and Diffusion Policy (those among ``names``; full mode
+    only), loaded from ``models/<preset>_ppo_none_10M``, ``models/<preset>_shac`` (a sweep: one
+    Method per seed) and ``models/diffusion_<preset>`` by ``agents.models.load_agent``.
+    Compute: the learners' training; diffusion's demonstrations' planning plus its training
+    (as BC's)."""
     from ..evaluation.runs import seed_dirs
 
     methods = []
@@ -220,7 +223,7 @@ def stored_methods(preset: str, quick: bool, models: Path, names):
         folder = models / STORED_FOLDERS[name].format(preset=preset)
         runs = seed_dirs(folder) or ([folder] if (folder / "run.json").is_file() else [])
         if not runs:
-            print(f"skipping {name}: no trained model in {folder} (train it with `logpush train --algo {name}`)")
+            print(f"skipping {name}: no trained model in {folder} (train it with `logpush train --algo {name.split()[0]}`)")
         for run_dir in runs:
             run = json.loads((run_dir / "run.json").read_text())
             make = partial(stored_agent, cls=None, path=str(run_dir.resolve()))
