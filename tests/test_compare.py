@@ -151,3 +151,21 @@ def test_compare_refuses_a_ray_address_that_does_not_answer(tmp_path, cli_error)
     assert time.perf_counter() - start < 10
     with pytest.raises(ValueError, match="tasks per job must be an integer >= 1, got 0"):
         compare("box", quick=True, out=tmp_path, methods=("MPPI",), tasks_per_job=0)
+
+
+def test_the_full_budget_ppo_sweep_is_its_own_row_with_each_seeds_training():
+    """``ppo 10M`` (the ``rl`` group) loads every seed of models/pusht_ppo_none_10M with its
+    training's wall time and env steps; presets without such a sweep have no row."""
+    from agents.compare.compare import select_methods, stored_methods
+
+    assert "ppo 10M" in select_methods(["rl"]) and "ppo 10M" not in select_methods(["first_order"])
+    models = REPO / "models"
+    folder = models / "pusht_ppo_none_10M"
+    runs = {int(p.name.split("_")[1]): json.loads((p / "run.json").read_text()) for p in folder.glob("seed_*")}
+    methods = stored_methods("pusht", False, models, ("ppo 10M",))
+    assert sorted(m.run for m in methods) == sorted(runs) and len(runs) >= 3
+    for m in methods:
+        assert m.name == "ppo 10M" and (m.training_s, m.training_env_steps) == (runs[m.run]["wall_time_s"],
+                                                                               runs[m.run]["env_steps"])
+    assert stored_methods("box", False, models, ("ppo 10M",)) == []
+    assert stored_methods("pusht", True, models, ("ppo 10M",)) == []  # quick mode trains its own
