@@ -93,10 +93,10 @@ _SAC = dict(
 # TQC (Kuznetsov et al., 2020: 2 critics of 25 quantiles, the top 2 of each dropped) and
 # CrossQ (Bhatt et al., ICLR 2024: batch-normalised critics, no target network, the actor
 # updated every 3rd step) on SAC's budget of updates.  Not the papers' widths: one update of
-# batch 256 on this 2-core machine (one torch thread, beside a PPO training) ran at 42/s for
-# SAC 256x256, 29/s for TQC 256x256, 33/s for CrossQ 256x256 and 6/s for CrossQ with
-# sb3-contrib's 1024x1024 critic (docs/rl.md), so their update-to-data ratio of 1 would cost
-# about 7 hours of updates per 1M env steps here.
+# batch 256 on this 2-core machine (one torch thread, beside other trainings) ran 33 times a
+# second for SAC 256x256, 22 for TQC 256x256, 26 for CrossQ 256x256 and 5 for CrossQ with
+# sb3-contrib's 1024x1024 critic (benchmarks/offpolicy_updates.py, docs/rl.md), so their
+# update-to-data ratio of 1 would cost 8-59 hours of updates per 1M env steps here.
 _TQC = dict(_SAC, top_quantiles_to_drop_per_net=2)
 _CROSSQ = {key: value for key, value in _SAC.items() if key != "tau"}  # no target network
 _CROSSQ["policy_kwargs"] = dict(net_arch=dict(pi=[64, 64], qf=[256, 256]))
