@@ -2,6 +2,7 @@
 import argparse
 import csv
 import json
+import sys
 
 import gymnasium as gym
 import numpy as np
@@ -226,6 +227,6 @@ def test_contrib_agents_name_what_they_lack(monkeypatch):
     assert set(SB3_ALGOS) == set(ALGORITHMS)
     with pytest.raises(ValueError, match="crossq has no policy for obs_type 'pixels'"):
         hyperparams("crossq", BOX, obs_type="pixels")
-    monkeypatch.setitem(__import__("sys").modules, "sb3_contrib", None)  # as if it were not installed
+    monkeypatch.setitem(sys.modules, "sb3_contrib", None)  # as if it were not installed
     with pytest.raises(ValueError, match=r"'tqc' needs sb3-contrib.*\.\[contrib\]"):
         algorithm_class("tqc")

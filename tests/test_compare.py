@@ -157,11 +157,12 @@ def test_the_full_budget_ppo_sweep_is_its_own_row_with_each_seeds_training():
     """``ppo 10M`` (the ``rl`` group) loads every seed of models/pusht_ppo_none_10M with its
     training's wall time and env steps; presets without such a sweep have no row."""
     from agents.compare.compare import select_methods, stored_methods
+    from agents.evaluation.runs import RUN_FILE, seed_dirs
 
     assert "ppo 10M" in select_methods(["rl"]) and "ppo 10M" not in select_methods(["first_order"])
     models = REPO / "models"
-    folder = models / "pusht_ppo_none_10M"
-    runs = {int(p.name.split("_")[1]): json.loads((p / "run.json").read_text()) for p in folder.glob("seed_*")}
+    runs = {run["seed"]: run for run in (json.loads((p / RUN_FILE).read_text())
+                                         for p in seed_dirs(models / "pusht_ppo_none_10M"))}
     methods = stored_methods("pusht", False, models, ("ppo 10M",))
     assert sorted(m.run for m in methods) == sorted(runs) and len(runs) >= 3
     for m in methods:

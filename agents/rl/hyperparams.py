@@ -98,8 +98,8 @@ _SAC = dict(
 # sb3-contrib's 1024x1024 critic (benchmarks/offpolicy_updates.py, docs/rl.md), so their
 # update-to-data ratio of 1 would cost 8-59 hours of updates per 1M env steps here.
 _TQC = dict(_SAC, top_quantiles_to_drop_per_net=2)
-_CROSSQ = {key: value for key, value in _SAC.items() if key != "tau"}  # no target network
-_CROSSQ["policy_kwargs"] = dict(net_arch=dict(pi=[64, 64], qf=[256, 256]))
+_CROSSQ = dict({key: value for key, value in _SAC.items() if key != "tau"},  # no target network
+               policy_kwargs=dict(net_arch=dict(pi=[64, 64], qf=[256, 256])))
 
 PRESETS = {
     "ppo": {**{env_id: _PPO for env_id in ENV_IDS}, "logpush_env/PushT-v0": _PPO_PUSHT},
