@@ -27,6 +27,7 @@ def test_quick_compare_writes_every_file_with_the_right_columns(tmp_path, capsys
     main(args + ["--methods", "planner"])
     first = json.loads(capsys.readouterr().out)
     assert [row["method"] for row in first["summary"]] == ["planner open-loop", "planner MPC"]
+    planner_rows = read_csv(tmp_path / "results.csv")[1]
     main(args + ["--methods", "ppo", "sac+curriculum", "--append"])  # one of each kind: two tiny trainings
     capsys.readouterr()
     main(args + ["--methods", "imitation", "--append"])
@@ -37,6 +38,7 @@ def test_quick_compare_writes_every_file_with_the_right_columns(tmp_path, capsys
     columns, rows = read_csv(tmp_path / "results.csv")
     assert tuple(columns) == RESULT_KEYS
     assert len(rows) == len(methods) * 2  # one task at the standard rho and at the swept one
+    assert rows[:len(planner_rows)] == planner_rows  # kept through two appends, cell for cell
     assert {float(r["exec_rho"]) for r in rows} == {1e-4, 1e-3}
     columns, rows = read_csv(tmp_path / "summary.csv")
     assert tuple(columns) == SUMMARY_KEYS and [r["method"] for r in rows] == methods

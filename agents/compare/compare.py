@@ -13,7 +13,9 @@ one single env per episode, and writes:
 - ``success_vs_compute.png``, ``final_errors.png``, ``side_by_side.png`` and ``.gif``
   (the first task solved by the planner's MPC and by the best RL agent);
 - ``rho_sweep.csv`` / ``rho_sweep.png``: success as the execution rho changes while the
-  planner plans, and the agents were trained, at the standard rho.
+  planner plans, and the agents were trained, at the standard rho;
+- ``run.json`` (settings and summary rows) and ``trajectories.npz`` (each method's first
+  task), which with ``results.csv`` let ``--append`` add methods to the run later.
 
 ``--quick`` uses a few tasks and trains tiny RL models (and BC on two demonstrations) on the
 spot (labelled ``quick``); the full mode loads the models stored by ``logpush train`` under
@@ -363,15 +365,28 @@ def markdown_table(rows, keys) -> str:
     return "\n".join(lines) + "\n"
 
 
+RESULT_TYPES = dict(train_seed=int, exec_rho=float, seed=int, success=lambda cell: cell == "True",
+                    steps_to_success=int, steps=int, final_coverage=float, final_pos_error_m=float,
+                    final_angle_error_rad=float, compute_s=float)  # results.csv's cells (empty: None)
+
+
+def read_results(path: Path) -> list:
+    """The rows of a ``results.csv`` that ``compare`` wrote, with their types back."""
+    with Path(path).open(newline="") as f:
+        return [{key: None if cell == "" else RESULT_TYPES.get(key, str)(cell) for key, cell in row.items()}
+                for row in csv.DictReader(f)]
+
+
 def previous_run(out: Path, keep) -> tuple:
     """Results, summary rows and first-task trajectories of the methods in ``keep`` from an
-    earlier run written to ``out`` (nothing when there is none)."""
+    earlier run written to ``out`` (its run.json, results.csv and trajectories.npz; nothing
+    when there is none)."""
     if not (out / "run.json").is_file():
         return [], [], {}
     run = json.loads((out / "run.json").read_text())
     with np.load(out / "trajectories.npz") as stored:
         trajectories = {name: stored[name] for name in stored.files if name in keep}
-    results = [r for r in run["results"] if r["method"] in keep]
+    results = [r for r in read_results(out / "results.csv") if r["method"] in keep]
     return results, [r for r in run["summary"] if r["method"] in keep], trajectories
 
 
@@ -415,8 +430,8 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
                 "max_steps": max_steps}
     kept = tuple(n for n in METHOD_NAMES if n not in names) if append else ()
     if append and not (out / "run.json").is_file():
-        raise ValueError(f"append: no earlier run to keep in {str(out)!r} (its run.json and trajectories.npz are "
-                         f"missing), so the other methods' results would be lost; run without --append")
+        raise ValueError(f"append: no earlier run to keep in {str(out)!r} (its run.json, results.csv and "
+                         f"trajectories.npz are missing), so the other methods' results would be lost; run without --append")
     results, summary, trajectories = previous_run(out, kept)
     if results and json.loads((out / "run.json").read_text())["settings"] != settings:
         raise ValueError(f"append: the earlier run in {str(out)!r} has other settings than {settings}")
@@ -446,7 +461,7 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
     summary.sort(key=lambda row: order[row["method"]])
     results.sort(key=lambda row: order[row["method"]])
     done = [row["method"] for row in summary]
-    (out / "run.json").write_text(json.dumps({"settings": settings, "summary": summary, "results": results}))
+    (out / "run.json").write_text(json.dumps({"settings": settings, "summary": summary}))  # results: results.csv
     np.savez(out / "trajectories.npz", **trajectories)
     files = {
         "results": write_csv(out / "results.csv", results, RESULT_KEYS),
