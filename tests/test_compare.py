@@ -39,6 +39,9 @@ def test_quick_compare_writes_every_file_with_the_right_columns(tmp_path, capsys
     assert tuple(columns) == RESULT_KEYS
     assert len(rows) == len(methods) * 2  # one task at the standard rho and at the swept one
     assert rows[:len(planner_rows)] == planner_rows  # kept through two appends, cell for cell
+    curves = json.loads((tmp_path / "run.json").read_text())["curves"]  # the RL runs', kept by the last append
+    assert {"ppo", "sac+curriculum"} <= set(curves)
+    assert all(len(wall) == len(success) > 0 and all(0 <= v <= 1 for v in success) for wall, success in curves.values())
     assert {float(r["exec_rho"]) for r in rows} == {1e-4, 1e-3}
     columns, rows = read_csv(tmp_path / "summary.csv")
     assert tuple(columns) == SUMMARY_KEYS and [r["method"] for r in rows] == methods

@@ -378,16 +378,30 @@ def read_results(path: Path) -> list:
 
 
 def previous_run(out: Path, keep) -> tuple:
-    """Results, summary rows and first-task trajectories of the methods in ``keep`` from an
-    earlier run written to ``out`` (its run.json, results.csv and trajectories.npz; nothing
-    when there is none)."""
+    """Results, summary rows, first-task trajectories and training curves of the methods in
+    ``keep`` from an earlier run written to ``out`` (its run.json, results.csv and
+    trajectories.npz; nothing when there is none)."""
     if not (out / "run.json").is_file():
-        return [], [], {}
+        return [], [], {}, {}
     run = json.loads((out / "run.json").read_text())
     with np.load(out / "trajectories.npz") as stored:
         trajectories = {name: stored[name] for name in stored.files if name in keep}
     results = [r for r in read_results(out / "results.csv") if r["method"] in keep]
-    return results, [r for r in run["summary"] if r["method"] in keep], trajectories
+    curves = {name: curve for name, curve in run.get("curves", {}).items() if name in keep}
+    return results, [r for r in run["summary"] if r["method"] in keep], trajectories, curves
+
+
+def training_curves(methods) -> dict:
+    """Method name -> (training wall time s, validation success) during training, the means
+    over its runs' evaluations, for the methods with training runs."""
+    from ..evaluation.curves import SUCCESS, mean_curve, read_runs
+
+    run_dirs = {}
+    for method in methods:
+        if method.run_dir is not None:
+            run_dirs.setdefault(method.name, []).append(method.run_dir)
+    return {name: mean_curve([run for group in read_runs(dirs) for run in group], SUCCESS, "wall_time_s")
+            for name, dirs in run_dirs.items()}
 
 
 def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare", models="models",
@@ -432,7 +446,7 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
     if append and not (out / "run.json").is_file():
         raise ValueError(f"append: no earlier run to keep in {str(out)!r} (its run.json, results.csv and "
                          f"trajectories.npz are missing), so the other methods' results would be lost; run without --append")
-    results, summary, trajectories = previous_run(out, kept)
+    results, summary, trajectories, curves = previous_run(out, kept)
     if results and json.loads((out / "run.json").read_text())["settings"] != settings:
         raise ValueError(f"append: the earlier run in {str(out)!r} has other settings than {settings}")
     methods = planner_methods(base_rho, horizon, names) + rl_methods(
@@ -461,7 +475,9 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
     summary.sort(key=lambda row: order[row["method"]])
     results.sort(key=lambda row: order[row["method"]])
     done = [row["method"] for row in summary]
-    (out / "run.json").write_text(json.dumps({"settings": settings, "summary": summary}))  # results: results.csv
+    curves.update(training_curves(methods))
+    (out / "run.json").write_text(json.dumps({"settings": settings, "summary": summary, "curves": curves}))
+    # results: results.csv
     np.savez(out / "trajectories.npz", **trajectories)
     files = {
         "results": write_csv(out / "results.csv", results, RESULT_KEYS),
@@ -482,10 +498,6 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
     files["rho_sweep_csv"] = write_csv(out / "rho_sweep.csv", sweep_rows, ("method", "exec_rho", "success_rate"))
     from .plots import plot_all
 
-    curves = {}  # method -> its training runs' folders (validation curves)
-    for method in methods:
-        if method.run_dir is not None:
-            curves.setdefault(method.name, []).append(method.run_dir)
     files.update(plot_all(out, preset, summary, results, sweep_rows, trajectories, base_rho, curves))
     return {"preset": preset, "quick": quick, "tasks": tasks, "summary": summary,
             "probability_of_improvement": improvement, "files": {k: str(v) for k, v in files.items()}}

@@ -28,10 +28,8 @@ def total_compute_s(row: dict) -> float:
 
 def plot_success_vs_compute(ax, preset: str, summary, curves) -> None:
     """Test success (95% interval) against ``total_compute_s`` per method, and for learners
-    with training runs in ``curves`` (method -> run folders) the validation success during
-    training against training wall time (the mean over the runs)."""
-    from ..evaluation.curves import SUCCESS, mean_curve, read_runs
-
+    in ``curves`` (method -> (training wall times in s, validation success rates)) their
+    success during training."""
     for k, row in enumerate(summary):
         color, x, y = f"C{k % 10}", total_compute_s(row), row["success_rate"]
         low, high = row.get("success_low"), row.get("success_high")
@@ -39,9 +37,7 @@ def plot_success_vs_compute(ax, preset: str, summary, curves) -> None:
         marker = "s" if row["planning_s_per_task"] is not None else "o"
         ax.errorbar(x, y, yerr=yerr, fmt=marker, color=color, ms=7, capsize=3, label=row["method"])
         if row["method"] in curves:
-            runs = [run for group in read_runs(curves[row["method"]]) for run in group]
-            wall, success = mean_curve(runs, SUCCESS, "wall_time_s")
-            ax.plot(wall, success, color=color, lw=1.2, alpha=0.7)
+            ax.plot(*curves[row["method"]], color=color, lw=1.2, alpha=0.7)
     ax.set_xscale("log")
     ax.set_xlabel("CPU seconds: training (+ demonstrations) + planning or inference on the test tasks")
     ax.set_ylabel("success rate")
