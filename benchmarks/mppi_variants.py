@@ -35,6 +35,10 @@ VARIANTS = {  # the defaults are coloured noise (beta 2) with the elite kept
     "icem": dict(samples=256, horizon=40),
     "one_iteration": dict(iterations=1),  # per control step after the first plan (the default: 2)
     "fewer_samples": dict(samples=64),
+    "less_noise": dict(noise=0.125),  # half the default perturbation (units of u_max)
+    "more_iterations": dict(iterations=4),
+    "many_iterations": dict(iterations=8),
+    "more_iterations_less_noise": dict(iterations=4, noise=0.125),
 }
 COLUMNS = ("variant", "success", "coverage_mean", "plan_s_median", "plan_s_mean", "steps_mean")
 
