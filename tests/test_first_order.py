@@ -16,7 +16,7 @@ from agents.evaluation.runs import EVAL_FILE, EVAL_KEYS, RUN_FILE
 from agents.evaluation.suites import standard_suite
 from agents.first_order.agent import FirstOrderAgent
 from agents.first_order.hyperparams import hyperparams
-from agents.first_order.iteration import Spec, init_state, iteration, window_loss
+from agents.first_order.iteration import Spec, init_state, iteration, wall_overshoot, window_loss
 from agents.first_order.train import train
 from agents.models import load_agent
 from logpush_env import functional as F
@@ -122,6 +122,21 @@ def test_a_saved_model_loads_and_acts_through_the_controller_interface(spec, tmp
     assert not np.allclose(fresh.act(obs), actions)
 
 
+def test_a_command_past_the_workspace_edge_gets_a_gradient_back_inside(spec):
+    """The env clips the pusher's command at the edge, which has no gradient; the actor's
+    wall penalty has one, and none inside."""
+    p = spec.params
+    edge = p.workspace - p.pusher_radius
+    q = jnp.array([[edge, 0.0, 0.1, 0.1]])  # pusher on the right edge, box elsewhere
+    outward = jnp.array([[0.5, 0.3]])
+    moved = jax.jacobian(lambda a: F.command(p, q[0], a))(outward[0])  # d u / d action
+    assert moved[0, 0] == 0.0 and moved[1, 1] > 0  # clipped along x, free along y
+    assert np.isclose(float(wall_overshoot(p, q, outward)[0]), 0.25)  # (0.5 u_max / u_max)^2
+    grad = jax.grad(lambda a: wall_overshoot(p, q, a).sum())(outward)
+    assert grad[0, 0] > 0 and grad[0, 1] == 0.0
+    assert float(wall_overshoot(p, q, -outward)[0]) == 0.0
+
+
 @pytest.mark.parametrize("kwargs, name", [
     (dict(overrides=dict(window=0)), "window"),
     (dict(n_envs=0), "n_envs"),
@@ -132,6 +147,7 @@ def test_a_saved_model_loads_and_acts_through_the_controller_interface(spec, tmp
     (dict(algo="ddpg"), "ddpg"),
     (dict(overrides=dict(bogus=1)), "bogus"),
     (dict(overrides=dict(activation="relu")), "relu"),
+    (dict(overrides=dict(wall_penalty=-1.0)), "wall_penalty"),
     (dict(obs_type="pixels"), "obs_type"),
     (dict(timesteps=0), "timesteps"),
     (dict(env_id="CartPole-v1"), "CartPole-v1"),

@@ -61,7 +61,7 @@ COLUMNS = ("rho", "window", "samples", "finite", "return_mean", "fo_norm", "zo_n
 
 def _spec(env_id: str, window: int) -> Spec:
     """One copy, no critic, stochastic actions: the objective of one sample."""
-    hp = hyperparams(env_id, dict(n_envs=1, window=window, critic_batches=1))
+    hp = hyperparams(env_id, dict(n_envs=1, window=window, critic_batches=1, wall_penalty=0.0))  # the return alone
     return Spec.create(preset_params(preset_of(env_id)), "apg", hp, MAX_EPISODE_STEPS)
 
 

@@ -4,9 +4,10 @@
 autoreset inside (success terminates, ``max_episode_steps`` truncates), and the actor's
 loss, the negative mean over copies and steps of
 
-    sum_t gamma^t r_t + gamma^T V'(s_T)      (V' the target critic; 0 at termination, APG: 0)
+    sum_t gamma^t (r_t - wall_penalty * overshoot_t) + gamma^T V'(s_T)
 
-(restarting the discount at each episode end within the window), is differentiated through
+(V' the target critic, 0 at termination, APG: 0; ``wall_overshoot``; the discount restarts
+at each episode end within the window), is differentiated through
 the step (the physics' implicit gradients) into the actor.  SHAC then fits the critic to
 TD(lambda) targets of the window and soft-updates the target critic.  Everything (rollout,
 gradients, Adam steps) is one ``eqx.filter_jit`` call per iteration.
@@ -50,6 +51,7 @@ class Spec(NamedTuple):
     critic_batches: int
     target_alpha: float
     truncation: Optional[int]
+    wall_penalty: float
 
     @classmethod
     def create(cls, params: ModelParams, algo: str, hp: dict, max_episode_steps: int) -> "Spec":
@@ -124,6 +126,16 @@ def _observe(params, config, env):
     return jax.vmap(lambda s: F.observe(params, config, s))(env).astype(jnp.float64)
 
 
+def wall_overshoot(params: ModelParams, q, action):
+    """Sum over axes of (commanded pusher position past the workspace edge / u_max)^2 (N,).
+    The env clips such commands (``functional.command``), and the clip has zero gradient: a
+    policy that drives the pusher into the edge would get none to leave it (box seed 2 did so
+    within 20 iterations), so the actor's loss adds this penalty."""
+    bound = params.workspace - params.pusher_radius
+    over = jnp.maximum(jnp.abs(q[:, :2] + action * params.u_max) - bound, 0.0)
+    return jnp.sum((over / params.u_max) ** 2, axis=-1)
+
+
 def window_loss(actor: Actor, spec: Spec, state: TrainState, rho, noise):
     """The actor's loss over one window from ``state`` at barrier weight ``rho`` (N m), with
     exploration noise (window, N, 2); aux: (env, task_keys, elapsed) at the window's end and
@@ -141,11 +153,12 @@ def window_loss(actor: Actor, spec: Spec, state: TrainState, rho, noise):
         obs = _observe(params, cfg, env)
         action = actor.sample(norm(obs), eps, spec.stochastic)
         nxt, obs_next, reward, terminated, info = step_env(params, cfg, env, action)
+        reward_for_actor = reward - spec.wall_penalty * wall_overshoot(params, env.q, action)
         elapsed = elapsed + 1
         done = terminated | (elapsed >= spec.max_episode_steps)
         v_next = jnp.where(terminated, 0.0, value(obs_next.astype(jnp.float64)))
         last = t == spec.window - 1
-        total = total + disc * reward + jnp.where(done | last, disc * spec.gamma * v_next, 0.0)
+        total = total + disc * reward_for_actor + jnp.where(done | last, disc * spec.gamma * v_next, 0.0)
         disc = jnp.where(done, 1.0, disc * spec.gamma)
         next_keys, fresh = new_tasks(params, cfg, task_keys)
         env = jax.tree.map(lambda a, b: jnp.where(done.reshape((-1,) + (1,) * (a.ndim - 1)), a, b), fresh, nxt)
