@@ -17,7 +17,7 @@ Override any key with ``--hp key=value`` (a Python literal).  Keys:
 - ``reward_type``: the training reward, one of ``functional.REWARD_TYPES``.
 - ``rho_start``: the rho curriculum's start (N m) when ``train`` gets none (None: no curriculum).
 - ``wall_penalty``: weight of the actor loss's penalty on commands past the workspace edge,
-  per step, sum over axes of (overshoot / u_max)^2 (0: none; see ``iteration.window_loss``).
+  per step, sum over axes of (overshoot / u_max)^2 (0: none; ``iteration.wall_overshoot``).
 """
 from __future__ import annotations
 
