@@ -140,8 +140,7 @@ def command(params: ModelParams, q, action):
     """Action in [-1, 1]^2 (clipped) to the pusher displacement u (m), keeping the
     commanded pusher position inside the workspace."""
     u = jnp.clip(action, -1.0, 1.0) * params.u_max
-    bound = params.workspace - params.pusher_radius
-    return jnp.clip(q[:2] + u, -bound, bound) - q[:2]
+    return jnp.clip(q[:2] + u, -params.pusher_bound, params.pusher_bound) - q[:2]
 
 
 def contact_forces(params: ModelParams, q, u, lam):

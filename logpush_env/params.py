@@ -67,6 +67,11 @@ class ModelParams:
             raise ValueError("friction needs rotation=True (a translating block needs no tangential force)")
 
     @property
+    def pusher_bound(self) -> float:
+        """Half width (m) of the square the pusher's centre is kept in: the workspace less its radius."""
+        return self.workspace - self.pusher_radius
+
+    @property
     def nq(self) -> int:
         """Size of q: pusher (2) + block position (2) + angle (1 if rotation)."""
         return 5 if self.rotation else 4

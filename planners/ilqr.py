@@ -113,7 +113,7 @@ def rollout(params, q0, controls, sigma0):
 
 def control_bounds(params, q):
     """Bounds (lo, hi), each (2,) m, on the control at ``q``: the action bound and the workspace."""
-    bound = params.workspace - params.pusher_radius
+    bound = params.pusher_bound
     return jnp.maximum(-params.u_max, -bound - q[:2]), jnp.minimum(params.u_max, bound - q[:2])
 
 

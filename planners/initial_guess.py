@@ -45,8 +45,7 @@ def waypoints(params, q, goal) -> np.ndarray:
         points.append(centre + radius * np.array([math.cos(a), math.sin(a)]))
     points.append(contact)
     points.append(contact + d * dist)
-    bound = params.workspace - params.pusher_radius
-    return np.clip(np.array(points), -bound, bound)
+    return np.clip(np.array(points), -params.pusher_bound, params.pusher_bound)
 
 
 def follow(points, start, u_max: float, steps: int) -> np.ndarray:

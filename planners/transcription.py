@@ -114,7 +114,7 @@ def _build(params, options) -> Problem:
     stage = lambda k: x[k * layout.stage : (k + 1) * layout.stage]  # noqa: E731
     q_of = lambda k: x[N * layout.stage :] if k == N else stage(k)[:nq]  # noqa: E731
 
-    bound = params.workspace - params.pusher_radius
+    bound = params.pusher_bound
     weights = options.weights
     rows, lbg, running = [], [], 0
     for k in range(N):

@@ -476,8 +476,8 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
     results.sort(key=lambda row: order[row["method"]])
     done = [row["method"] for row in summary]
     curves.update(training_curves(methods))
+    # run.json, results.csv and trajectories.npz together are what --append reads back
     (out / "run.json").write_text(json.dumps({"settings": settings, "summary": summary, "curves": curves}))
-    # results: results.csv
     np.savez(out / "trajectories.npz", **trajectories)
     files = {
         "results": write_csv(out / "results.csv", results, RESULT_KEYS),

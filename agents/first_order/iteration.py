@@ -131,8 +131,7 @@ def wall_overshoot(params: ModelParams, q, action):
     The env clips such commands (``functional.command``), and the clip has zero gradient: a
     policy that drives the pusher into the edge would get none to leave it (box seed 2 did so
     within 20 iterations), so the actor's loss adds this penalty."""
-    bound = params.workspace - params.pusher_radius
-    over = jnp.maximum(jnp.abs(q[:, :2] + action * params.u_max) - bound, 0.0)
+    over = jnp.maximum(jnp.abs(q[:, :2] + action * params.u_max) - params.pusher_bound, 0.0)
     return jnp.sum((over / params.u_max) ** 2, axis=-1)
 
 
