@@ -36,7 +36,7 @@ def run_cli(*argv):
 @pytest.mark.parametrize("env_id", [BOX, "logpush_env/PushT-v0"])
 def test_adapter_matches_single_env_step_for_step(env_id):
     """Copy i of the adapter seeded S is the single env reset with S + i, across autoresets."""
-    n, seed, limit = 3, 11, 6
+    n, seed, limit = 2, 11, 6
     vec = LogPushSB3VecEnv(env_id, n, seed=seed, max_episode_steps=limit)
     singles = [gym.make(env_id, max_episode_steps=limit) for _ in range(n)]
     obs = vec.reset()
@@ -90,11 +90,11 @@ def test_train_with_curriculum_saves_loads_and_evaluates(tmp_path):
     """A short PPO run through the CLI: the curriculum lowers the training env's rho,
     the saved model loads and evaluates on a suite."""
     out = tmp_path / "run"
-    summary = run_cli("train", "--algo", "ppo", "--env", BOX, "--timesteps", 2048, "--n-envs", 16,
+    summary = run_cli("train", "--algo", "ppo", "--env", BOX, "--timesteps", 1024, "--n-envs", 4,
                       "--out", out, "--rho", 1e-4, "--rho-start", 1e-2, "--curriculum-fraction", 0.5,
-                      "--eval-freq", 512, "--eval-tasks", 4, "--checkpoint-freq", 1024, "--no-progress",
+                      "--eval-freq", 256, "--eval-tasks", 4, "--checkpoint-freq", 512, "--no-progress",
                       *[x for hp in TINY_PPO for x in ("--hp", hp)])
-    assert summary["env_steps"] == 2048 and summary["rho"] == 1e-4
+    assert summary["env_steps"] == 1024 and summary["rho"] == 1e-4
     for name in ("model.zip", "vecnormalize.pkl", "run.json", "evaluations.csv", "progress.csv", "best/model.zip"):
         assert (out / name).is_file(), name
     assert list((out / "checkpoints").glob("model_*_steps.zip"))

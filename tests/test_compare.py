@@ -125,7 +125,7 @@ def test_total_compute_adds_training_to_the_test_episodes_planning_or_inference(
 HAVE_RAY = importlib.util.find_spec("ray") is not None
 REPO = Path(__file__).resolve().parents[1]
 # two tasks, IPOPT MPC, the first of them also at rho 1e-3; the planner suite: IPOPT MPC and open loop
-TINY_COMPARE = dict(preset="box", quick=True, tasks=2, sweep=(1e-3,), sweep_tasks=1, max_steps=40, horizon=25,
+TINY_COMPARE = dict(preset="box", quick=True, tasks=2, sweep=(1e-3,), sweep_tasks=1, max_steps=20, horizon=25,
                     methods=("planner MPC",), progress=False)
 TINY_SUITE = ["--presets", "box", "--tasks", "1", "--batch", "0", "--ipopt-variants", "log_domain",
               "--mpc-steps", "30", "--horizon", "25"]

@@ -1,5 +1,6 @@
 """Diffusion policy: the loss falls, sampling is seeded, the chunk is played in order,
 a trained model saves, loads and acts in the env; bad settings raise."""
+import importlib.util
 import json
 
 import gymnasium as gym
@@ -7,7 +8,6 @@ import numpy as np
 import pytest
 
 pytest.importorskip("zarr")
-pytest.importorskip("diffusers")
 
 from agents.evaluation.evaluate import run_suite  # noqa: E402
 from agents.evaluation.suites import get_suite  # noqa: E402
@@ -17,8 +17,11 @@ from agents.imitation.diffusion import (DiffusionAgent, dp_score, edge_padded, h
                                         is_diffusion_model, train_diffusion)
 from logpush_env.scripted import push_actions, push_start  # noqa: E402
 
-# one xdist worker runs this module (--dist loadgroup): its module fixtures and compiles are made once
-pytestmark = pytest.mark.xdist_group("diffusion")
+# one xdist worker runs this module (--dist loadgroup): its module fixtures and compiles are made once;
+# diffusers is looked up, not imported, here (its import takes seconds, and only that worker needs it)
+pytestmark = [pytest.mark.skipif(importlib.util.find_spec("diffusers") is None,
+                                 reason="diffusers is not installed (the diffusion extra)"),
+              pytest.mark.xdist_group("diffusion")]
 
 BOX = "logpush_env/PushBox-v0"
 STEPS = 20

@@ -54,23 +54,24 @@ def test_window_gradient_matches_central_differences(spec, loss_and_grad):
     (_, _), grads = loss_and_grad(state.actor, spec, state, rho, noise)
     params, static = eqx.partition(state.actor, eqx.is_array)
     leaves, treedef = jax.tree.flatten(params)
-    g = jnp.concatenate([x.ravel() for x in jax.tree.leaves(eqx.filter(grads, eqx.is_array))])
-    assert float(jnp.linalg.norm(g)) > 1e-6  # the gradient is not trivially zero
+    leaves = [np.asarray(x) for x in leaves]  # moved in numpy: no eager JAX op to compile per shape
+    g = [np.asarray(x) for x in jax.tree.leaves(eqx.filter(grads, eqx.is_array))]
+    g_norm = math.sqrt(sum(float(np.sum(x**2)) for x in g))
+    assert g_norm > 1e-6  # the gradient is not trivially zero
     eps = 3e-3  # the observation is float32 (the env's): smaller steps see its rounding
-    for k in range(3):
-        keys = jax.random.split(jax.random.PRNGKey(10 + k), len(leaves))
-        direction = [jax.random.normal(key, x.shape) for key, x in zip(keys, leaves)]
-        norm = math.sqrt(sum(float(jnp.sum(d**2)) for d in direction))
+    rng = np.random.default_rng(10)
+    for _ in range(3):
+        direction = [rng.standard_normal(x.shape) for x in leaves]
+        norm = math.sqrt(sum(float(np.sum(d**2)) for d in direction))
         direction = [d / norm for d in direction]
 
         def loss_at(step, direction=direction):
-            moved = jax.tree.unflatten(treedef, [x + step * d for x, d in zip(leaves, direction)])
+            moved = jax.tree.unflatten(treedef, [jnp.asarray(x + step * d) for x, d in zip(leaves, direction)])
             return float(loss_and_grad(eqx.combine(moved, static), spec, state, rho, noise)[0][0])
 
         numeric = (loss_at(eps) - loss_at(-eps)) / (2 * eps)
-        analytic = float(sum(jnp.vdot(a.ravel(), d.ravel()) for a, d in
-                             zip(jax.tree.leaves(eqx.filter(grads, eqx.is_array)), direction)))
-        assert numeric == pytest.approx(analytic, rel=1e-2, abs=1e-4 * float(jnp.linalg.norm(g)))
+        analytic = sum(float(np.vdot(a, d)) for a, d in zip(g, direction))
+        assert numeric == pytest.approx(analytic, rel=1e-2, abs=1e-4 * g_norm)
 
 
 def leaves_of(tree):

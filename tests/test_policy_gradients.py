@@ -54,8 +54,8 @@ def test_first_order_mean_matches_central_differences_of_the_mean_return():
     returns, first, score = G.sample_gradients(*args)
     assert returns.shape == (4,) and first.shape == score.shape and first.shape[0] == 4
     assert float(jnp.linalg.norm(first.mean(0))) > 1e-6
-    directions = jax.random.normal(jax.random.PRNGKey(3), (3, first.shape[1]))
-    directions = directions / jnp.linalg.norm(directions, axis=1, keepdims=True)
+    directions = np.random.default_rng(3).standard_normal((3, first.shape[1]))
+    directions = jnp.asarray(directions / np.linalg.norm(directions, axis=1, keepdims=True))
     differences = G.directional_differences(*args, directions, 1e-3)
     np.testing.assert_allclose(np.asarray(directions @ first.mean(0)), np.asarray(differences),
                                rtol=2e-2, atol=1e-3 * float(jnp.linalg.norm(first.mean(0))))
