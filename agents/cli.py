@@ -20,6 +20,8 @@ def _train(args) -> dict:
 
         return train_diffusion(args.dataset, args.out, seed=args.seed, progress=not args.no_progress,
                                obs_type=args.obs_type, **parse_overrides(args.hp))
+    if args.timesteps is None:
+        raise ValueError(f"--algo {args.algo} needs --timesteps (env steps, all copies together)")
     kwargs = dict(n_envs=args.n_envs, rho=args.rho, rho_start=args.rho_start,
                   curriculum_fraction=args.curriculum_fraction, overrides=parse_overrides(args.hp),
                   eval_freq=args.eval_freq, n_eval_tasks=args.eval_tasks, checkpoint_freq=args.checkpoint_freq,

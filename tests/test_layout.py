@@ -119,6 +119,7 @@ def test_the_flat_agents_modules_are_gone():
 @pytest.mark.parametrize("argv, named", [
     (["mission", "--tasks", "0"], "tasks must be >= 1, got 0"),
     (["train", "--algo", "dqn", "--out", "unused"], "invalid choice: 'dqn'"),
+    (["train", "--algo", "shac", "--env", "logpush_env/PushBox-v0", "--out", "unused"], "--algo shac needs --timesteps"),
     (["evaluate", "--model", "no/such/dir"], "no/such/dir"),
 ])
 def test_bad_input_on_the_command_line_is_one_line_naming_it(cli_error, argv, named):
