@@ -21,7 +21,7 @@ from agents.rl.train import make_training_env, train
 from agents.rl.vec_env import LogPushSB3VecEnv
 
 BOX = "logpush_env/PushBox-v0"
-TINY_PPO = ["n_steps=32", "batch_size=256", "n_epochs=2"]  # 16 copies x 32 steps = 512 per update
+TINY_PPO = ["n_steps=32", "batch_size=128", "n_epochs=2"]  # 4 copies x 32 steps = 128 per update
 
 torch.set_num_threads(1)
 
