@@ -127,7 +127,7 @@ def test_a_command_past_the_workspace_edge_gets_a_gradient_back_inside(spec):
     """The env clips the pusher's command at the edge, which has no gradient; the actor's
     wall penalty has one, and none inside."""
     p = spec.params
-    edge = p.workspace - p.pusher_radius
+    edge = p.pusher_bound
     q = jnp.array([[edge, 0.0, 0.1, 0.1]])  # pusher on the right edge, box elsewhere
     outward = jnp.array([[0.5, 0.3]])
     moved = jax.jacobian(lambda a: F.command(p, q[0], a))(outward[0])  # d u / d action
