@@ -13,8 +13,8 @@ from agents.evaluation.evaluate import run_suite  # noqa: E402
 from agents.evaluation.suites import get_suite  # noqa: E402
 from agents.imitation.bc import command_action  # noqa: E402
 from agents.imitation.datasets import ZarrWriter, episode_arrays, full_state  # noqa: E402
-from agents.imitation.diffusion import (DiffusionAgent, dp_score, edge_padded, history_index,  # noqa: E402
-                                        is_diffusion_model, train_diffusion)
+from agents.imitation.diffusion import (DiffusionAgent, chunk_labels, dp_score, edge_padded,  # noqa: E402
+                                        history_index, is_diffusion_model, train_diffusion)
 from logpush_env.scripted import push_actions, push_start  # noqa: E402
 
 # one xdist worker runs this module (--dist loadgroup): its module fixtures and compiles are made once;
@@ -60,6 +60,24 @@ def test_padding_and_history_stay_within_episodes():
     np.testing.assert_array_equal(padded[0], [targets[0, 0], targets[0, 1], targets[0, 1]])
     np.testing.assert_array_equal(padded[1], [targets[1, 0]] * 3)
     np.testing.assert_array_equal(history_index([3, 5], 2), [[0, 0], [0, 1], [1, 2], [3, 3], [3, 4]])
+    pusher = np.array([[0.5, -0.25], [1.0, 2.0]])
+    np.testing.assert_allclose(chunk_labels(padded, pusher, "relative") + pusher[:, None], padded)
+    np.testing.assert_array_equal(chunk_labels(padded, pusher, "target"), padded)
+
+
+def test_relative_chunks_start_where_the_pusher_is(trained):
+    out, run = trained
+    agent = DiffusionAgent.load(out)
+    assert agent.s["predict"] == "relative"  # the default
+    low, high = np.array(run["chunk_norm"]["low"]), np.array(run["chunk_norm"]["high"])
+    assert low.shape == high.shape == (4, 2)  # a range per chunk step and coordinate
+    step = run["u_max"] / run["workspace"]  # the longest move of one step, over the half width
+    assert np.all(low[0] >= -step - 1e-6) and np.all(high[0] <= step + 1e-6)
+    # pushers far from the demonstrated ones: samples are clipped to the ranges, so the first entry
+    # of every planned chunk lies within one step's range of where the pusher is
+    obs = np.array([[0.3, 0.3, 0.0, -0.1], [-0.3, 0.1, 0.1, 0.2], [0.0, -0.35, -0.2, 0.0]], np.float32)
+    first = agent.plan(np.repeat(obs[:, None], 2, axis=1))[:, 0] - obs[:, :2] / run["workspace"]
+    assert np.all(first >= low[0] - 1e-5) and np.all(first <= high[0] + 1e-5)
 
 
 def test_the_noise_prediction_loss_falls_and_the_model_saves(dataset, trained):

@@ -1,16 +1,22 @@
 """Diffusion Policy (Chi et al., RSS 2023) on planner demonstrations, state observations.
 
 ``train_diffusion(dataset, out)`` fits ``unet.ConditionalUnet1D`` to denoise the next
-``horizon`` chunk entries (the commanded pusher positions over the workspace half width,
-as in ``agents.imitation.bc``, or env actions) given the last ``n_obs_steps`` state
-observations (the FiLM condition), by DDPM's noise-prediction loss (``diffusers``'
-DDPMScheduler, squared-cosine betas, ``train_steps`` diffusion steps).  Observations and
-chunk entries are min-max normalised to [-1, 1] per dimension (as the paper).  Training:
-AdamW with a linear warm-up and a cosine decay, an EMA of the weights (diffusers'
-EMAModel, the paper's power 0.75) which is what is saved.  Chunk steps past an episode's
-end repeat its last entry and observations before its start repeat its first (the
-paper's padding).  Here the chunk starts at the current step (the paper's starts at the
-oldest observed one and drops the entries before the current step).
+``horizon`` chunk entries given the last ``n_obs_steps`` state observations (the FiLM
+condition), by DDPM's noise-prediction loss (``diffusers``' DDPMScheduler, squared-cosine
+betas, ``train_steps`` diffusion steps).  A chunk entry (``predict``) is the commanded
+pusher position over the workspace half width (``target``, as in ``agents.imitation.bc``),
+that position less the pusher's at the chunk's start (``relative``, the default), or the
+env action (``action``).  Observations and chunk entries are min-max normalised to [-1, 1]
+per dimension (as the paper); ``relative`` entries per dimension and chunk step, so that
+the first steps, which move the pusher at most ``u_max`` from where it is, are resolved as
+finely as the whole chunk (the network's errors are about the same at every step in
+normalised units).  Training: AdamW with a linear warm-up and a cosine decay, an EMA of
+the weights (diffusers' EMAModel, the paper's power 0.75) which is what is saved.  Chunk
+steps past an episode's end repeat its last entry and observations before its start
+repeat its first (the paper's padding), but the loss leaves the padded chunk steps out, as
+BC's does: every demonstration ends on reaching the goal, so padding taught the policy to
+stand still wherever it was near it.  Here the chunk starts at the current step (the
+paper's starts at the oldest observed one and drops the entries before the current step).
 
 ``DiffusionAgent`` samples a chunk with DDIM (``inference_steps`` steps, deterministic
 given the initial noise, which a seeded torch generator draws), executes its first
@@ -34,6 +40,7 @@ from .bc import (
     PREDICT,
     command_action,
     dataset_record,
+    masked_mse,
     demo_samples,
     read_run,
     save_model,
@@ -42,7 +49,8 @@ from .unet import ConditionalUnet1D
 
 DEFAULTS = dict(n_obs_steps=2, horizon=16, execute=8, down_dims=(32, 64, 128), kernel=5, step_dim=64,
                 train_steps=100, inference_steps=10, epochs=16, batch_size=64, lr=1e-3, weight_decay=1e-6,
-                warmup_steps=200, ema_power=0.75, predict="target", episodes=None)  # episodes: as BC's
+                warmup_steps=200, ema_power=0.75, predict="relative", episodes=None)  # episodes: as BC's
+PREDICTIONS = (*PREDICT, "relative")  # what a chunk entry is: BC's kinds, or a commanded position relative to the pusher
 INTEGER_SETTINGS = ("n_obs_steps", "horizon", "execute", "kernel", "step_dim", "train_steps", "inference_steps",
                     "epochs", "batch_size")
 GROUPS = 8  # GroupNorm groups: every width in down_dims is a multiple
@@ -77,8 +85,8 @@ def check_settings(settings: dict) -> dict:
     for name in ("lr", "weight_decay", "warmup_steps", "ema_power"):
         if isinstance(s[name], bool) or not (isinstance(s[name], (int, float)) and s[name] >= 0):
             raise ValueError(f"{name} must be a number >= 0, got {s[name]!r}")
-    if s["predict"] not in PREDICT:
-        raise ValueError(f"predict must be one of {list(PREDICT)}, got {s['predict']!r}")
+    if s["predict"] not in PREDICTIONS:
+        raise ValueError(f"predict must be one of {list(PREDICTIONS)}, got {s['predict']!r}")
     return s
 
 
@@ -113,9 +121,9 @@ class MinMax:
         self.scale = 2.0 / np.maximum(self.high - self.low, 1e-6)
 
     @classmethod
-    def fit(cls, x) -> "MinMax":
-        """Over all axes but the last of ``x`` (..., d)."""
-        flat = np.asarray(x, np.float32).reshape(-1, np.shape(x)[-1])
+    def fit(cls, x, keep: int = 1) -> "MinMax":
+        """Over all axes of ``x`` but its last ``keep`` (one range per entry of those)."""
+        flat = np.asarray(x, np.float32).reshape(-1, *np.shape(x)[len(np.shape(x)) - keep:])
         return cls(flat.min(0), flat.max(0))
 
     def __call__(self, x) -> np.ndarray:
@@ -138,6 +146,18 @@ def edge_padded(targets, mask) -> np.ndarray:
     return padded
 
 
+def label_kind(predict: str) -> str:
+    """The dataset label (BC's ``predict``) a chunk entry of ``predict`` is made of."""
+    return "target" if predict == "relative" else predict
+
+
+def chunk_labels(padded, pusher, predict: str) -> np.ndarray:
+    """The chunks (T, H, 2) the denoiser learns, from the edge-padded dataset labels (T, H, 2)
+    and the pusher at each step (T, 2), both over the workspace half width: ``relative``
+    subtracts the pusher at the chunk's start; the other kinds are the labels."""
+    return np.asarray(padded - pusher[:, None] if predict == "relative" else padded, np.float32)
+
+
 def history_index(ends, n_obs_steps: int) -> np.ndarray:
     """For every step t, the steps t - n_obs_steps + 1 .. t clipped to its episode's start: (T, n_obs_steps)."""
     ends = np.asarray(ends, np.int64)
@@ -147,22 +167,24 @@ def history_index(ends, n_obs_steps: int) -> np.ndarray:
     return np.maximum(steps[:, None] + offsets, starts[:, None])
 
 
-def noise_loss(model, ddpm, chunks, cond, generator) -> torch.Tensor:
-    """DDPM's loss: mean squared error of the predicted noise, for normalised chunks (B, H, 2)
-    noised to uniform random steps, the noise and steps drawn from ``generator``."""
+def noise_loss(model, ddpm, chunks, cond, valid, generator) -> torch.Tensor:
+    """DDPM's loss: mean squared error of the predicted noise over the chunk steps within
+    the episode (``valid`` (B, H, 1)), for normalised chunks (B, H, 2) noised to uniform
+    random steps, the noise and steps drawn from ``generator``."""
     noise = torch.randn(chunks.shape, generator=generator)
     steps = torch.randint(0, ddpm.config.num_train_timesteps, (len(chunks),), generator=generator)
-    return torch.mean((model(ddpm.add_noise(chunks, noise, steps), steps, cond) - noise) ** 2)
+    return masked_mse(model(ddpm.add_noise(chunks, noise, steps), steps, cond), noise, valid)
 
 
-def mean_loss(model, ddpm, chunks, cond, seed: int) -> float:
+def mean_loss(model, ddpm, chunks, cond, valid, seed: int) -> float:
     """``noise_loss`` over all samples, with noise of a fixed ``seed`` (comparable across training)."""
     generator = torch.Generator().manual_seed(int(seed))
     model.eval()
+    parts = [slice(i, i + EVAL_BATCH) for i in range(0, len(chunks), EVAL_BATCH)]
     with torch.no_grad():
-        total = sum(float(noise_loss(model, ddpm, chunks[i : i + EVAL_BATCH], cond[i : i + EVAL_BATCH], generator))
-                    * len(chunks[i : i + EVAL_BATCH]) for i in range(0, len(chunks), EVAL_BATCH))
-    return total / len(chunks)
+        total = sum(float(noise_loss(model, ddpm, chunks[p], cond[p], valid[p], generator)) * float(valid[p].sum())
+                    for p in parts)
+    return total / float(valid.sum())
 
 
 def sample(model, ddim, cond, horizon: int, generator) -> torch.Tensor:
@@ -185,10 +207,11 @@ def train_diffusion(dataset, out, seed: int = 0, torch_threads: int = 1, progres
 
     check_obs_type(obs_type)
     s = check_settings(settings)
-    data, path, params, _, obs, targets, mask = demo_samples(dataset, s["horizon"], s["predict"], obs_type,
-                                                             s["episodes"])
-    obs_norm, chunk_norm = MinMax.fit(obs), MinMax.fit(edge_padded(targets, mask))
-    chunks = torch.from_numpy(chunk_norm(edge_padded(targets, mask)))
+    data, path, params, _, obs, targets, mask = demo_samples(dataset, s["horizon"], label_kind(s["predict"]),
+                                                             obs_type, s["episodes"])
+    labels = chunk_labels(edge_padded(targets, mask), data.data["state"][:, :2] / params.workspace, s["predict"])
+    obs_norm, chunk_norm = MinMax.fit(obs), MinMax.fit(labels, keep=2 if s["predict"] == "relative" else 1)
+    chunks, valid = torch.from_numpy(chunk_norm(labels)), torch.from_numpy(mask[..., None])
     history = torch.from_numpy(history_index(data.meta["episode_ends"], s["n_obs_steps"]))
     obs_t = torch.from_numpy(obs_norm(obs))
     cond = obs_t[history].flatten(1)  # (T, n_obs_steps * n_obs)
@@ -196,7 +219,7 @@ def train_diffusion(dataset, out, seed: int = 0, torch_threads: int = 1, progres
     torch.set_num_threads(int(torch_threads))
     model = network(s, obs.shape[1])
     ddpm, _ = schedulers(s)
-    initial_loss = mean_loss(model, ddpm, chunks, cond, seed)
+    initial_loss = mean_loss(model, ddpm, chunks, cond, valid, seed)
     steps_per_epoch = max(len(chunks) // s["batch_size"], 1)
     optimizer = torch.optim.AdamW(model.parameters(), lr=s["lr"], betas=(0.95, 0.999), weight_decay=s["weight_decay"],
                                   foreach=True)
@@ -210,7 +233,7 @@ def train_diffusion(dataset, out, seed: int = 0, torch_threads: int = 1, progres
         order, total = torch.randperm(len(chunks), generator=generator), 0.0
         for b in range(steps_per_epoch):
             batch = order[b * s["batch_size"] : (b + 1) * s["batch_size"]]
-            loss = noise_loss(model, ddpm, chunks[batch], cond[batch], generator)
+            loss = noise_loss(model, ddpm, chunks[batch], cond[batch], valid[batch], generator)
             optimizer.zero_grad()
             loss.backward()
             optimizer.step()
@@ -233,7 +256,7 @@ def train_diffusion(dataset, out, seed: int = 0, torch_threads: int = 1, progres
         "obs_norm": obs_norm.to_json(),
         "chunk_norm": chunk_norm.to_json(),
         "initial_loss": initial_loss,
-        "final_loss": mean_loss(model, ddpm, chunks, cond, seed),
+        "final_loss": mean_loss(model, ddpm, chunks, cond, valid, seed),
         "epoch_losses": epoch_losses,
         "gradient_steps": s["epochs"] * steps_per_epoch,
         "torch_threads": int(torch_threads),
@@ -264,7 +287,7 @@ class DiffusionAgent:
         self.model, self.s, self.seed = model.eval(), settings, int(seed)
         self.obs_norm, self.chunk_norm = MinMax(**run["obs_norm"]), MinMax(**run["chunk_norm"])
         self.env_id, self.rho = run["env_id"], run["rho"]
-        self.target = (run["workspace"], run["u_max"]) if settings["predict"] == "target" else None
+        self.target = (run["workspace"], run["u_max"]) if settings["predict"] != "action" else None
         self.ddim = schedulers(settings)[1]
         self.generator = torch.Generator()
         self.acting_time_s, self.acted_steps = 0.0, 0
@@ -293,9 +316,13 @@ class DiffusionAgent:
         self._history = self._chunks = self._index = None
 
     def plan(self, history) -> np.ndarray:
-        """Chunks (N, horizon, 2), model units (as the dataset's labels), for observation histories (N, n_obs_steps, n_obs)."""
+        """Chunks (N, horizon, 2) in the dataset's label units (env actions, or commanded positions
+        over the workspace half width) for observation histories (N, n_obs_steps, n_obs)."""
         cond = torch.from_numpy(self.obs_norm(history)).flatten(1)
-        return self.chunk_norm.inverse(sample(self.model, self.ddim, cond, self.s["horizon"], self.generator).numpy())
+        chunks = self.chunk_norm.inverse(sample(self.model, self.ddim, cond, self.s["horizon"], self.generator).numpy())
+        if self.s["predict"] == "relative":  # back from relative to the pusher where the chunk starts
+            chunks = chunks + np.asarray(history, np.float32)[:, -1, None, :2] / self.target[0]
+        return chunks
 
     def act(self, obs) -> np.ndarray:
         start = time.perf_counter()
