@@ -31,17 +31,17 @@ TINY = dict(n_obs_steps=2, horizon=4, execute=3, down_dims=(32,), step_dim=16, t
 
 @pytest.fixture(scope="module")
 def dataset(tmp_path_factory):
-    """Three scripted pushes of the box (full speed, three headings) as a replay buffer, no frames."""
+    """Three scripted pushes of the box (full speed, three headings) as a replay buffer, with frames."""
     env = gym.make(BOX, rho=1e-6).unwrapped
     path = tmp_path_factory.mktemp("pushes") / "demos.zarr"
-    writer = ZarrWriter(path, {"env_id": BOX, "rho": 1e-6}, images=False)
+    writer = ZarrWriter(path, {"env_id": BOX, "rho": 1e-6}, images=True)
     for seed, (heading, block) in enumerate([(0.0, (0.0, -0.2)), (0.5, (0.1, -0.15)), (-0.5, (-0.1, -0.1))]):
         env.reset(options={"reset_to_state": push_start(env.params, block=block)})
         qs, actions = [env.q], push_actions(heading, STEPS)
         for a in actions:
             env.step(a)
             qs.append(env.q)
-        writer.append(episode_arrays(env.params, np.array(qs), actions, env.goal, images=False), seed=seed,
+        writer.append(episode_arrays(env.params, np.array(qs), actions, env.goal, images=True), seed=seed,
                       goal=env.goal, final_state=full_state(env.params, np.array(qs[-1:]))[0], success=False,
                       planning_time_s=1.0)
     return writer.close()
@@ -157,8 +157,8 @@ def test_bad_settings(dataset, tmp_path, settings, match):
 
 
 def test_bad_obs_type_model_and_observation(dataset, trained, tmp_path):
-    with pytest.raises(ValueError, match="obs_type 'pixels'"):
-        train_diffusion(dataset, tmp_path, obs_type="pixels", progress=False)
+    with pytest.raises(ValueError, match="obs_type 'rgb'"):
+        train_diffusion(dataset, tmp_path, obs_type="rgb", progress=False)
     with pytest.raises(ValueError, match="run.json"):
         DiffusionAgent.load(tmp_path)
     with pytest.raises(ValueError, match="overridden"):
@@ -166,3 +166,59 @@ def test_bad_obs_type_model_and_observation(dataset, trained, tmp_path):
     with pytest.raises(ValueError, match=r"state observation must have shape \(4,\)"):
         DiffusionAgent.load(trained[0]).act(np.zeros(6))
     assert DiffusionAgent.load(trained[0], execute=1).s["execute"] == 1
+
+
+@pytest.fixture(scope="module")
+def pixel_trained(dataset, tmp_path_factory):
+    out = tmp_path_factory.mktemp("diffusion_pixels")
+    return out, train_diffusion(dataset, out, obs_type="pixels", epochs=2, progress=False, **TINY)
+
+
+def test_the_pixel_policy_trains_and_acts_from_frames(dataset, pixel_trained):
+    import torch
+
+    from agents.imitation.datasets import read_zarr
+    from agents.imitation.frame_encoder import random_shift
+    from agents.rl.pixel_encoder import pusher_from_frames
+
+    out, run = pixel_trained
+    assert run["obs_type"] == "pixels" and run["obs_norm"] is None and np.isfinite(run["final_loss"])
+    agent = DiffusionAgent.load(out)
+    assert agent.obs_type == "pixels"
+    frames = read_zarr(dataset).data["img"][[0, STEPS, 2 * STEPS]]  # the three pushes' first frames
+    history = np.repeat(frames[:, None], 2, axis=1)
+    agent.reset()
+    chunks = agent.plan(history)
+    agent.reset()
+    actions = agent.act(frames)
+    pusher = pusher_from_frames(torch.from_numpy(frames), run["workspace"]).numpy()
+    np.testing.assert_allclose(actions, command_action(chunks[:, 0], pusher, agent.target), atol=1e-6)
+    first = chunks[:, 0] - pusher / run["workspace"]  # relative to the pusher read from the frame
+    low, high = np.array(run["chunk_norm"]["low"]), np.array(run["chunk_norm"]["high"])
+    assert np.all(first >= low[0] - 1e-5) and np.all(first <= high[0] + 1e-5)
+    assert agent.act(frames[0]).shape == (2,)
+    with pytest.raises(ValueError, match=r"pixels observation must have shape \(96, 96, 3\)"):
+        agent.act(np.zeros(4))
+    # the augmentation moves each image by whole pixels within the shift, edges repeated
+    images = torch.arange(2 * 1 * 5 * 5, dtype=torch.float32).reshape(2, 1, 5, 5)
+    shifted = random_shift(images, 2, torch.Generator().manual_seed(0))
+    assert shifted.shape == images.shape
+    for k in range(2):
+        padded = torch.nn.functional.pad(images[k : k + 1], (2,) * 4, mode="replicate")[0, 0]
+        windows = [padded[i : i + 5, j : j + 5] for i in range(5) for j in range(5)]
+        assert any(torch.equal(shifted[k, 0], w) for w in windows)
+
+
+def test_pixels_need_frames(tmp_path):
+    env = gym.make(BOX, rho=1e-6).unwrapped
+    path = tmp_path / "no_frames" / "demos.zarr"
+    writer = ZarrWriter(path, {"env_id": BOX, "rho": 1e-6}, images=False)
+    env.reset(options={"reset_to_state": push_start(env.params, block=(0.0, -0.2))})
+    qs, actions = [env.q], push_actions(0.0, 3)
+    for a in actions:
+        env.step(a)
+        qs.append(env.q)
+    writer.append(episode_arrays(env.params, np.array(qs), actions, env.goal, images=False), seed=0, goal=env.goal,
+                  final_state=full_state(env.params, np.array(qs[-1:]))[0], success=False, planning_time_s=1.0)
+    with pytest.raises(ValueError, match="no data/img frames"):
+        train_diffusion(writer.close(), tmp_path / "out", obs_type="pixels", progress=False)

@@ -1,13 +1,14 @@
-"""Diffusion Policy (Chi et al., RSS 2023) on planner demonstrations, state observations.
+"""Diffusion Policy (Chi et al., RSS 2023) on planner demonstrations, state or pixel observations.
 
 ``train_diffusion(dataset, out)`` fits ``unet.ConditionalUnet1D`` to denoise the next
-``horizon`` chunk entries given the last ``n_obs_steps`` state observations (the FiLM
-condition), by DDPM's noise-prediction loss (``diffusers``' DDPMScheduler, squared-cosine
-betas, ``train_steps`` diffusion steps).  A chunk entry (``predict``) is the commanded
+``horizon`` chunk entries given the last ``n_obs_steps`` observations (the FiLM
+condition: state observations, or the features of frames by ``frame_encoder.FrameEncoder``,
+trained with the U-Net), by DDPM's noise-prediction loss (``diffusers``' DDPMScheduler,
+squared-cosine betas, ``train_steps`` diffusion steps).  A chunk entry (``predict``) is the commanded
 pusher position over the workspace half width (``target``, as in ``agents.imitation.bc``),
 that position less the pusher's at the chunk's start (``relative``, the default), or the
-env action (``action``).  Observations and chunk entries are min-max normalised to [-1, 1]
-per dimension (as the paper); ``relative`` entries per dimension and chunk step, so that
+env action (``action``).  State observations and chunk entries are min-max normalised to
+[-1, 1] per dimension (as the paper; frames are divided by 255); ``relative`` entries per dimension and chunk step, so that
 the first steps, which move the pusher at most ``u_max`` from where it is, are resolved as
 finely as the whole chunk (the network's errors are about the same at every step in
 normalised units).  Training: AdamW with a linear warm-up and a cosine decay, an EMA of
@@ -35,6 +36,7 @@ import numpy as np
 import torch
 
 from ..evaluation.runs import saved_algo, stored_path
+from ..rl.pixel_encoder import pusher_from_frames
 from .bc import (
     MODEL_FILE,
     PREDICT,
@@ -45,6 +47,8 @@ from .bc import (
     read_run,
     save_model,
 )
+from .datasets import IMAGE_SIZE
+from .frame_encoder import FrameEncoder
 from .unet import ConditionalUnet1D
 
 DEFAULTS = dict(n_obs_steps=2, horizon=16, execute=8, down_dims=(32, 64, 128), kernel=5, step_dim=64,
@@ -54,7 +58,7 @@ PREDICTIONS = (*PREDICT, "relative")  # what a chunk entry is: BC's kinds, or a 
 INTEGER_SETTINGS = ("n_obs_steps", "horizon", "execute", "kernel", "step_dim", "train_steps", "inference_steps",
                     "epochs", "batch_size")
 GROUPS = 8  # GroupNorm groups: every width in down_dims is a multiple
-OBS_TYPES = ("state",)
+OBS_TYPES = ("state", "pixels")  # pixels: the env's 96 x 96 frames through a FrameEncoder
 EVAL_BATCH = 2048  # samples per forward pass when measuring the loss
 THRESHOLD = 0.95  # coverage of success, the paper's score's scale
 
@@ -108,9 +112,25 @@ def schedulers(s: dict):
     return DDPMScheduler(**config), ddim
 
 
-def network(s: dict, n_obs: int) -> ConditionalUnet1D:
-    """The denoiser of 2-d chunk entries conditioned on ``n_obs_steps`` observations of size ``n_obs``."""
+def network(s: dict, n_obs: int, obs_type: str = "state", workspace: float = 0.0) -> torch.nn.Module:
+    """The denoiser of 2-d chunk entries conditioned on ``n_obs_steps`` observations: state
+    observations of ``n_obs`` numbers (a ``ConditionalUnet1D``), or frames (a ModuleDict of the
+    ``encoder``, a FrameEncoder over the half width ``workspace`` (m), and the ``unet``)."""
+    if obs_type == "pixels":
+        encoder = FrameEncoder(workspace)
+        return torch.nn.ModuleDict({"encoder": encoder, "unet": network(s, encoder.features)})
     return ConditionalUnet1D(2, s["n_obs_steps"] * n_obs, s["down_dims"], s["kernel"], GROUPS, s["step_dim"])
+
+
+def unet_of(model) -> ConditionalUnet1D:
+    """The U-Net of a ``network``."""
+    return model["unet"] if isinstance(model, torch.nn.ModuleDict) else model
+
+
+def encoded(model, frames, generator=None) -> torch.Tensor:
+    """The condition (N, n_obs_steps * features) of frame histories (N, n_obs_steps, 96, 96, 3)
+    uint8 by the pixel ``network``'s encoder (randomly shifted when ``generator`` is given)."""
+    return model["encoder"](frames.flatten(0, 1), generator).reshape(len(frames), -1)
 
 
 class MinMax:
@@ -176,14 +196,15 @@ def noise_loss(model, ddpm, chunks, cond, valid, generator) -> torch.Tensor:
     return masked_mse(model(ddpm.add_noise(chunks, noise, steps), steps, cond), noise, valid)
 
 
-def mean_loss(model, ddpm, chunks, cond, valid, seed: int) -> float:
-    """``noise_loss`` over all samples, with noise of a fixed ``seed`` (comparable across training)."""
+def mean_loss(model, ddpm, chunks, condition, valid, seed: int) -> float:
+    """``noise_loss`` over all samples, with noise of a fixed ``seed`` (comparable across
+    training); ``condition(rows)``: the condition of the samples ``rows`` (a slice)."""
     generator = torch.Generator().manual_seed(int(seed))
     model.eval()
     parts = [slice(i, i + EVAL_BATCH) for i in range(0, len(chunks), EVAL_BATCH)]
     with torch.no_grad():
-        total = sum(float(noise_loss(model, ddpm, chunks[p], cond[p], valid[p], generator)) * float(valid[p].sum())
-                    for p in parts)
+        total = sum(float(noise_loss(unet_of(model), ddpm, chunks[p], condition(p), valid[p], generator))
+                    * float(valid[p].sum()) for p in parts)
     return total / float(valid.sum())
 
 
@@ -199,8 +220,9 @@ def sample(model, ddim, cond, horizon: int, generator) -> torch.Tensor:
 def train_diffusion(dataset, out, seed: int = 0, torch_threads: int = 1, progress: bool = True,
                     obs_type: str = "state", **settings) -> dict:
     """Fit the denoiser on the replay buffer ``dataset`` (a ``demos.zarr`` or a ``logpush
-    demos`` output directory) and save it in ``out``; settings: DEFAULTS.  Returns the run
-    summary (run.json)."""
+    demos`` output directory) and save it in ``out``; settings: DEFAULTS; ``obs_type``
+    ``pixels`` trains the frame encoder with it (the dataset needs its frames, ``data/img``).
+    Returns the run summary (run.json)."""
     from diffusers.optimization import get_cosine_schedule_with_warmup
     from diffusers.training_utils import EMAModel
     from tqdm import tqdm
@@ -210,16 +232,25 @@ def train_diffusion(dataset, out, seed: int = 0, torch_threads: int = 1, progres
     data, path, params, _, obs, targets, mask = demo_samples(dataset, s["horizon"], label_kind(s["predict"]),
                                                              obs_type, s["episodes"])
     labels = chunk_labels(edge_padded(targets, mask), data.data["state"][:, :2] / params.workspace, s["predict"])
-    obs_norm, chunk_norm = MinMax.fit(obs), MinMax.fit(labels, keep=2 if s["predict"] == "relative" else 1)
+    chunk_norm = MinMax.fit(labels, keep=2 if s["predict"] == "relative" else 1)
     chunks, valid = torch.from_numpy(chunk_norm(labels)), torch.from_numpy(mask[..., None])
     history = torch.from_numpy(history_index(data.meta["episode_ends"], s["n_obs_steps"]))
-    obs_t = torch.from_numpy(obs_norm(obs))
-    cond = obs_t[history].flatten(1)  # (T, n_obs_steps * n_obs)
     torch.manual_seed(int(seed))
     torch.set_num_threads(int(torch_threads))
-    model = network(s, obs.shape[1])
+    model = network(s, obs.shape[-1], obs_type, params.workspace)
+    if obs_type == "pixels":
+        obs_norm, frames = None, torch.from_numpy(np.ascontiguousarray(obs))
+
+        def condition(rows, generator=None):
+            return encoded(model, frames[history[rows]], generator)
+    else:
+        obs_norm = MinMax.fit(obs)
+        cond = torch.from_numpy(obs_norm(obs))[history].flatten(1)  # (T, n_obs_steps * n_obs)
+
+        def condition(rows, generator=None):
+            return cond[rows]
     ddpm, _ = schedulers(s)
-    initial_loss = mean_loss(model, ddpm, chunks, cond, valid, seed)
+    initial_loss = mean_loss(model, ddpm, chunks, condition, valid, seed)
     steps_per_epoch = max(len(chunks) // s["batch_size"], 1)
     optimizer = torch.optim.AdamW(model.parameters(), lr=s["lr"], betas=(0.95, 0.999), weight_decay=s["weight_decay"],
                                   foreach=True)
@@ -233,7 +264,8 @@ def train_diffusion(dataset, out, seed: int = 0, torch_threads: int = 1, progres
         order, total = torch.randperm(len(chunks), generator=generator), 0.0
         for b in range(steps_per_epoch):
             batch = order[b * s["batch_size"] : (b + 1) * s["batch_size"]]
-            loss = noise_loss(model, ddpm, chunks[batch], cond[batch], valid[batch], generator)
+            loss = noise_loss(unet_of(model), ddpm, chunks[batch], condition(batch, generator), valid[batch],
+                              generator)
             optimizer.zero_grad()
             loss.backward()
             optimizer.step()
@@ -253,10 +285,10 @@ def train_diffusion(dataset, out, seed: int = 0, torch_threads: int = 1, progres
         "settings": {**s, "down_dims": list(s["down_dims"])},
         "seed": int(seed),
         "parameters": int(sum(p.numel() for p in model.parameters())),
-        "obs_norm": obs_norm.to_json(),
+        "obs_norm": None if obs_norm is None else obs_norm.to_json(),
         "chunk_norm": chunk_norm.to_json(),
         "initial_loss": initial_loss,
-        "final_loss": mean_loss(model, ddpm, chunks, cond, valid, seed),
+        "final_loss": mean_loss(model, ddpm, chunks, condition, valid, seed),
         "epoch_losses": epoch_losses,
         "gradient_steps": s["epochs"] * steps_per_epoch,
         "torch_threads": int(torch_threads),
@@ -273,20 +305,23 @@ def is_diffusion_model(model_dir) -> bool:
 
 
 class DiffusionAgent:
-    """A trained diffusion policy as a controller: ``reset()``, ``act(obs)`` with obs
-    (n_obs,) or a batch (N, n_obs) (``batched = True``), actions (2,) or (N, 2) in [-1, 1].
-    Per env it keeps the last ``n_obs_steps`` observations (the first repeated at the
-    start) and its chunk, whose first ``execute`` entries it plays in order before sampling
-    again; ``reset()`` restarts the noise stream from ``seed``.  ``acting_time_s`` and
-    ``acted_steps`` add up the time in ``act`` and the env steps (batch rows) it served."""
+    """A trained diffusion policy as a controller: ``reset()``, ``act(obs)`` with obs a state
+    observation (n_obs,) or frame (96, 96, 3), or a batch of them (``batched = True``),
+    actions (2,) or (N, 2) in [-1, 1].  Per env it keeps the last ``n_obs_steps``
+    observations (the first repeated at the start) and its chunk, whose first ``execute``
+    entries it plays in order before sampling again; ``reset()`` restarts the noise stream
+    from ``seed``.  ``acting_time_s`` and ``acted_steps`` add up the time in ``act`` and the
+    env steps (batch rows) it served."""
 
     batched = True
-    obs_type = "state"
 
     def __init__(self, model, run: dict, settings: dict, seed: int = 0):
         self.model, self.s, self.seed = model.eval(), settings, int(seed)
-        self.obs_norm, self.chunk_norm = MinMax(**run["obs_norm"]), MinMax(**run["chunk_norm"])
-        self.env_id, self.rho = run["env_id"], run["rho"]
+        self.obs_type = run.get("obs_type", "state")
+        self.obs_norm = None if self.obs_type == "pixels" else MinMax(**run["obs_norm"])
+        self.chunk_norm = MinMax(**run["chunk_norm"])
+        self.single = (IMAGE_SIZE, IMAGE_SIZE, 3) if self.obs_type == "pixels" else (len(self.obs_norm.low),)
+        self.env_id, self.rho, self.workspace = run["env_id"], run["rho"], run["workspace"]
         self.target = (run["workspace"], run["u_max"]) if settings["predict"] != "action" else None
         self.ddim = schedulers(settings)[1]
         self.generator = torch.Generator()
@@ -306,7 +341,9 @@ class DiffusionAgent:
         s = check_settings({**run["settings"], **overrides})
         if torch_threads is not None:
             torch.set_num_threads(int(torch_threads))
-        model = network(s, len(run["obs_norm"]["low"]))
+        obs_type = run.get("obs_type", "state")
+        n_obs = 0 if obs_type == "pixels" else len(run["obs_norm"]["low"])
+        model = network(s, n_obs, obs_type, run["workspace"])
         model.load_state_dict(torch.load(model_dir / MODEL_FILE, weights_only=True))
         return cls(model, run, s, seed)
 
@@ -315,22 +352,35 @@ class DiffusionAgent:
         self.generator.manual_seed(self.seed)
         self._history = self._chunks = self._index = None
 
+    def pusher(self, obs) -> np.ndarray:
+        """The pusher's position (N, 2), m, in observations (N, ...): the state's first two
+        entries, or read from the frames."""
+        if self.obs_type == "pixels":
+            return pusher_from_frames(torch.from_numpy(np.ascontiguousarray(obs)), self.workspace).numpy()
+        return np.asarray(obs)[:, :2]
+
     def plan(self, history) -> np.ndarray:
         """Chunks (N, horizon, 2) in the dataset's label units (env actions, or commanded positions
-        over the workspace half width) for observation histories (N, n_obs_steps, n_obs)."""
-        cond = torch.from_numpy(self.obs_norm(history)).flatten(1)
-        chunks = self.chunk_norm.inverse(sample(self.model, self.ddim, cond, self.s["horizon"], self.generator).numpy())
+        over the workspace half width) for observation histories (N, n_obs_steps, *observation)."""
+        with torch.no_grad():
+            if self.obs_type == "pixels":
+                cond = encoded(self.model, torch.from_numpy(np.ascontiguousarray(history)))
+            else:
+                cond = torch.from_numpy(self.obs_norm(history)).flatten(1)
+        normalised = sample(unet_of(self.model), self.ddim, cond, self.s["horizon"], self.generator).numpy()
+        chunks = self.chunk_norm.inverse(normalised)
         if self.s["predict"] == "relative":  # back from relative to the pusher where the chunk starts
-            chunks = chunks + np.asarray(history, np.float32)[:, -1, None, :2] / self.target[0]
+            chunks = chunks + self.pusher(history[:, -1])[:, None] / self.workspace
         return chunks
 
     def act(self, obs) -> np.ndarray:
         start = time.perf_counter()
-        obs = np.asarray(obs, np.float32)
-        n_obs = len(self.obs_norm.low)
-        if obs.shape[-1:] != (n_obs,) or obs.ndim not in (1, 2):
-            raise ValueError(f"state observation must have shape ({n_obs},) or (N, {n_obs}), got shape {obs.shape}")
-        batch = obs if obs.ndim == 2 else obs[None]
+        obs = np.asarray(obs, np.uint8 if self.obs_type == "pixels" else np.float32)
+        k = len(self.single)
+        if obs.shape[-k:] != self.single or obs.ndim not in (k, k + 1):
+            raise ValueError(f"{self.obs_type} observation must have shape {self.single} or (N, *{self.single}), "
+                             f"got shape {obs.shape}")
+        batch = obs if obs.ndim > k else obs[None]
         if self._history is None or len(self._history) != len(batch):
             self._history = np.repeat(batch[:, None], self.s["n_obs_steps"], axis=1)
             self._chunks = np.zeros((len(batch), self.s["horizon"], 2), np.float32)
@@ -341,11 +391,11 @@ class DiffusionAgent:
         if due.any():
             self._chunks[due], self._index[due] = self.plan(self._history[due]), 0
         rows = np.arange(len(batch))
-        action = command_action(self._chunks[rows, self._index], batch[:, :2], self.target)
+        action = command_action(self._chunks[rows, self._index], self.pusher(batch), self.target)
         self._index += 1
         self.acting_time_s += time.perf_counter() - start
         self.acted_steps += len(batch)
-        return action if obs.ndim == 2 else action[0]
+        return action if obs.ndim > k else action[0]
 
 
 def dp_score(rows) -> float:
