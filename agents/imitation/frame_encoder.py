@@ -1,14 +1,15 @@
 """The diffusion policy's encoder of 96 x 96 frames, trained with the denoiser (as the
-paper's ResNet, here ``agents.rl.pixel_encoder``'s small CNN), with random-shift
-augmentation (Kostrikov et al., DrQ, 2020: pad by ``shift`` pixels, repeating the edge,
-and crop back to 96 x 96 at a random offset; the paper's random crop, without the
-centre crop it then needs at test time).
+paper's ResNet, here ``agents.rl.pixel_encoder``'s small CNN on frames averaged down to
+48 x 48, as the pixel RL preset's: half the time per training step of the full frame
+here), with random-shift augmentation (Kostrikov et al., DrQ, 2020: pad by ``shift``
+pixels, repeating the edge, and crop back at a random offset; the paper's random crop,
+without the centre crop it then needs at test time).
 """
 from __future__ import annotations
 
 import torch
 
-from ..rl.pixel_encoder import conv_encoder, pusher_from_frames
+from ..rl.pixel_encoder import average_pool_weight, conv_encoder, pusher_from_frames
 
 
 def random_shift(images, shift: int, generator) -> torch.Tensor:
@@ -24,16 +25,20 @@ def random_shift(images, shift: int, generator) -> torch.Tensor:
 
 class FrameEncoder(torch.nn.Module):
     """Frames (N, 96, 96, 3) uint8 -> features (N, 2 * channels + 2): the CNN's keypoints of
-    the frame (shifted by ``random_shift`` when a generator is given) and the pusher's centre
-    read from the unshifted frame (``pusher_from_frames``) over the half width ``workspace`` (m)."""
+    the frame averaged over ``downsample`` x ``downsample`` blocks (and then shifted by
+    ``random_shift``, ``shift`` pooled pixels, when a generator is given) and the pusher's
+    centre read from the full, unshifted frame (``pusher_from_frames``) over the half width
+    ``workspace`` (m)."""
 
-    def __init__(self, workspace: float, channels: int = 16, shift: int = 4):
+    def __init__(self, workspace: float, channels: int = 16, shift: int = 2, downsample: int = 2):
         super().__init__()
         self.encoder, self.workspace, self.shift = conv_encoder(int(channels)), float(workspace), int(shift)
+        self.register_buffer("pool", average_pool_weight(int(downsample)), persistent=False)
         self.features = 2 * int(channels) + 2
 
     def forward(self, frames, generator=None):
         images = frames.to(torch.float32).permute(0, 3, 1, 2) / 255.0
+        images = torch.nn.functional.conv2d(images, self.pool, stride=self.pool.shape[-1])
         if generator is not None and self.shift:
             images = random_shift(images, self.shift, generator)
         pusher = pusher_from_frames(frames, self.workspace) / self.workspace

@@ -46,6 +46,13 @@ class SpatialSoftmax(torch.nn.Module):
         return torch.cat([(weights.sum(2) * xs).sum(-1), (weights.sum(3) * ys).sum(-1)], dim=-1)
 
 
+def average_pool_weight(k: int) -> torch.Tensor:
+    """The weight (3, 3, k, k) of a fixed convolution (stride k) that averages each RGB
+    channel over k x k blocks: on one CPU thread here 3x faster than avg_pool2d and 4x faster
+    than the same as a depthwise (grouped) convolution."""
+    return torch.eye(3)[:, :, None, None] * torch.full((k, k), 1.0 / k**2)
+
+
 def conv_encoder(channels: int) -> torch.nn.Sequential:
     """Images (N, 3, H, W) in [0, 1] -> 2 * ``channels`` keypoints: four 5x5/3x3
     convolutions (two of stride 2, so maps of H/4 x W/4) and a spatial softmax."""
@@ -73,10 +80,7 @@ class PixelFeatures(BaseFeaturesExtractor):
         if k < 1 or shape[1] % k or shape[2] % k:
             raise ValueError(f"downsample must be a positive divisor of the frame size {shape[1:]}, got {downsample!r}")
         super().__init__(observation_space, features_dim=2 * int(channels) + 2)
-        # average pooling as a fixed 3 -> 3 convolution: on one CPU thread here 3x faster
-        # than avg_pool2d and 4x faster than the same as a depthwise (grouped) convolution
-        pool = torch.eye(3)[:, :, None, None] * torch.full((k, k), 1.0 / k**2)
-        self.register_buffer("pool", pool, persistent=False)
+        self.register_buffer("pool", average_pool_weight(k), persistent=False)
         self.encoder = conv_encoder(int(channels))
 
     def forward(self, observations):
