@@ -21,8 +21,8 @@ paper's starts at the oldest observed one and drops the entries before the curre
 
 ``DiffusionAgent`` samples a chunk with DDIM (``inference_steps`` steps, deterministic
 given the initial noise, which a seeded torch generator draws), executes its first
-``execute`` entries in order, then samples again; it keeps each env's observation history
-and place in its chunk.
+``execute`` entries in order (default 2, chosen on the validation suites; the paper's 8),
+then samples again; it keeps each env's observation history and place in its chunk.
 
 ``out`` receives ``model.pt`` (the EMA weights) and ``run.json`` (algo "diffusion",
 settings, normalisation, the dataset's name, the loss per epoch, the training time).
@@ -51,7 +51,7 @@ from .datasets import IMAGE_SIZE
 from .frame_encoder import FrameEncoder
 from .unet import ConditionalUnet1D
 
-DEFAULTS = dict(n_obs_steps=2, horizon=16, execute=8, down_dims=(32, 64, 128), kernel=5, step_dim=64,
+DEFAULTS = dict(n_obs_steps=2, horizon=16, execute=2, down_dims=(32, 64, 128), kernel=5, step_dim=64,
                 train_steps=100, inference_steps=10, epochs=16, batch_size=64, lr=1e-3, weight_decay=1e-6,
                 warmup_steps=200, ema_power=0.75, predict="relative", episodes=None)  # episodes: as BC's
 PREDICTIONS = (*PREDICT, "relative")  # what a chunk entry is: BC's kinds, or a commanded position relative to the pusher
