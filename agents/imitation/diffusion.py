@@ -1,23 +1,24 @@
 """Diffusion Policy (Chi et al., RSS 2023) on planner demonstrations, state or pixel observations.
 
 ``train_diffusion(dataset, out)`` fits ``unet.ConditionalUnet1D`` to denoise the next
-``horizon`` chunk entries given the last ``n_obs_steps`` observations (the FiLM
-condition: state observations, or the features of frames by ``frame_encoder.FrameEncoder``,
-trained with the U-Net), by DDPM's noise-prediction loss (``diffusers``' DDPMScheduler,
-squared-cosine betas, ``train_steps`` diffusion steps).  A chunk entry (``predict``) is the commanded
-pusher position over the workspace half width (``target``, as in ``agents.imitation.bc``),
-that position less the pusher's at the chunk's start (``relative``, the default), or the
-env action (``action``).  State observations and chunk entries are min-max normalised to
-[-1, 1] per dimension (as the paper; frames are divided by 255); ``relative`` entries per dimension and chunk step, so that
-the first steps, which move the pusher at most ``u_max`` from where it is, are resolved as
-finely as the whole chunk (the network's errors are about the same at every step in
-normalised units).  Training: AdamW with a linear warm-up and a cosine decay, an EMA of
-the weights (diffusers' EMAModel, the paper's power 0.75) which is what is saved.  Chunk
-steps past an episode's end repeat its last entry and observations before its start
-repeat its first (the paper's padding), but the loss leaves the padded chunk steps out, as
-BC's does: every demonstration ends on reaching the goal, so padding taught the policy to
-stand still wherever it was near it.  Here the chunk starts at the current step (the
-paper's starts at the oldest observed one and drops the entries before the current step).
+``horizon`` chunk entries given the last ``n_obs_steps`` observations (the FiLM condition:
+state observations, or the features of frames by ``frame_encoder.FrameEncoder``, trained
+with the U-Net), by DDPM's noise-prediction loss (``diffusers``' DDPMScheduler,
+squared-cosine betas, ``train_steps`` diffusion steps).  A chunk entry (``predict``) is the
+commanded pusher position over the workspace half width (``target``, as in
+``agents.imitation.bc``), that position less the pusher's at the chunk's start
+(``relative``, the default), or the env action (``action``).  State observations and chunk
+entries are min-max normalised to [-1, 1] per dimension (as the paper; frames are divided by
+255); ``relative`` entries per dimension and chunk step, so that the first steps, which move
+the pusher at most ``u_max`` from where it is, are resolved as finely as the whole chunk
+(the network's errors are about the same at every step in normalised units).  Training:
+AdamW with a linear warm-up and a cosine decay, an EMA of the weights (diffusers' EMAModel,
+the paper's power 0.75) which is what is saved.  Chunk steps past an episode's end repeat
+its last entry and observations before its start repeat its first (the paper's padding), but
+the loss leaves the padded chunk steps out, as BC's does: every demonstration ends on
+reaching the goal, so padding taught the policy to stand still wherever it was near it.
+Here the chunk starts at the current step (the paper's starts at the oldest observed one and
+drops the entries before the current step).
 
 ``DiffusionAgent`` samples a chunk with DDIM (``inference_steps`` steps, deterministic
 given the initial noise, which a seeded torch generator draws), executes its first
@@ -54,7 +55,7 @@ from .unet import ConditionalUnet1D
 DEFAULTS = dict(n_obs_steps=2, horizon=16, execute=2, down_dims=(32, 64, 128), kernel=5, step_dim=64,
                 train_steps=100, inference_steps=10, epochs=16, batch_size=64, lr=1e-3, weight_decay=1e-6,
                 warmup_steps=200, ema_power=0.75, predict="relative", episodes=None)  # episodes: as BC's
-PREDICTIONS = (*PREDICT, "relative")  # what a chunk entry is: BC's kinds, or a commanded position relative to the pusher
+PREDICTIONS = (*PREDICT, "relative")  # a chunk entry: BC's kinds, or a commanded position relative to the pusher
 INTEGER_SETTINGS = ("n_obs_steps", "horizon", "execute", "kernel", "step_dim", "train_steps", "inference_steps",
                     "epochs", "batch_size")
 GROUPS = 8  # GroupNorm groups: every width in down_dims is a multiple
