@@ -17,7 +17,7 @@ def random_shift(images, shift: int, generator) -> torch.Tensor:
     along both axes (offsets drawn from ``generator``), the border repeated into the gap."""
     n, c, h, w = images.shape
     padded = torch.nn.functional.pad(images, (shift,) * 4, mode="replicate")
-    dy, dx = (torch.randint(0, 2 * shift + 1, (2, n, 1), generator=generator))
+    dy, dx = torch.randint(0, 2 * shift + 1, (2, n, 1), generator=generator)
     rows, cols = dy + torch.arange(h), dx + torch.arange(w)  # (N, H), (N, W)
     return padded[torch.arange(n)[:, None, None, None], torch.arange(c)[None, :, None, None],
                   rows[:, None, :, None], cols[:, None, None, :]]
