@@ -42,6 +42,13 @@ def _train(args) -> dict:
 
 
 def _evaluate(args) -> dict:
+    if args.world is not None:
+        from .evaluation.episodes import evaluate_in_world
+        from .models import load_agent
+
+        return evaluate_in_world(args.model, load_agent, args.world, args.episodes, args.first_seed, out=args.out,
+                                 progress=not args.no_progress, executor=args.executor, workers=args.workers,
+                                 address=args.address)
     from .imitation.bc import is_bc_model
 
     if is_bc_model(args.model):
@@ -103,6 +110,10 @@ def add_subcommands(subparsers) -> None:
     ev.add_argument("--n-tasks", type=int, default=None, help="first tasks of the suite (all)")
     ev.add_argument("--rho", type=float, default=None, help="barrier weight, N m (the model's training rho)")
     ev.add_argument("--out", default=None, help="output directory (logpush_out/eval/<model dir name>)")
+    ev.add_argument("--world", default=None, choices=["gym-pusht"],
+                    help="run in an independent world instead of the suite: gym-pusht (pymunk, through the bridge)")
+    ev.add_argument("--episodes", type=int, default=100, help="--world: episodes (seeds from --first-seed)")
+    ev.add_argument("--first-seed", type=int, default=0, help="--world: the first episode's seed")
     ev.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_executor_arguments(ev, "a sweep's seeds")
     ev.set_defaults(func=_evaluate)

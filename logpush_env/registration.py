@@ -7,6 +7,7 @@ ENV_IDS = {
     "logpush_env/PushBox-v0": "box",
 }
 MAX_EPISODE_STEPS = 300
+GYM_PUSHT_ID = "logpush_env/GymPushT-v0"  # gym-pusht stepped through the bridge (``logpush_env.gym_pusht``)
 
 
 def register_envs() -> None:
@@ -21,3 +22,6 @@ def register_envs() -> None:
             kwargs={"preset_name": preset_name},
             max_episode_steps=MAX_EPISODE_STEPS,
         )
+    if GYM_PUSHT_ID not in gymnasium.registry:  # gym-pusht is imported when the env is made
+        gymnasium.register(id=GYM_PUSHT_ID, entry_point="logpush_env.gym_pusht:GymPushTEnv",
+                           max_episode_steps=MAX_EPISODE_STEPS)

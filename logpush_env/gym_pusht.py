@@ -1,0 +1,252 @@
+"""The bridge to gym-pusht (pymunk), the push-T that Diffusion Policy and LeRobot score in.
+
+gym-pusht's T (bar 120 x 30 px, stem 30 x 90 px) and disk (radius 15 px) are LogPush's at
+``SCALE`` = 600 px per m.  Its block frame has its origin at the bar's outer edge centre
+with the stem along +y; LogPush's has its origin at the T's area centroid with the stem
+along -y.  So the frame map is a point reflection (a rotation by pi, which keeps angles)
+through the gym-pusht goal T's area centroid, scaled by 1/600:
+
+    LogPush point  p = -(P - C) / 600,       C = gym goal origin + R(pi/4) (0, CENTROID_PX)
+    LogPush block  (x, y) = -(X + R(theta) (0, CENTROID_PX) - C) / 600,   angle theta (same)
+
+Its agent is a kinematic disk that a PD law (kp 100, kv 20, ten 10 ms substeps per
+0.1 s step) drives toward an absolute target.  The action adapter (``land``, default)
+inverts that linear map: it picks the target that puts the agent exactly on the position
+LogPush commands, ``clip(p + u_max * a, +-pusher_bound)``; ``target`` passes the
+commanded position as the target (the plain user's adapter, which lags).
+
+``GymPushTEnv`` has LogPush push-T's spaces, steps gym-pusht underneath and takes its
+success, coverage and reward from gym-pusht's own ``info``; its ``q``, ``goal``,
+``params`` and ``rho`` are what the planners plan with.  gym-pusht is imported only when
+the env is built (the optional extra ``gym``).
+"""
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from .env import check_rho
+from .params import GOAL_ANGLE, preset
+
+SCALE = 600.0  # px per m
+GOAL_PX = np.array([256.0, 256.0, math.pi / 4])  # gym-pusht's goal: its block origin (px) and angle (rad)
+BAR, STEM = (120.0, 30.0), (30.0, 90.0)  # gym-pusht's boxes, width x height, px (bar at y in [0, 30])
+CENTROID_PX = (BAR[0] * BAR[1] * BAR[1] / 2 + STEM[0] * STEM[1] * (BAR[1] + STEM[1] / 2)) / (
+    BAR[0] * BAR[1] + STEM[0] * STEM[1])  # the T's area centroid on gym-pusht's block y axis, px (40.71)
+ADAPTERS = ("land", "target")
+OBS_TYPES = ("state", "environment_state_agent_pos", "pixels", "gym_pixels")
+
+
+def _rot(theta) -> np.ndarray:
+    c, s = np.cos(theta), np.sin(theta)
+    return np.array([[c, -s], [s, c]])
+
+
+CENTRE_PX = GOAL_PX[:2] + _rot(GOAL_PX[2]) @ np.array([0.0, CENTROID_PX])  # C: the LogPush origin in px
+
+
+def points_to_logpush(points_px) -> np.ndarray:
+    """gym-pusht points (..., 2), px, to LogPush's world frame, m."""
+    return -(np.asarray(points_px, float) - CENTRE_PX) / SCALE
+
+
+def points_to_gym(points_m) -> np.ndarray:
+    """LogPush points (..., 2), m, to gym-pusht's frame, px (inverse of ``points_to_logpush``)."""
+    return CENTRE_PX - SCALE * np.asarray(points_m, float)
+
+
+def pose_to_logpush(pose_px) -> np.ndarray:
+    """gym-pusht block pose (X, Y, theta) (its body origin, px; rad) to LogPush's
+    (x, y, theta) of the area centroid (m; theta wrapped to [-pi, pi))."""
+    x, y, theta = np.asarray(pose_px, float)
+    centroid = np.array([x, y]) + _rot(theta) @ np.array([0.0, CENTROID_PX])
+    return np.append(points_to_logpush(centroid), (theta + math.pi) % (2 * math.pi) - math.pi)
+
+
+def pose_to_gym(pose_m) -> np.ndarray:
+    """LogPush block pose (x, y, theta) (m, rad) to gym-pusht's (X, Y, theta) (px, rad)."""
+    x, y, theta = np.asarray(pose_m, float)
+    origin = points_to_gym([x, y]) - _rot(theta) @ np.array([0.0, CENTROID_PX])
+    return np.append(origin, theta)
+
+
+def state_to_logpush(state_px) -> np.ndarray:
+    """gym-pusht's state (agent x, y, block X, Y, theta) to LogPush push-T's q (5,), m and rad."""
+    state_px = np.asarray(state_px, float)
+    return np.concatenate([points_to_logpush(state_px[:2]), pose_to_logpush(state_px[2:5])])
+
+
+def state_to_gym(q) -> np.ndarray:
+    """LogPush push-T's q (5,) to gym-pusht's state (agent x, y, block X, Y, theta), px and rad."""
+    q = np.asarray(q, float)
+    return np.concatenate([points_to_gym(q[:2]), pose_to_gym(q[2:5])])
+
+
+def pd_coefficients(kp: float, kv: float, dt: float, substeps: int) -> tuple:
+    """(a, b, c) with x_end = a x + b v + c target, per axis, for gym-pusht's agent: each
+    substep v += (kp (target - x) - kv v) dt, then x += v dt (semi-implicit Euler)."""
+    def end(x, v, target):
+        for _ in range(substeps):
+            v = v + (kp * (target - x) - kv * v) * dt
+            x = x + v * dt
+        return x
+
+    c = end(0.0, 0.0, 1.0)
+    return end(1.0, 0.0, 0.0), end(0.0, 1.0, 0.0), c
+
+
+def adapter_target(desired_px, agent_px, agent_velocity_px, coefficients) -> np.ndarray:
+    """The PD target (px) that lands gym-pusht's agent on ``desired_px`` at the end of the step."""
+    a, b, c = coefficients
+    return (np.asarray(desired_px, float) - a * np.asarray(agent_px, float) - b * np.asarray(agent_velocity_px, float)) / c
+
+
+class GymPushTEnv(gym.Env):
+    """gym-pusht's PushT with LogPush push-T's observation and action spaces.
+
+    Action: Box(-1, 1, (2,)), as LogPush's (the commanded pusher displacement is
+    ``u_max * action``, m); the ``adapter`` turns it into gym-pusht's absolute target.
+    Observations (``obs_type``): ``state`` (LogPush's: pusher x, y, block x, y, cos, sin;
+    float32, m), ``environment_state_agent_pos`` (LogPush's block outline and pusher, m),
+    ``pixels`` (LogPush's 96 x 96 frame of the mapped state) or ``gym_pixels``
+    (gym-pusht's own 96 x 96 frame).  Reward, ``coverage`` and ``is_success`` are
+    gym-pusht's (coverage > 0.95); ``pos_error`` (m) and ``angle_error`` (rad) are
+    LogPush's, of the mapped pose.  ``model``: the LogPush preset (or a ModelParams) the
+    planners plan with (``params``), at ``rho`` (N m).
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(self, obs_type: str = "state", adapter: str = "land", model="pusht", rho: float | None = None,
+                 render_mode: str | None = None):
+        if obs_type not in OBS_TYPES:
+            raise ValueError(f"unknown obs_type {obs_type!r}; choose one of {OBS_TYPES}")
+        if adapter not in ADAPTERS:
+            raise ValueError(f"unknown adapter {adapter!r}; choose one of {ADAPTERS}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"unknown render_mode {render_mode!r}; choose one of {self.metadata['render_modes']}")
+        from .functional import Config
+
+        self.params = preset(model) if isinstance(model, str) else model
+        if not self.params.rotation:
+            raise ValueError(f"the gym-pusht bridge needs a model with rotation, got {self.params.name!r}")
+        if rho is not None:
+            self.set_rho(rho)
+        self.config = Config("coverage", False, 0.95)
+        self.obs_type, self.adapter, self.render_mode = obs_type, adapter, render_mode
+        self.world = _make_world(obs_type)
+        self.coefficients = pd_coefficients(self.world.k_p, self.world.k_v, self.world.dt,
+                                            int(round(1 / (self.world.dt * self.world.control_hz))))
+        self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+        self.observation_space = self._make_observation_space()
+        self.goal = np.array([0.0, 0.0, GOAL_ANGLE])
+        self.q = np.zeros(5)
+        self._velocity_px = np.zeros(2)
+
+    def _make_observation_space(self):
+        from .env import LogPushEnv
+
+        if self.obs_type == "gym_pixels":
+            return self.world.observation_space
+        twin = LogPushEnv.__new__(LogPushEnv)  # the LogPush env's spaces for this model
+        twin.params, twin.config = self.params, self.config
+        twin.obs_type = self.obs_type
+        return LogPushEnv._make_observation_space(twin)
+
+    @property
+    def rho(self) -> float:
+        return float(self.params.rho)
+
+    def set_rho(self, rho: float) -> None:
+        """The rho (N m) of the model the planners plan with; the world has none."""
+        self.params = self.params.replace(rho=check_rho(rho))
+
+    def reset(self, *, seed=None, options=None):
+        """gym-pusht's reset (its own random start for ``seed``); ``options``: ``reset_to_state``
+        (LogPush q (5,), mapped to gym-pusht's state) or ``rho``."""
+        super().reset(seed=seed)
+        options = dict(options or {})
+        unknown = set(options) - {"reset_to_state", "rho"}
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {sorted(unknown)}; known: ['reset_to_state', 'rho']")
+        if "rho" in options:
+            self.set_rho(options["rho"])
+        world_options = None
+        if "reset_to_state" in options:
+            q = np.asarray(options["reset_to_state"], float)
+            if q.shape != (5,) or not np.all(np.isfinite(q)):
+                raise ValueError(f"reset_to_state must be a finite q of shape (5,), got {options['reset_to_state']!r}")
+            world_options = {"reset_to_state": state_to_gym(q)}
+        obs, info = self.world.reset(seed=seed, options=world_options)
+        self._read(info)
+        info = self._info(info, coverage=float(self.world._get_coverage()), success=False)
+        return self._observation(obs), info
+
+    def step(self, action):
+        action = np.asarray(action, dtype=np.float64)
+        if action.shape != (2,):
+            raise ValueError(f"action must have shape (2,), got shape {action.shape}: {action!r}")
+        if not np.all(np.isfinite(action)):
+            raise ValueError(f"action must be finite, got {action!r}")
+        bound = self.params.pusher_bound
+        desired = np.clip(self.q[:2] + np.clip(action, -1.0, 1.0) * self.params.u_max, -bound, bound)
+        target = points_to_gym(desired)
+        if self.adapter == "land":
+            target = adapter_target(target, points_to_gym(self.q[:2]), self._velocity_px, self.coefficients)
+        obs, reward, terminated, truncated, info = self.world.step(target)
+        self._read(info)
+        info = self._info(info, coverage=float(info["coverage"]), success=bool(info["is_success"]))
+        return self._observation(obs), float(reward), bool(terminated), bool(truncated), info
+
+    def _read(self, info) -> None:
+        """The mapped state from gym-pusht's info (agent position and velocity, block pose)."""
+        self.q = np.concatenate([points_to_logpush(info["pos_agent"]), pose_to_logpush(info["block_pose"])])
+        self._velocity_px = np.asarray(info["vel_agent"], float)
+
+    def _info(self, world_info, coverage: float, success: bool) -> dict:
+        diff = self.q[4] - self.goal[2]
+        return {
+            "coverage": coverage,
+            "is_success": success,
+            "pos_error": float(np.hypot(*(self.q[2:4] - self.goal[:2]))),
+            "angle_error": float(abs(math.atan2(math.sin(diff), math.cos(diff)))),
+            "rho": self.rho,
+            "gym_state": np.concatenate([world_info["pos_agent"], world_info["block_pose"]]),
+        }
+
+    def _observation(self, world_obs):
+        q = self.q
+        if self.obs_type == "gym_pixels":
+            return world_obs
+        if self.obs_type == "state":
+            return np.array([q[0], q[1], q[2], q[3], math.cos(q[4]), math.sin(q[4])], np.float32)
+        if self.obs_type == "pixels":
+            from .raster import render_frames
+
+            return render_frames(self.params, q[None], self.goal)[0]
+        from .coverage import outline
+
+        corners = outline(self.params.boxes) @ _rot(q[4]).T + q[2:4]
+        return {"environment_state": corners.reshape(-1), "agent_pos": q[:2].copy()}
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
+            return None
+        return self.world.render()
+
+    def close(self):
+        self.world.close()
+
+
+def _make_world(obs_type: str):
+    """gym-pusht's env (unwrapped): state observations, or its pixels for ``gym_pixels``."""
+    try:
+        from gym_pusht.envs.pusht import PushTEnv
+    except ImportError as error:
+        raise ImportError("the gym-pusht bridge needs gym-pusht: pip install 'logpush[gym]' "
+                          "(gym-pusht with pymunk < 7)") from error
+    return PushTEnv(obs_type="pixels" if obs_type == "gym_pixels" else "state", render_mode="rgb_array")
