@@ -29,6 +29,22 @@ def check_rho(rho) -> float:
     return value
 
 
+def observation_space(params, config: F.Config, obs_type: str) -> spaces.Space:
+    """The observation space of ``obs_type`` for the model ``params`` (m; pixels uint8)."""
+    w = params.workspace
+    if obs_type == "pixels":
+        return spaces.Box(0, 255, (PIXELS, PIXELS, 3), np.uint8)
+    if obs_type == "environment_state_agent_pos":
+        n = 2 * len(outline(params.boxes))
+        return spaces.Dict(
+            environment_state=spaces.Box(-2 * w, 2 * w, (n,), np.float64),
+            agent_pos=spaces.Box(-w, w, (2,), np.float64),
+        )
+    pose = [2 * w, 2 * w] + ([1.0, 1.0] if params.rotation else [])
+    high = np.array([w, w] + pose + (pose if config.random_goal else []), np.float32)
+    return spaces.Box(-high, high, dtype=np.float32)
+
+
 class LogPushEnv(gym.Env):
     """A disk pusher moves a block (a T, or a box) on a plane, quasi-dynamically,
     with log-barrier-smoothed contact of weight ``rho`` (N m).
@@ -81,27 +97,13 @@ class LogPushEnv(gym.Env):
         self.render_mode = render_mode
         self.draw_forces = draw_forces
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
-        self.observation_space = self._make_observation_space()
+        self.observation_space = observation_space(self.params, self.config, obs_type)
         self._key = None
         self._state = None  # flat (q, sigma, goal), numpy
         self._forces = None
         self._renderers = {}
 
     # --- spaces and observations -------------------------------------------------
-    def _make_observation_space(self):
-        w = self.params.workspace
-        if self.obs_type == "pixels":
-            return spaces.Box(0, 255, (PIXELS, PIXELS, 3), np.uint8)
-        if self.obs_type == "environment_state_agent_pos":
-            n = 2 * len(outline(self.params.boxes))
-            return spaces.Dict(
-                environment_state=spaces.Box(-2 * w, 2 * w, (n,), np.float64),
-                agent_pos=spaces.Box(-w, w, (2,), np.float64),
-            )
-        pose = [2 * w, 2 * w] + ([1.0, 1.0] if self.params.rotation else [])
-        high = np.array([w, w] + pose + (pose if self.config.random_goal else []), np.float32)
-        return spaces.Box(-high, high, dtype=np.float32)
-
     def _observation(self, state_obs, extra):
         """The observation of ``obs_type`` from the kernel's state observation and extra output."""
         if self.obs_type == "state":

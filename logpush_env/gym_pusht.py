@@ -28,7 +28,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from .env import check_rho
+from .env import check_rho, observation_space
 from .params import GOAL_ANGLE, preset
 
 SCALE = 600.0  # px per m
@@ -141,20 +141,11 @@ class GymPushTEnv(gym.Env):
         self.coefficients = pd_coefficients(self.world.k_p, self.world.k_v, self.world.dt,
                                             int(round(1 / (self.world.dt * self.world.control_hz))))
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
-        self.observation_space = self._make_observation_space()
+        self.observation_space = (self.world.observation_space if obs_type == "gym_pixels"
+                                  else observation_space(self.params, self.config, obs_type))
         self.goal = np.array([0.0, 0.0, GOAL_ANGLE])
         self.q = np.zeros(5)
         self._velocity_px = np.zeros(2)
-
-    def _make_observation_space(self):
-        from .env import LogPushEnv
-
-        if self.obs_type == "gym_pixels":
-            return self.world.observation_space
-        twin = LogPushEnv.__new__(LogPushEnv)  # the LogPush env's spaces for this model
-        twin.params, twin.config = self.params, self.config
-        twin.obs_type = self.obs_type
-        return LogPushEnv._make_observation_space(twin)
 
     @property
     def rho(self) -> float:
@@ -166,7 +157,7 @@ class GymPushTEnv(gym.Env):
 
     def reset(self, *, seed=None, options=None):
         """gym-pusht's reset (its own random start for ``seed``); ``options``: ``reset_to_state``
-        (LogPush q (5,), mapped to gym-pusht's state) or ``rho``."""
+        (LogPush q (5,), mapped to gym-pusht's state and placed exactly) or ``rho`` (N m)."""
         super().reset(seed=seed)
         options = dict(options or {})
         unknown = set(options) - {"reset_to_state", "rho"}
@@ -174,16 +165,27 @@ class GymPushTEnv(gym.Env):
             raise ValueError(f"unknown reset option(s) {sorted(unknown)}; known: ['reset_to_state', 'rho']")
         if "rho" in options:
             self.set_rho(options["rho"])
-        world_options = None
+        obs, info = self.world.reset(seed=seed)
         if "reset_to_state" in options:
             q = np.asarray(options["reset_to_state"], float)
             if q.shape != (5,) or not np.all(np.isfinite(q)):
                 raise ValueError(f"reset_to_state must be a finite q of shape (5,), got {options['reset_to_state']!r}")
-            world_options = {"reset_to_state": state_to_gym(q)}
-        obs, info = self.world.reset(seed=seed, options=world_options)
+            obs, info = self._place(state_to_gym(q))
         self._read(info)
         info = self._info(info, coverage=float(self.world._get_coverage()), success=False)
         return self._observation(obs), info
+
+    def _place(self, state_px):
+        """Put gym-pusht's agent and block at ``state_px`` exactly: the angle first, since
+        pymunk turns a body about its centre of gravity (gym-pusht's own ``reset_to_state``
+        sets the position first, which moves the T), then one 10 ms substep, as gym-pusht does."""
+        world = self.world
+        world.agent.position = tuple(state_px[:2])
+        world.agent.velocity = (0.0, 0.0)
+        world.block.angle = float(state_px[4])
+        world.block.position = tuple(state_px[2:4])
+        world.space.step(world.dt)
+        return world.get_obs(), world._get_info()
 
     def step(self, action):
         action = np.asarray(action, dtype=np.float64)

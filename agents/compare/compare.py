@@ -43,6 +43,7 @@ from ..evaluation.statistics import (
     interval_estimates,
     probability_of_improvement,
 )
+from ..evaluation.episodes import EPISODE_KEYS, max_reward, run_episode, world_id
 from ..evaluation.suites import standard_suite
 from ..executor import add_executor_arguments, check_executor, chunks, run_jobs
 from ..rl.policy import SB3Agent
@@ -60,13 +61,13 @@ METHOD_GROUPS = {"all": METHOD_NAMES, "planner": PLANNER_NAMES, "shooting": SHOO
                  "rl": RL_NAMES + LONG_RL_NAMES, "first_order": FIRST_ORDER_NAMES, "imitation": IMITATION_NAMES}
 STORED_FOLDERS = {"ppo 10M": "{preset}_ppo_none_10M", "shac": "{preset}_shac",  # under --models
                   "diffusion": "diffusion_{preset}"}
-RESULT_KEYS = ("method", "train_seed", "exec_rho", "seed", "success", "steps_to_success", "steps", "final_coverage",
-               "final_pos_error_m", "final_angle_error_rad", "compute_s")
-TABLE_KEYS = ("method", "success_rate", "success_ci", "runs", "final_coverage_mean", "pos_error_mean_mm",
+RESULT_KEYS = ("method", "train_seed", "exec_rho") + EPISODE_KEYS  # exec_rho: in gym-pusht, the planners' model rho
+TABLE_KEYS = ("method", "success_rate", "success_ci", "runs", "max_reward_mean", "final_coverage_mean", "pos_error_mean_mm",
               "angle_error_mean_deg", "steps_to_success_mean", "planning_s_per_task", "training_s", "training_env_steps",
               "inference_us_per_step", "note")  # summary.md
 # summary.csv adds the interval's bounds and the compute over the test episodes (s: planning or inference)
-SUMMARY_KEYS = TABLE_KEYS + ("success_low", "success_high", "test_compute_s")
+SUMMARY_KEYS = TABLE_KEYS + ("success_low", "success_high", "test_compute_s", "logpush_success")
+# logpush_success (in gym-pusht): the same method's success in LogPush, from the --beside summary.csv
 CURRICULUM_START = 1e-2  # N m: the RL curriculum's first rho
 QUICK = dict(tasks=3, sweep_tasks=3, timesteps=4096, sweep=(1e-3, 1e-5), max_steps=150)
 QUICK_DEMOS = 2  # planner demonstrations behind the quick mode's BC
@@ -89,35 +90,6 @@ class Method:
     note: str = ""
     run: Optional[int] = None  # the training seed of one run of a sweep
     run_dir: Optional[str] = None  # a training run's folder: its validation curve (evaluations.csv)
-
-
-def run_episode(env, controller, seed: int, max_steps: int):
-    """One task: reset with ``seed``, act until success or the time limit.
-    Returns the result row (without method / rho) and the states visited (T+1, nq)."""
-    obs, info = env.reset(seed=seed)
-    controller.reset()
-    states, compute, steps, success_at = [env.unwrapped.q], 0.0, 0, None
-    for steps in range(1, max_steps + 1):
-        start = time.perf_counter()
-        action = controller.act(obs)
-        compute += time.perf_counter() - start
-        obs, _, terminated, truncated, info = env.step(action)
-        states.append(env.unwrapped.q)
-        if info["is_success"] and success_at is None:
-            success_at = steps
-        if terminated or truncated:
-            break
-    row = {
-        "seed": seed,
-        "success": bool(info["is_success"]),
-        "steps_to_success": success_at,
-        "steps": steps,
-        "final_coverage": info["coverage"],
-        "final_pos_error_m": info["pos_error"],
-        "final_angle_error_rad": info["angle_error"],
-        "compute_s": compute,
-    }
-    return row, np.array(states)
 
 
 def select_methods(names) -> tuple:
@@ -282,6 +254,7 @@ def summarize(method: Method, rows, inference_steps: int) -> dict:
     return {
         "method": method.name,
         "success_rate": float(np.mean(success)),
+        "max_reward_mean": float(np.mean([max_reward(r["max_coverage"]) for r in rows])),
         "final_coverage_mean": float(np.mean([r["final_coverage"] for r in rows])),
         "pos_error_mean_mm": 1e3 * float(np.mean([r["final_pos_error_m"] for r in rows])),
         "angle_error_mean_deg": float(np.degrees(np.mean([r["final_angle_error_rad"] for r in rows]))),
@@ -361,13 +334,13 @@ def markdown_table(rows, keys) -> str:
         return str(v)
 
     lines = ["| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
-    lines += ["| " + " | ".join(fmt(r[k]) for k in keys) + " |" for r in rows]
+    lines += ["| " + " | ".join(fmt(r.get(k)) for k in keys) + " |" for r in rows]
     return "\n".join(lines) + "\n"
 
 
 RESULT_TYPES = dict(train_seed=int, exec_rho=float, seed=int, success=lambda cell: cell == "True",
                     steps_to_success=int, steps=int, final_coverage=float, final_pos_error_m=float,
-                    final_angle_error_rad=float, compute_s=float)  # results.csv's cells (empty: None)
+                    final_angle_error_rad=float, max_coverage=float, compute_s=float)  # results.csv's cells (empty: None)
 
 
 def read_results(path: Path) -> list:
@@ -408,7 +381,8 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
             tasks: Optional[int] = None, timesteps: Optional[int] = None, sweep=None, max_steps: Optional[int] = None,
             horizon: Optional[int] = None, methods=("all",), append: bool = False, progress: bool = True,
             executor: str = "local", workers: Optional[int] = None, address: Optional[str] = None,
-            tasks_per_job: Optional[int] = None, sweep_tasks: Optional[int] = None) -> dict:
+            tasks_per_job: Optional[int] = None, sweep_tasks: Optional[int] = None, world: str = "logpush",
+            beside=None) -> dict:
     """Run the comparison and write its files into ``out``; returns the summary rows and paths.
 
     ``methods``: method and group names (see ``select_methods``).  ``append``: keep the
@@ -418,9 +392,20 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
     one per (method, execution rho), or per ``tasks_per_job`` tasks of it; the files are the
     same whichever executor and chunking (but for wall times).  The table is on ``tasks``
     test tasks at the preset's rho, the rho sweep on the first ``sweep_tasks`` of them (full
-    mode: 100 and 20).  Quick mode trains its models in this process first."""
+    mode: 100 and 20).  Quick mode trains its models in this process first.
+
+    ``world="gym-pusht"`` (preset pusht) runs every episode in gym-pusht through the bridge
+    (episodes: gym-pusht's seeds 0, 1, ...); the rho sweep is then the planners' model rho
+    (the learners run once), and each summary row gets ``logpush_success``, the method's
+    success in the LogPush comparison whose ``summary.csv`` is ``beside`` (default
+    ``docs/compare/pusht/summary.csv`` when there is one)."""
     if preset not in PRESET_ENV:
         raise ValueError(f"unknown preset {preset!r}; choose one of {sorted(PRESET_ENV)}")
+    in_world = world != "logpush"
+    if in_world:
+        world_id(world)  # checks the name
+        if preset != "pusht":
+            raise ValueError(f"world {world!r} is push-T: it needs preset 'pusht', got {preset!r}")
     mode = QUICK if quick else FULL
     tasks = int(mode["tasks"] if tasks is None else tasks)
     sweep_tasks = min(tasks, int(mode["sweep_tasks"] if sweep_tasks is None else sweep_tasks))
@@ -436,12 +421,12 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
     chunks(range(tasks), tasks_per_job)  # checks tasks_per_job
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    env_id = PRESET_ENV[preset]
+    env_id = world_id(world) if in_world else PRESET_ENV[preset]
     base_rho = float(preset_params(preset).rho)
-    seeds = standard_suite(env_id, "test", tasks).seeds
+    seeds = list(range(tasks)) if in_world else standard_suite(env_id, "test", tasks).seeds
     rhos = (base_rho,) + tuple(r for r in sweep if not np.isclose(r, base_rho))
     settings = {"preset": preset, "quick": quick, "tasks": tasks, "sweep_tasks": sweep_tasks, "rhos": list(rhos),
-                "max_steps": max_steps}
+                "max_steps": max_steps, **({"world": world} if in_world else {})}
     kept = tuple(n for n in METHOD_NAMES if n not in names) if append else ()
     if append and not (out / "run.json").is_file():
         raise ValueError(f"append: no earlier run to keep in {str(out)!r} (its run.json, results.csv and "
@@ -449,11 +434,11 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
     results, summary, trajectories, curves = previous_run(out, kept)
     if results and json.loads((out / "run.json").read_text())["settings"] != settings:
         raise ValueError(f"append: the earlier run in {str(out)!r} has other settings than {settings}")
-    methods = planner_methods(base_rho, horizon, names) + rl_methods(
+    methods = planner_methods(None if in_world else base_rho, horizon, names) + rl_methods(
         preset, quick, Path(models), out, int(timesteps or mode["timesteps"] or 0), progress, names
     ) + imitation_methods(preset, quick, Path(models), out, progress, names) + dagger_methods(
         preset, quick, Path(models), names) + stored_methods(preset, quick, Path(models), names)
-    cells = [(method, rho) for method in methods for rho in rhos]
+    cells = [(method, rho) for method in methods for rho in (rhos if method.planner or not in_world else rhos[:1])]
     jobs, owners = [], []
     for k, (method, rho) in enumerate(cells):
         for chunk in chunks(seeds if rho == base_rho else seeds[:sweep_tasks], tasks_per_job):
@@ -471,6 +456,8 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
             trajectories[method.name] = episodes[0][1]  # the first task's states
             computed.append(summarize(method, rows, sum(r["steps"] for r in rows)))
     summary += pool_runs(computed, results, base_rho)
+    if in_world:
+        add_beside(summary, beside if beside is not None else Path("docs/compare") / preset / "summary.csv")
     order = {name: i for i, name in enumerate(METHOD_NAMES)}
     summary.sort(key=lambda row: order[row["method"]])
     results.sort(key=lambda row: order[row["method"]])
@@ -483,9 +470,12 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
         "results": write_csv(out / "results.csv", results, RESULT_KEYS),
         "summary_csv": write_csv(out / "summary.csv", summary, SUMMARY_KEYS),
     }
-    title = f"{preset}: {tasks} tasks of the test suite, executed at rho = {base_rho:g} N m" + (" (quick)" if quick else "")
+    title = (f"{preset}: {tasks} gym-pusht episodes (seeds 0-{tasks - 1}), planners planning at rho = {base_rho:g} N m"
+             if in_world else f"{preset}: {tasks} tasks of the test suite, executed at rho = {base_rho:g} N m")
+    title += " (quick)" if quick else ""
     improvement = curriculum_improvement(results, base_rho)
-    (out / "summary.md").write_text(f"# {title}\n\n" + markdown_table(summary, TABLE_KEYS) + "".join(
+    keys = TABLE_KEYS + (("logpush_success",) if in_world else ())
+    (out / "summary.md").write_text(f"# {title}\n\n" + markdown_table(summary, keys) + "".join(
         f"\nProbability of improvement, {pair}: {format_interval(p['probability'], p['ci'])}\n"
         for pair, p in improvement.items()))
     files["summary_md"] = out / "summary.md"
@@ -494,6 +484,7 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
          "success_rate": float(np.mean([r["success"] for r in results if r["method"] == name and r["exec_rho"] == rho
                                         and r["seed"] in seeds[:sweep_tasks]]))}
         for name in done for rho in rhos
+        if any(r["method"] == name and r["exec_rho"] == rho for r in results)
     ]
     files["rho_sweep_csv"] = write_csv(out / "rho_sweep.csv", sweep_rows, ("method", "exec_rho", "success_rate"))
     from .plots import plot_all
@@ -503,11 +494,23 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
             "probability_of_improvement": improvement, "files": {k: str(v) for k, v in files.items()}}
 
 
+def add_beside(summary, path) -> None:
+    """Each summary row's ``logpush_success``: its method's ``success_rate`` in the LogPush
+    comparison's ``summary.csv`` at ``path`` (None where the file or the method is missing)."""
+    path = Path(path)
+    stored = {}
+    if path.is_file():
+        with path.open(newline="") as f:
+            stored = {row["method"]: float(row["success_rate"]) for row in csv.DictReader(f)}
+    for row in summary:
+        row["logpush_success"] = stored.get(row["method"])
+
+
 def _run(args) -> dict:
     return compare(args.preset, args.quick, args.out, args.models, args.tasks, args.timesteps, args.sweep,
                    args.max_steps, args.horizon, args.methods, args.append, progress=not args.no_progress,
                    executor=args.executor, workers=args.workers, address=args.address, tasks_per_job=args.tasks_per_job,
-                   sweep_tasks=args.sweep_tasks)
+                   sweep_tasks=args.sweep_tasks, world=args.world, beside=args.beside)
 
 
 def add_subcommands(subparsers) -> None:
@@ -526,6 +529,10 @@ def add_subcommands(subparsers) -> None:
     cmd.add_argument("--horizon", type=int, default=None, help="planner horizon (the planner's default)")
     cmd.add_argument("--methods", nargs="+", default=["all"], help=f"methods or groups: {list(METHOD_GROUPS)} or names")
     cmd.add_argument("--append", action="store_true", help="keep the other methods' results of an earlier run in --out")
+    cmd.add_argument("--world", default="logpush", choices=["logpush", "gym-pusht"],
+                     help="where the episodes run: LogPush's env, or gym-pusht (pymunk) through the bridge")
+    cmd.add_argument("--beside", default=None,
+                     help="--world gym-pusht: the LogPush comparison's summary.csv beside it (docs/compare/pusht)")
     cmd.add_argument("--no-progress", action="store_true")
     add_executor_arguments(cmd, "the episodes (one job per method and rho, or per --tasks-per-job tasks)",
                            tasks_per_job=True)

@@ -1,0 +1,165 @@
+"""The gym-pusht bridge: the frame map against gym-pusht's own geometry, the action adapter
+against its PD agent, and success taken from its own info."""
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import logpush_env  # noqa: F401
+from logpush_env import gym_pusht as bridge
+from logpush_env.coverage import coverage, outline
+from logpush_env.params import GOAL_ANGLE, preset
+
+pytest.importorskip("gym_pusht")
+PARAMS = preset("pusht")
+GOAL = np.array([0.0, 0.0, GOAL_ANGLE])
+
+
+@pytest.fixture(scope="module")
+def env():
+    made = bridge.GymPushTEnv()
+    yield made
+    made.close()
+
+
+def random_states(n, seed=0):
+    """gym-pusht states (agent x, y, block X, Y, theta) like its reset's, px and rad."""
+    rng = np.random.default_rng(seed)
+    return np.column_stack([rng.uniform(50, 450, (n, 2)), rng.uniform(100, 400, (n, 2)), rng.uniform(-np.pi, np.pi, n)])
+
+
+def test_maps_round_trip():
+    for s in random_states(50):
+        np.testing.assert_allclose(bridge.state_to_gym(bridge.state_to_logpush(s)), s, atol=1e-9)
+        q = bridge.state_to_logpush(s)
+        np.testing.assert_allclose(bridge.state_to_logpush(bridge.state_to_gym(q)), q, atol=1e-12)
+    points = np.random.default_rng(1).uniform(-0.4, 0.4, (20, 2))
+    np.testing.assert_allclose(bridge.points_to_logpush(bridge.points_to_gym(points)), points, atol=1e-12)
+
+
+def test_map_keeps_distances_and_angles():
+    a, b = np.array([100.0, 200.0]), np.array([400.0, 50.0])
+    la, lb = bridge.points_to_logpush(a), bridge.points_to_logpush(b)
+    assert np.linalg.norm(la - lb) == pytest.approx(np.linalg.norm(a - b) / bridge.SCALE)
+    # a rotation by pi, not a mirror: the orientation of a triangle is kept
+    c = np.array([300.0, 400.0])
+    cross = lambda p, q, r: (q - p)[0] * (r - p)[1] - (q - p)[1] * (r - p)[0]  # noqa: E731
+    assert np.sign(cross(a, b, c)) == np.sign(cross(la, lb, bridge.points_to_logpush(c)))
+
+
+def test_goal_maps_to_the_logpush_goal_with_full_coverage():
+    goal = bridge.pose_to_logpush(bridge.GOAL_PX)
+    np.testing.assert_allclose(goal, GOAL, atol=1e-12)
+    assert float(coverage(PARAMS.boxes, goal, GOAL)) == pytest.approx(1.0, abs=1e-9)
+
+
+def test_logpush_coverage_equals_gym_pusht_coverage(env):
+    env.reset(seed=0)
+    world = env.world
+    gaps = []
+    for s in random_states(60, seed=2):
+        world.block.angle = s[4]
+        world.block.position = tuple(s[2:4])
+        pose = np.array([*world.block.position, world.block.angle])
+        gaps.append(abs(world._get_coverage() - float(coverage(PARAMS.boxes, bridge.pose_to_logpush(pose), GOAL))))
+    assert max(gaps) < 1e-3
+
+
+def test_keypoints_map_to_the_logpush_outline(env):
+    """gym-pusht's eight keypoints, mapped, are the corners of LogPush's outline of the mapped pose."""
+    env.reset(seed=3)
+    world = env.world
+    keypoints = bridge.points_to_logpush(world.get_keypoints(world._block_shapes))
+    pose = bridge.pose_to_logpush([*world.block.position, world.block.angle])
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    corners = outline(PARAMS.boxes) @ np.array([[c, -s], [s, c]]).T + pose[:2]
+    # every outline corner is one of the keypoints (the keypoints also hold the bar's two inner corners)
+    distance = np.linalg.norm(corners[:, None] - keypoints[None], axis=-1).min(axis=1)
+    assert distance.max() < 1e-9
+
+
+def test_pd_coefficients_reproduce_gym_pusht_agent(env):
+    """Against pymunk: the agent's position after one step from a moving start."""
+    env.reset(seed=4)
+    world = env.world
+    world.agent.velocity = (120.0, -80.0)
+    x0, v0 = np.array(world.agent.position), np.array(world.agent.velocity)
+    target = np.array([300.0, 120.0])
+    world.step(target)
+    a, b, c = env.coefficients
+    np.testing.assert_allclose(np.array(world.agent.position), a * x0 + b * v0 + c * target, atol=1e-9)
+
+
+def test_agent_lands_on_the_commanded_position(env):
+    """In free space (the pusher far from the block) the adapter lands the agent within 0.5 mm."""
+    rng = np.random.default_rng(5)
+    env.reset(options={"reset_to_state": np.array([-0.3, -0.3, 0.25, 0.25, 0.3])})
+    errors = []
+    for _ in range(25):
+        action = rng.uniform(-1, 1, 2)
+        desired = np.clip(env.q[:2] + action * PARAMS.u_max, -PARAMS.pusher_bound, PARAMS.pusher_bound)
+        env.step(action)
+        errors.append(np.abs(env.q[:2] - desired).max())
+    assert max(errors) < 5e-4
+
+
+def test_plain_target_lags_behind():
+    env = bridge.GymPushTEnv(adapter="target")
+    env.reset(options={"reset_to_state": np.array([-0.3, -0.3, 0.25, 0.25, 0.3])})
+    start = env.q[:2].copy()
+    env.step(np.array([1.0, 0.0]))
+    moved = env.q[0] - start[0]
+    assert 0 < moved < 0.5 * PARAMS.u_max  # a quarter of the way, about
+
+
+def test_reset_to_state_places_the_block_exactly(env):
+    q = np.array([0.3, -0.3, 0.05, -0.02, 1.2])
+    obs, info = env.reset(options={"reset_to_state": q})
+    np.testing.assert_allclose(env.q, q, atol=1e-9)
+    np.testing.assert_allclose(obs, [q[0], q[1], q[2], q[3], math.cos(q[4]), math.sin(q[4])], atol=1e-6)
+    assert env.observation_space.contains(obs)
+
+
+def test_success_comes_from_gym_pusht_info(env, monkeypatch):
+    obs, info = env.reset(options={"reset_to_state": np.array([0.3, 0.3, 0.0, 0.0, GOAL_ANGLE])})
+    assert info["coverage"] > 0.99
+    _, reward, terminated, _, info = env.step(np.zeros(2))
+    assert info["is_success"] and terminated and reward == pytest.approx(1.0)
+    world_step = env.world.step
+
+    def contradicting(action):  # gym-pusht says no, whatever the coverage
+        out = world_step(action)
+        out[4]["is_success"] = False
+        return out[0], out[1], False, out[3], out[4]
+
+    monkeypatch.setattr(env.world, "step", contradicting)
+    _, _, terminated, _, info = env.step(np.zeros(2))
+    assert not info["is_success"] and not terminated and info["coverage"] > 0.95
+
+
+def test_bad_input_is_refused(env):
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="finite"):
+        env.step(np.array([np.nan, 0.0]))
+    with pytest.raises(ValueError, match="shape"):
+        env.step(np.zeros(3))
+    with pytest.raises(ValueError, match="obs_type"):
+        bridge.GymPushTEnv(obs_type="rgb")
+    with pytest.raises(ValueError, match="adapter"):
+        bridge.GymPushTEnv(adapter="magic")
+    with pytest.raises(ValueError, match="rho"):
+        bridge.GymPushTEnv(rho=-1.0)
+
+
+def test_registered_env_runs_a_stored_agent():
+    """A LogPush learner runs unchanged in gym-pusht (the registered id, its time limit)."""
+    from agents.evaluation.episodes import run_episode
+    from agents.models import load_agent
+
+    env = gym.make("logpush_env/GymPushT-v0")
+    agent = load_agent("models/pusht_shac/seed_0")
+    row, states = run_episode(env, agent, seed=0, max_steps=40)
+    assert row["steps"] == len(states) - 1 <= 40
+    assert 0.0 <= row["max_coverage"] <= 1.0 and np.all(np.isfinite(states))
+    assert env.unwrapped.params.name == "pusht" and env.spec.max_episode_steps == 300
