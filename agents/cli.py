@@ -126,6 +126,9 @@ def add_subcommands(subparsers) -> None:
     from .imitation.dagger import add_subcommands as add_dagger
 
     add_dagger(subparsers)
+    from .calibrate import add_subcommands as add_calibrate
+
+    add_calibrate(subparsers)
     from .first_order.gradient_study import add_subcommands as add_policy_gradients
 
     add_policy_gradients(subparsers)

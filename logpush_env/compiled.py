@@ -24,7 +24,7 @@ from .params import ModelParams
 from .raster import PIXELS, canvas, scene_frame
 
 OBS_TYPES = ("state", "environment_state_agent_pos", "pixels")
-PARAM_FIELDS = ("h", "k_a", "mass", "inertia", "mu", "rho", "pusher_radius", "u_max")
+PARAM_FIELDS = ("h", "k_a", "mass", "inertia", "mu", "rho", "pusher_radius", "u_max", "com_x", "com_y")
 
 
 class Layout(NamedTuple):

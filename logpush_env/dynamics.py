@@ -32,16 +32,44 @@ DEFAULT_ATOL = 1e-14  # m    and forces' relative error is RTOL, down to float64
 DEFAULT_MAX_ITER = 60
 
 
+def com_offset(ops, params: ModelParams, q):
+    """The centre of mass relative to the block frame's origin, world frame (x, y), m:
+    R(theta) (com_x, com_y)."""
+    c, s = ops.cos(q[4]), ops.sin(q[4])
+    return c * params.com_x - s * params.com_y, s * params.com_x + c * params.com_y
+
+
+def to_com(ops, params: ModelParams, q, dq):
+    """A change ``dq`` of (pusher, block origin, angle) as the change of (pusher, centre of
+    mass, angle), linearised at ``q``: dx_com = dx + (-d_y, d_x) dtheta, d = ``com_offset``.
+    The step's cost is diagonal in these coordinates (the block turns about its centre of mass)."""
+    if not params.rotation:
+        return list(dq)
+    dx, dy = com_offset(ops, params, q)
+    return [dq[0], dq[1], dq[2] - dy * dq[4], dq[3] + dx * dq[4], dq[4]]
+
+
+def to_origin(ops, params: ModelParams, q, dz):
+    """The inverse of ``to_com``: a change of (pusher, centre of mass, angle) as ``dq``."""
+    if not params.rotation:
+        return list(dz)
+    dx, dy = com_offset(ops, params, q)
+    return [dz[0], dz[1], dz[2] + dy * dz[4], dz[3] - dx * dz[4], dz[4]]
+
+
 def constraint_rows(ops, params: ModelParams, q):
     """Gaps ``phi`` (m, one per row) and Jacobian rows ``J`` (nq each) at ``q``.
 
     Without friction each contact pair has one row, its normal.  With friction
     (Anitescu's relaxation, cone written by its two edges) a pair gives
     J_n + mu J_t and J_n - mu J_t, both with the pair's gap.  Lists of scalars,
-    so that JAX and CasADi trace the same code.
+    so that JAX and CasADi trace the same code.  The rows are in the coordinates of
+    ``to_com`` (the angle's column takes the lever arm from the centre of mass).
     """
     phi, rows = [], []
+    com = com_offset(ops, params, q) if params.rotation else (0.0, 0.0)
     for c in block_contacts(ops, params, q):
+        c = c._replace(rx=c.rx - com[0], ry=c.ry - com[1])
         j_n = [c.nx, c.ny, -c.nx, -c.ny]
         if not params.rotation:
             phi.append(c.phi)
@@ -75,6 +103,7 @@ def kkt_residual(ops, params: ModelParams, q, u, dq, sigma):
     """The step's optimality conditions as a list: force balance r1 (nq, N),
     then gaps r2 (n_rows, m).  ``q_next = q + dq``.  Used as the planner's
     dynamics constraints, so env and planner share one model."""
+    dq = to_com(ops, params, q, dq)
     q_diag, b = cost_terms(params, u)
     phi, rows = constraint_rows(ops, params, q)
     root = ops.sqrt(params.rho)
@@ -89,7 +118,8 @@ def kkt_residual(ops, params: ModelParams, q, u, dq, sigma):
 
 
 def problem_data(params: ModelParams, q, u):
-    """The smoothed convex problem of one step at ``q`` (nq,) with command ``u`` (2,), m.
+    """The smoothed convex problem of one step at ``q`` (nq,) with command ``u`` (2,), m, in
+    the coordinates of ``to_com`` (the same as q's for a block whose centre of mass is its centroid).
 
     Returns ``(Q, b, phi, J)``: Q (nq, nq) N/m, b (nq,) N, phi (n_rows,) m, J (n_rows, nq).
     """
@@ -133,7 +163,8 @@ def _reduced(params, q, u):
         return c + jnp.sum(M * (root * jnp.exp(-sigma)), axis=1) - root * jnp.exp(sigma)
 
     def dq_of(sigma):
-        return q_inv * (J.T @ (root * jnp.exp(-sigma)) - b)
+        dz = q_inv * (J.T @ (root * jnp.exp(-sigma)) - b)
+        return jnp.stack(to_origin(JAX_OPS, params, q, [dz[i] for i in range(params.nq)]))
 
     return gap_residual, dq_of, M, root
 

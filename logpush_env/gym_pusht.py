@@ -85,6 +85,20 @@ def state_to_gym(q) -> np.ndarray:
     return np.concatenate([points_to_gym(q[:2]), pose_to_gym(q[2:5])])
 
 
+WALLS_PX = (7.0, 504.0)  # gym-pusht's walls' inner faces (segments at 5 and 506 px, radius 2), both axes
+
+
+def wall_clearance(q, boxes) -> float:
+    """The smallest distance (m) from the block's outline corners at ``q`` (LogPush's frame)
+    to gym-pusht's walls, which stop the block (LogPush's model has no walls)."""
+    from .coverage import outline
+
+    c, s = math.cos(q[4]), math.sin(q[4])
+    corners = points_to_gym(outline(boxes) @ np.array([[c, -s], [s, c]]).T + np.asarray(q[2:4], float))
+    low, high = WALLS_PX
+    return float(min((corners - low).min(), (high - corners).min())) / SCALE
+
+
 def pd_coefficients(kp: float, kv: float, dt: float, substeps: int) -> tuple:
     """(a, b, c) with x_end = a x + b v + c target, per axis, for gym-pusht's agent: each
     substep v += (kp (target - x) - kv v) dt, then x += v dt (semi-implicit Euler)."""

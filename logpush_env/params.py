@@ -15,7 +15,7 @@ import numpy as np
 
 Box = Tuple[float, float, float, float]  # (centre x, centre y, half-width, half-height), block frame, m
 
-_LEAVES = ("h", "k_a", "mass", "inertia", "mu", "rho", "pusher_radius", "u_max")
+_LEAVES = ("h", "k_a", "mass", "inertia", "mu", "rho", "pusher_radius", "u_max", "com_x", "com_y")
 _STATIC = ("boxes", "rotation", "friction", "fixed_angle", "workspace", "smoothing", "name")
 
 
@@ -24,12 +24,13 @@ class ModelParams:
     """Parameters of one quasi-dynamic step.
 
     h: step length, s.  k_a: actuated (pusher) stiffness, N/m.  mass: block
-    mass, kg.  inertia: block moment of inertia about its centroid, kg m^2.
+    mass, kg.  inertia: block moment of inertia about its centre of mass, kg m^2.
     mu: pusher-block friction coefficient (used when ``friction``).  rho:
     log-barrier weight, N m (``lambda * s = rho``).  pusher_radius: m.
     u_max: bound on each component of the commanded pusher displacement per
     step, m.  boxes: the block as a union of boxes in the block frame, whose
-    origin is the block's area centroid.  rotation: whether the block turns
+    origin is the block's area centroid.  com_x, com_y: the centre of mass in the
+    block frame, m (0, 0: the area centroid, a uniform block); the block turns about it.  rotation: whether the block turns
     (q has 5 entries) or keeps ``fixed_angle`` (q has 4).  workspace: half
     width of the square workspace centred at the origin, m.  smoothing: 0 for
     the exact signed distance, or a length (m) on which the distance outside
@@ -45,6 +46,8 @@ class ModelParams:
     rho: float = 1e-4
     pusher_radius: float = 0.025
     u_max: float = 0.02
+    com_x: float = 0.0
+    com_y: float = 0.0
     boxes: Tuple[Box, ...] = ((0.0, 0.0, 0.05, 0.05),)
     rotation: bool = False
     friction: bool = False
@@ -61,6 +64,10 @@ class ModelParams:
             _check_positive("inertia", self.inertia)
         if not (_is_number(self.smoothing) and math.isfinite(self.smoothing) and self.smoothing >= 0):
             raise ValueError(f"smoothing must be a finite length >= 0 (m), got {self.smoothing!r}")
+        for field in ("com_x", "com_y"):
+            value = getattr(self, field)
+            if _is_number(value) and not math.isfinite(value):
+                raise ValueError(f"{field} must be a finite length (m), got {value!r}")
         if _is_number(self.mu) and not (math.isfinite(self.mu) and self.mu >= 0):
             raise ValueError(f"mu must be a finite number >= 0, got {self.mu!r}")
         if self.friction and not self.rotation:
@@ -131,7 +138,7 @@ def t_boxes(bar=(0.20, 0.05), stem=(0.05, 0.15)) -> Tuple[Box, Box]:
     return ((0.0, bar_y - centroid, bw / 2, bh / 2), (0.0, stem_y - centroid, sw / 2, sh / 2))
 
 
-PRESETS = ("box", "pusht_norot", "pusht")
+PRESETS = ("box", "pusht_norot", "pusht", "pusht_gym")
 GOAL_ANGLE = math.pi / 4
 
 
@@ -141,6 +148,9 @@ def preset(name: str, **overrides) -> ModelParams:
     - ``box``: a ball pushing a 0.1 m square box that translates only (the paper's Fig. 1).
     - ``pusht_norot``: push-T without rotation (held at 45 deg, the goal angle) and without friction.
     - ``pusht``: push-T with rotation and friction (mu = 0.5, cone as two edges per pair).
+    - ``pusht_gym``: push-T calibrated to gym-pusht (``logpush calibrate``, docs/calibration.md):
+      frictionless, a stiff pusher, gym-pusht's moment of inertia and a centre of mass 6 mm
+      from the area centroid along the stem, at the fitted rho.
     """
     if name == "box":
         params = ModelParams(boxes=((0.0, 0.0, 0.05, 0.05),), name=name)
@@ -151,6 +161,9 @@ def preset(name: str, **overrides) -> ModelParams:
         params = ModelParams(
             boxes=boxes, rotation=True, friction=True, mu=0.5, inertia=block_inertia(boxes, 1.0), name=name
         )
+    elif name == "pusht_gym":
+        params = ModelParams(boxes=t_boxes(), rotation=True, k_a=1500.0, inertia=0.0082, rho=3.4e-5, com_y=-0.006,
+                             name=name)
     else:
         raise ValueError(f"unknown preset {name!r}; choose one of {PRESETS}")
     return params.replace(**overrides) if overrides else params

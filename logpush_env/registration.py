@@ -5,6 +5,7 @@ ENV_IDS = {
     "logpush_env/PushT-v0": "pusht",
     "logpush_env/PushTNoRot-v0": "pusht_norot",
     "logpush_env/PushBox-v0": "box",
+    "logpush_env/PushTGym-v0": "pusht_gym",  # calibrated to gym-pusht
 }
 MAX_EPISODE_STEPS = 300
 GYM_PUSHT_ID = "logpush_env/GymPushT-v0"  # gym-pusht stepped through the bridge (``logpush_env.gym_pusht``)

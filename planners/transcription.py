@@ -25,7 +25,7 @@ from typing import NamedTuple
 import casadi as ca
 import numpy as np
 
-from logpush_env.dynamics import cost_terms, kkt_residual
+from logpush_env.dynamics import cost_terms, kkt_residual, to_origin
 from logpush_env.ops import casadi_ops
 
 from .cost import running_cost, terminal_cost
@@ -126,7 +126,8 @@ def _build(params, options) -> Problem:
         sg_force = [-sigma[nr + j] for j in range(nr)] if layout.relaxed else sg
         q_diag, _ = cost_terms(params, us)
         if options.solver == "fatrop":  # explicit form x_{k+1} = f(x_k, u_k): dq from the force balance (Q diagonal)
-            dq = [-r / d for r, d in zip(kkt_residual(ops, model, qs, us, [0.0] * nq, sg_force)[:nq], q_diag)]
+            dz = [-r / d for r, d in zip(kkt_residual(ops, model, qs, us, [0.0] * nq, sg_force)[:nq], q_diag)]
+            dq = to_origin(ops, model, qs, dz)
             res = kkt_residual(ops, model, qs, us, dq, sg)
             dynamics = [q_next[i] - qs[i] - dq[i] for i in range(nq)] + res[nq:]
         else:

@@ -103,6 +103,30 @@ def test_off_centre_push_turns_the_right_way_and_mirrors():
     np.testing.assert_allclose(left * [-1, 1, -1, 1, -1], right, atol=1e-8)  # mirror symmetry
 
 
+def test_block_turns_about_its_centre_of_mass(jit_step):
+    """Frictionless push on the stem's side face: a push whose line of action passes through
+    the centre of mass translates the block without turning it; with the centre of mass at
+    the area centroid the same push turns it (counterclockwise: +x below the centroid).
+    At a small rho, so that the bar's force at a distance (it is 2 cm away) is negligible."""
+    height = -0.03  # m, block frame: on the stem (the centroid is at 0)
+    frictionless = preset("pusht").replace(friction=False, mu=0.0, rho=1e-7)
+    pusher = [-0.025 - frictionless.pusher_radius - 0.001, height]
+    q = np.array(pusher + [0.0, 0.0, 0.0])
+    u = np.array([frictionless.u_max, 0.0])
+    offset = jit_step(frictionless.replace(com_y=height), q, u)
+    centred = jit_step(frictionless, q, u)
+    assert bool(offset.converged) and bool(centred.converged)
+    assert float(offset.dq[2]) > 0.005  # pushed along +x
+    assert abs(float(offset.dq[4])) < 1e-3 * abs(float(centred.dq[4]))
+    assert float(centred.dq[4]) > 1e-3
+    # the centre of mass moves along the line of action: its x moves, its y stays
+    com_before = np.array([0.0, height])
+    turn = float(offset.dq[4])
+    R = np.array([[math.cos(turn), -math.sin(turn)], [math.sin(turn), math.cos(turn)]])
+    com_after = np.asarray(offset.q_next[2:4]) + R @ com_before
+    assert abs(com_after[1] - height) < 1e-6
+
+
 def test_step_is_invariant_under_translation_and_rotation(jit_step):
     params = preset("pusht")
     q = contact_start(params, 0.03)

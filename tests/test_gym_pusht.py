@@ -163,3 +163,33 @@ def test_registered_env_runs_a_stored_agent():
     assert row["steps"] == len(states) - 1 <= 40
     assert 0.0 <= row["max_coverage"] <= 1.0 and np.all(np.isfinite(states))
     assert env.unwrapped.params.name == "pusht" and env.spec.max_episode_steps == 300
+
+
+def test_evaluate_and_compare_in_gym_pusht(tmp_path, capsys, cli_error):
+    """``logpush evaluate --world gym-pusht`` and ``logpush compare --world gym-pusht`` on a stored
+    agent: LeRobot's metrics, the LogPush success beside each row, gym-pusht's seeds."""
+    import csv
+    import json
+
+    from logpush_env.cli import main
+
+    main(["evaluate", "--model", "models/pusht_shac/seed_0", "--world", "gym-pusht", "--episodes", "2",
+          "--first-seed", "5", "--out", str(tmp_path / "eval"), "--no-progress"])
+    result = json.loads(capsys.readouterr().out)
+    assert result["world"] == "gym-pusht" and result["episodes"] == 2 and result["first_seed"] == 5
+    assert 0 <= result["success_rate"] <= 1 and 0 <= result["max_reward_mean"] <= 1
+    assert result["max_reward_ci"][0] <= result["max_reward_mean"] <= result["max_reward_ci"][1]
+    with open(tmp_path / "eval" / "episodes.csv", newline="") as f:
+        assert [int(r["seed"]) for r in csv.DictReader(f)] == [5, 6]
+    beside = tmp_path / "beside.csv"
+    beside.write_text("method,success_rate\nshac,0.75\n")
+    main(["compare", "--world", "gym-pusht", "--methods", "shac", "--tasks", "2", "--sweep", "1e-3",
+          "--max-steps", "20", "--out", str(tmp_path / "cmp"), "--beside", str(beside), "--no-progress"])
+    summary = json.loads(capsys.readouterr().out)["summary"]
+    assert [row["method"] for row in summary] == ["shac"] and summary[0]["logpush_success"] == 0.75
+    assert 0 <= summary[0]["max_reward_mean"] <= 1 and summary[0]["runs"] == 5
+    with open(tmp_path / "cmp" / "results.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 5 * 2 and {float(r["exec_rho"]) for r in rows} == {1e-4}  # learners run once, not per rho
+    assert "gym-pusht episodes" in (tmp_path / "cmp" / "summary.md").read_text()
+    assert "box" in cli_error(["compare", "--world", "gym-pusht", "--preset", "box", "--out", str(tmp_path / "x")])

@@ -46,6 +46,7 @@ from ..evaluation.statistics import (
 from ..evaluation.episodes import EPISODE_KEYS, max_reward, run_episode, world_id
 from ..evaluation.suites import standard_suite
 from ..executor import add_executor_arguments, check_executor, chunks, run_jobs
+from ..rl.hyperparams import parse_overrides
 from ..rl.policy import SB3Agent
 
 PRESET_ENV = {p: env_id for env_id, p in ENV_IDS.items()}
@@ -223,10 +224,16 @@ def bc_method(name: str, folder: Path, run: dict, note: str, data: str, make=Non
     return Method(name, make, False, compute, run["samples"], note)
 
 
-def planner_methods(plan_rho: float, horizon: Optional[int], names):
+def planner_methods(plan_rho: float, horizon: Optional[int], names, options: Optional[dict] = None):
     """IPOPT open-loop and MPC, iLQR MPC and MPPI (those among ``names``), planning at
-    ``plan_rho`` (MPPI: sampling on the model at it) whatever the env's rho."""
-    steps = {"horizon": horizon} if horizon else {}
+    ``plan_rho`` (MPPI: sampling on the model at it; None: the env's rho), with the
+    option changes ``options`` (e.g. the cost weights ``w_position``) for every planner."""
+    from planners.cost import WEIGHT_NAMES
+
+    unknown = sorted(set(options or {}) - set(WEIGHT_NAMES))
+    if unknown:
+        raise ValueError(f"unknown planner option(s) {unknown}; the shared ones are the cost weights {list(WEIGHT_NAMES)}")
+    steps = dict({"horizon": horizon} if horizon else {}, **(options or {}))
     makers = {
         "planner open-loop": partial(planner_controller, name="ipopt", options=dict(final_rho=plan_rho, **steps),
                                      open_loop=True),
@@ -382,7 +389,7 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
             horizon: Optional[int] = None, methods=("all",), append: bool = False, progress: bool = True,
             executor: str = "local", workers: Optional[int] = None, address: Optional[str] = None,
             tasks_per_job: Optional[int] = None, sweep_tasks: Optional[int] = None, world: str = "logpush",
-            beside=None) -> dict:
+            beside=None, planner_options: Optional[dict] = None) -> dict:
     """Run the comparison and write its files into ``out``; returns the summary rows and paths.
 
     ``methods``: method and group names (see ``select_methods``).  ``append``: keep the
@@ -392,20 +399,23 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
     one per (method, execution rho), or per ``tasks_per_job`` tasks of it; the files are the
     same whichever executor and chunking (but for wall times).  The table is on ``tasks``
     test tasks at the preset's rho, the rho sweep on the first ``sweep_tasks`` of them (full
-    mode: 100 and 20).  Quick mode trains its models in this process first.
+    mode: 100 and 20).  Quick mode trains its models in this process first.  ``planner_options``:
+    cost-weight changes for every planner (``planner_methods``).
 
-    ``world="gym-pusht"`` (preset pusht) runs every episode in gym-pusht through the bridge
-    (episodes: gym-pusht's seeds 0, 1, ...); the rho sweep is then the planners' model rho
-    (the learners run once), and each summary row gets ``logpush_success``, the method's
-    success in the LogPush comparison whose ``summary.csv`` is ``beside`` (default
-    ``docs/compare/pusht/summary.csv`` when there is one)."""
+    ``world="gym-pusht"`` runs every episode in gym-pusht through the bridge (episodes:
+    gym-pusht's seeds 0, 1, ...), the planners planning on ``preset``'s model (``pusht``, or
+    ``pusht_gym``, the model calibrated to gym-pusht) and the learners loaded as for that
+    preset; the rho sweep is then the planners' model rho (the learners run once), and each
+    summary row gets ``logpush_success``, the method's success in the LogPush comparison
+    whose ``summary.csv`` is ``beside`` (default ``docs/compare/<preset>/summary.csv``)."""
     if preset not in PRESET_ENV:
         raise ValueError(f"unknown preset {preset!r}; choose one of {sorted(PRESET_ENV)}")
     in_world = world != "logpush"
     if in_world:
         world_id(world)  # checks the name
-        if preset != "pusht":
-            raise ValueError(f"world {world!r} is push-T: it needs preset 'pusht', got {preset!r}")
+        if not preset_params(preset).rotation:
+            raise ValueError(f"world {world!r} is push-T with rotation: the preset must be 'pusht' or 'pusht_gym', "
+                             f"got {preset!r}")
     mode = QUICK if quick else FULL
     tasks = int(mode["tasks"] if tasks is None else tasks)
     sweep_tasks = min(tasks, int(mode["sweep_tasks"] if sweep_tasks is None else sweep_tasks))
@@ -426,7 +436,8 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
     seeds = list(range(tasks)) if in_world else standard_suite(env_id, "test", tasks).seeds
     rhos = (base_rho,) + tuple(r for r in sweep if not np.isclose(r, base_rho))
     settings = {"preset": preset, "quick": quick, "tasks": tasks, "sweep_tasks": sweep_tasks, "rhos": list(rhos),
-                "max_steps": max_steps, **({"world": world} if in_world else {})}
+                "max_steps": max_steps, **({"world": world} if in_world else {}),
+                **({"planner_options": planner_options} if planner_options else {})}
     kept = tuple(n for n in METHOD_NAMES if n not in names) if append else ()
     if append and not (out / "run.json").is_file():
         raise ValueError(f"append: no earlier run to keep in {str(out)!r} (its run.json, results.csv and "
@@ -434,7 +445,7 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
     results, summary, trajectories, curves = previous_run(out, kept)
     if results and json.loads((out / "run.json").read_text())["settings"] != settings:
         raise ValueError(f"append: the earlier run in {str(out)!r} has other settings than {settings}")
-    methods = planner_methods(None if in_world else base_rho, horizon, names) + rl_methods(
+    methods = planner_methods(None if in_world else base_rho, horizon, names, planner_options) + rl_methods(
         preset, quick, Path(models), out, int(timesteps or mode["timesteps"] or 0), progress, names
     ) + imitation_methods(preset, quick, Path(models), out, progress, names) + dagger_methods(
         preset, quick, Path(models), names) + stored_methods(preset, quick, Path(models), names)
@@ -443,7 +454,8 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
     for k, (method, rho) in enumerate(cells):
         for chunk in chunks(seeds if rho == base_rho else seeds[:sweep_tasks], tasks_per_job):
             jobs.append(dict(env_id=env_id, make_controller=method.make, seeds=chunk,
-                             episode=partial(run_episode, max_steps=max_steps), env_kwargs={"rho": rho}))
+                             episode=partial(run_episode, max_steps=max_steps),
+                             env_kwargs={"rho": rho, **({"model": preset} if in_world else {})}))
             owners.append(k)
     done = run_jobs(run_tasks, jobs, executor=executor, workers=workers, address=address, progress=progress,
                     desc=f"compare {preset}")
@@ -510,7 +522,8 @@ def _run(args) -> dict:
     return compare(args.preset, args.quick, args.out, args.models, args.tasks, args.timesteps, args.sweep,
                    args.max_steps, args.horizon, args.methods, args.append, progress=not args.no_progress,
                    executor=args.executor, workers=args.workers, address=args.address, tasks_per_job=args.tasks_per_job,
-                   sweep_tasks=args.sweep_tasks, world=args.world, beside=args.beside)
+                   sweep_tasks=args.sweep_tasks, world=args.world, beside=args.beside,
+                   planner_options=parse_overrides(args.planner_option))
 
 
 def add_subcommands(subparsers) -> None:
@@ -533,6 +546,8 @@ def add_subcommands(subparsers) -> None:
                      help="where the episodes run: LogPush's env, or gym-pusht (pymunk) through the bridge")
     cmd.add_argument("--beside", default=None,
                      help="--world gym-pusht: the LogPush comparison's summary.csv beside it (docs/compare/pusht)")
+    cmd.add_argument("--planner-option", action="append", default=[], metavar="KEY=VALUE",
+                     help="a cost weight for every planner (e.g. w_position=30), repeatable")
     cmd.add_argument("--no-progress", action="store_true")
     add_executor_arguments(cmd, "the episodes (one job per method and rho, or per --tasks-per-job tasks)",
                            tasks_per_job=True)
