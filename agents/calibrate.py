@@ -99,7 +99,7 @@ def calibrate(out="logpush_out/calibrate", random_episodes: int = 200, agents=()
                "record_s": record_s, "wall_time_s": time.perf_counter() - start, "steps": steps,
                "files": {"trajectories": "trajectories.png", "loss": "loss.png", "recording": "recording.npz"}}
     (out / "calibration.json").write_text(json.dumps(summary, indent=2))
-    plot_trajectories(base, best, held_out, out / "trajectories.png")
+    plot_trajectories(base, best, held_out, out / "trajectories.png", keep)
     plot_losses(histories, out / "loss.png")
     return {"out": str(out), "values": steps[-1]["values"],
             **{f"{k} before -> after (mm)": f"{steps[0]['held_out'][k]['position_mm_mean']:.2f} -> "
@@ -107,9 +107,10 @@ def calibrate(out="logpush_out/calibrate", random_episodes: int = 200, agents=()
                for k in steps[0]["held_out"]}}
 
 
-def plot_trajectories(before, after, recording: C.Recording, path, episodes: int = 4, steps: int = 40):
-    """Block paths of the first ``episodes`` episodes of ``recording`` with a contact step in gym-pusht, and
-    as the two models predict them from the same start under the same actions (open loop)."""
+def plot_trajectories(before, after, recording: C.Recording, path, keep, episodes: int = 4, steps: int = 40):
+    """Block paths of the first ``episodes`` episodes of ``recording`` in which the block moves
+    2 cm or more and which ``keep`` keeps throughout their first ``steps`` steps, in gym-pusht
+    and as the two models predict them from the same start under the same actions (open loop)."""
     import jax
     import matplotlib
 
@@ -118,7 +119,8 @@ def plot_trajectories(before, after, recording: C.Recording, path, episodes: int
 
     from .evaluation.figures import save_figure
 
-    chosen = [k for k, qs in enumerate(recording.qs) if np.linalg.norm(qs[-1, 2:4] - qs[0, 2:4]) > 0.02][:episodes]
+    chosen = [k for k, qs in enumerate(recording.qs) if len(qs) > steps
+              and np.linalg.norm(qs[steps, 2:4] - qs[0, 2:4]) > 0.02 and all(keep(q) for q in qs[: steps + 1])][:episodes]
     fig, axes = plt.subplots(1, len(chosen), figsize=(3.2 * len(chosen), 3.4), squeeze=False)
     for ax, k in zip(axes[0], chosen):
         qs, actions = recording.qs[k][: steps + 1], recording.actions[k][:steps]
