@@ -61,9 +61,11 @@ def points_to_gym(points_m) -> np.ndarray:
 def pose_to_logpush(pose_px) -> np.ndarray:
     """gym-pusht block pose (X, Y, theta) (its body origin, px; rad) to LogPush's
     (x, y, theta) of the area centroid (m; theta wrapped to [-pi, pi))."""
-    x, y, theta = np.asarray(pose_px, float)
-    centroid = np.array([x, y]) + _rot(theta) @ np.array([0.0, CENTROID_PX])
-    return np.append(points_to_logpush(centroid), (theta + math.pi) % (2 * math.pi) - math.pi)
+    x, y, theta = (float(v) for v in pose_px)
+    # the centroid is the origin + R(theta) (0, CENTROID_PX), then the point map
+    cx, cy = x - math.sin(theta) * CENTROID_PX, y + math.cos(theta) * CENTROID_PX
+    return np.array([(CENTRE_PX[0] - cx) / SCALE, (CENTRE_PX[1] - cy) / SCALE,
+                     (theta + math.pi) % (2 * math.pi) - math.pi])
 
 
 def pose_to_gym(pose_m) -> np.ndarray:
@@ -219,15 +221,17 @@ class GymPushTEnv(gym.Env):
 
     def _read(self, info) -> None:
         """The mapped state from gym-pusht's info (agent position and velocity, block pose)."""
-        self.q = np.concatenate([points_to_logpush(info["pos_agent"]), pose_to_logpush(info["block_pose"])])
-        self._velocity_px = np.asarray(info["vel_agent"], float)
+        agent = info["pos_agent"]
+        self.q = np.concatenate([(CENTRE_PX - agent) / SCALE, pose_to_logpush(info["block_pose"])])
+        self._velocity_px = info["vel_agent"]
 
     def _info(self, world_info, coverage: float, success: bool) -> dict:
-        diff = self.q[4] - self.goal[2]
+        q, goal = self.q, self.goal
+        diff = q[4] - goal[2]
         return {
             "coverage": coverage,
             "is_success": success,
-            "pos_error": float(np.hypot(*(self.q[2:4] - self.goal[:2]))),
+            "pos_error": math.hypot(q[2] - goal[0], q[3] - goal[1]),
             "angle_error": float(abs(math.atan2(math.sin(diff), math.cos(diff)))),
             "rho": self.rho,
             "gym_state": np.concatenate([world_info["pos_agent"], world_info["block_pose"]]),
