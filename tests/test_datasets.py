@@ -198,3 +198,9 @@ def test_lerobot_writer_needs_a_new_root(dataset, tmp_path, cli_error):
     with pytest.raises(ValueError, match="exists"):
         write_lerobot(dataset, tmp_path)
     assert "exists" in cli_error(["export-lerobot", str(dataset), str(tmp_path)])  # through the command line
+
+
+def test_a_folder_that_is_not_a_dataset_is_named(tmp_path, cli_error):
+    (tmp_path / "notes.txt").write_text("not a replay buffer")
+    error = cli_error(["train", "--algo", "diffusion", "--dataset", str(tmp_path), "--out", str(tmp_path / "run")])
+    assert "is not a dataset" in error and "logpush demos" in error and str(tmp_path) in error

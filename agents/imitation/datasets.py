@@ -194,7 +194,11 @@ def read_zarr(path, images: bool = True) -> ReplayData:
     path = Path(path)
     if not path.exists():
         raise ValueError(f"no dataset at {str(path)!r}")
-    root = zarr.open_group(str(path), mode="r")
+    try:
+        root = zarr.open_group(str(path), mode="r")
+    except (FileNotFoundError, zarr.errors.GroupNotFoundError) as error:
+        raise ValueError(f"{str(path)!r} is not a dataset: expected a `logpush demos` output folder (with "
+                         f"demos.zarr) or a zarr replay buffer ({error.__class__.__name__})") from None
     if "data" not in root or "meta" not in root or "episode_ends" not in root["meta"]:
         raise ValueError(f"{str(path)!r} is not a replay buffer: it needs data/ and meta/episode_ends")
     data = {k: np.asarray(a[:]) for k, a in root["data"].arrays() if images or k != "img"}
