@@ -506,6 +506,23 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
             "probability_of_improvement": improvement, "files": {k: str(v) for k, v in files.items()}}
 
 
+def redraw(out) -> dict:
+    """Draw the figures of the comparison stored in ``out`` again from its files (run.json,
+    results.csv, rho_sweep.csv, trajectories.npz), in the current style; returns their paths."""
+    from .plots import plot_all
+
+    out = Path(out)
+    if not (out / "run.json").is_file():
+        raise ValueError(f"redraw: {str(out)!r} holds no comparison (no run.json)")
+    settings = json.loads((out / "run.json").read_text())["settings"]
+    results, summary, trajectories, curves = previous_run(out, METHOD_NAMES)
+    with (out / "rho_sweep.csv").open(newline="") as f:
+        sweep_rows = [dict(method=r["method"], exec_rho=float(r["exec_rho"]), success_rate=float(r["success_rate"]))
+                      for r in csv.DictReader(f)]
+    files = plot_all(out, settings["preset"], summary, results, sweep_rows, trajectories, settings["rhos"][0], curves)
+    return {"out": str(out), "files": {k: str(v) for k, v in files.items()}}
+
+
 def add_beside(summary, path) -> None:
     """Each summary row's ``logpush_success``: its method's ``success_rate`` in the LogPush
     comparison's ``summary.csv`` at ``path`` (None where the file or the method is missing)."""
@@ -519,6 +536,8 @@ def add_beside(summary, path) -> None:
 
 
 def _run(args) -> dict:
+    if args.redraw:
+        return redraw(args.out)
     return compare(args.preset, args.quick, args.out, args.models, args.tasks, args.timesteps, args.sweep,
                    args.max_steps, args.horizon, args.methods, args.append, progress=not args.no_progress,
                    executor=args.executor, workers=args.workers, address=args.address, tasks_per_job=args.tasks_per_job,
@@ -548,6 +567,7 @@ def add_subcommands(subparsers) -> None:
                      help="--world gym-pusht: the LogPush comparison's summary.csv beside it (docs/compare/pusht)")
     cmd.add_argument("--planner-option", action="append", default=[], metavar="KEY=VALUE",
                      help="a cost weight for every planner (e.g. w_position=30), repeatable")
+    cmd.add_argument("--redraw", action="store_true", help="only draw the figures of the comparison in --out again")
     cmd.add_argument("--no-progress", action="store_true")
     add_executor_arguments(cmd, "the episodes (one job per method and rho, or per --tasks-per-job tasks)",
                            tasks_per_job=True)

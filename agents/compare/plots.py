@@ -13,7 +13,13 @@ import numpy as np  # noqa: E402
 from logpush_env.animation import write_gif  # noqa: E402
 from logpush_env.functional import default_goal  # noqa: E402
 from logpush_env.params import preset as preset_params  # noqa: E402
-from logpush_env.rendering import Renderer, block_pose, draw_trajectory  # noqa: E402
+from logpush_env.raster import render_frames  # noqa: E402
+from logpush_env.rendering import draw_trajectory  # noqa: E402
+
+from .style import display_name, style  # noqa: E402
+
+GRID_COLUMNS = 4  # panels per row of the side-by-side picture
+GIF_TILE = 160  # px, one method's tile in the side-by-side GIF
 
 
 def total_compute_s(row: dict) -> float:
@@ -30,21 +36,21 @@ def plot_success_vs_compute(ax, preset: str, summary, curves) -> None:
     """Test success (95% interval) against ``total_compute_s`` per method, and for learners
     in ``curves`` (method -> (training wall times in s, validation success rates)) their
     success during training."""
-    for k, row in enumerate(summary):
-        color, x, y = f"C{k % 10}", total_compute_s(row), row["success_rate"]
+    for row in summary:
+        look, x, y = style(row["method"]), total_compute_s(row), row["success_rate"]
         low, high = row.get("success_low"), row.get("success_high")
         yerr = [[y - low], [high - y]] if low is not None and high is not None else None
-        marker = "s" if row["planning_s_per_task"] is not None else "o"
-        ax.errorbar(x, y, yerr=yerr, fmt=marker, color=color, ms=7, capsize=3, label=row["method"])
+        ax.errorbar(x, y, yerr=yerr, fmt=look["marker"], color=look["color"], ms=7, capsize=3,
+                    label=display_name(row["method"]))
         if row["method"] in curves:
-            ax.plot(*curves[row["method"]], color=color, lw=1.2, alpha=0.7)
+            ax.plot(*curves[row["method"]], color=look["color"], lw=1.2, alpha=0.7)
     ax.set_xscale("log")
     ax.set_xlabel("CPU seconds: training (+ demonstrations) + planning or inference on the test tasks")
     ax.set_ylabel("success rate")
     ax.set_ylim(-0.05, 1.05)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="best")
-    ax.set_title(f"{preset}: test success (markers: squares planners, circles learners; 95% CI)\n"
+    ax.set_title(f"{preset}: test success (squares and diamonds: planners; 95% CI)\n"
                  "lines: validation success during training against its wall time", fontsize=9)
 
 
@@ -64,14 +70,14 @@ def plot_all(out: Path, preset: str, summary, results, sweep_rows, trajectories,
     axes[1].boxplot([[np.degrees(r["final_angle_error_rad"]) for r in rows] for rows in at_base])
     axes[1].set_ylabel("final angle error (deg)")
     for ax in axes:
-        ax.set_xticks(range(1, len(names) + 1), names, rotation=30, ha="right", fontsize=8)
+        ax.set_xticks(range(1, len(names) + 1), [display_name(n) for n in names], rotation=30, ha="right", fontsize=8)
     fig.suptitle(f"{preset}: final errors at rho = {base_rho:g}")
     files["final_errors"] = _save(fig, out / "final_errors.png")
 
     fig, ax = plt.subplots(figsize=(5.5, 4))
     for name in names:
         points = sorted((r["exec_rho"], r["success_rate"]) for r in sweep_rows if r["method"] == name)
-        ax.plot(*zip(*points), marker="o", label=name)
+        ax.plot(*zip(*points), label=display_name(name), **style(name))
     ax.set_xscale("log")
     ax.set_xlabel("execution rho (N m)")
     ax.set_ylabel("success rate")
@@ -80,30 +86,38 @@ def plot_all(out: Path, preset: str, summary, results, sweep_rows, trajectories,
     ax.set_title(f"{preset}: planned / trained at rho = {base_rho:g}")
     files["rho_sweep"] = _save(fig, out / "rho_sweep.png")
 
-    rl = [row for row in summary if row["planning_s_per_task"] is None]
-    pair = ["planner MPC"] + ([max(rl, key=lambda r: r["success_rate"])["method"]] if rl else [])
-    pair = [p for p in pair if p in trajectories]
-    if pair:  # nothing to draw when no controller ran
-        files.update(side_by_side(out, params, [(name, trajectories[name]) for name in pair]))
+    first = {}  # each method's first task: (seed, success, steps), from its first result row at base rho
+    for r in results:
+        if r["exec_rho"] == base_rho and r["method"] not in first:
+            first[r["method"]] = r
+    runs = [(f"{display_name(n)}: {'success' if first[n]['success'] else 'fail'} in {first[n]['steps']} steps",
+             trajectories[n]) for n in names if n in trajectories and n in first]
+    if runs:  # nothing to draw when no controller ran
+        files.update(side_by_side(out, params, runs))
     return files
 
 
 def side_by_side(out: Path, params, runs) -> dict:
-    """The same task by several controllers: trajectories (PNG) and an animation (GIF);
-    ``runs`` = [(name, states (T+1, nq)), ...]."""
+    """The same task by several controllers, one panel each in a grid of GRID_COLUMNS:
+    trajectories (PNG) and an animation that plays them in step (GIF);
+    ``runs`` = [(title, states (T+1, nq)), ...]."""
     goal = np.asarray(default_goal(params))
-    fig, axes = plt.subplots(1, len(runs), figsize=(4.5 * len(runs), 4.5), squeeze=False)
-    for ax, (name, states) in zip(axes[0], runs):
-        draw_trajectory(ax, params, states, goal=goal, title=f"{name}: {len(states) - 1} steps")
+    cols = min(GRID_COLUMNS, len(runs))
+    rows = -(-len(runs) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols, 3.8 * rows), squeeze=False)
+    for ax in axes.flat[len(runs):]:
+        ax.set_axis_off()
+    for ax, (title, states) in zip(axes.flat, runs):
+        draw_trajectory(ax, params, states, goal=goal, title=title)
+        ax.title.set_fontsize(9)
     files = {"side_by_side": _save(fig, out / "side_by_side.png")}
-    renderer = Renderer(256)
-    frames = []
-    for t in range(max(len(states) for _, states in runs)):
-        tiles = []
-        for _, states in runs:
-            q = states[min(t, len(states) - 1)]
-            tiles.append(renderer.render(params, block_pose(params, q), q[:2], goal))
-        frames.append(np.concatenate(tiles, axis=1))
+    length = max(len(states) for _, states in runs)
+    # every method's frames at once from the JAX rasterizer, each held at its last state
+    videos = [render_frames(params, np.vstack([s, np.repeat(s[-1:], length - len(s), 0)]), goal, GIF_TILE)
+              for _, s in runs]
+    videos += [np.full_like(videos[0], 255)] * (rows * cols - len(videos))
+    frames = [np.concatenate([np.concatenate([v[t] for v in videos[r * cols:(r + 1) * cols]], axis=1)
+                              for r in range(rows)], axis=0) for t in range(length)]
     files["side_by_side_gif"] = write_gif(frames, out / "side_by_side.gif")
     return files
 

@@ -1,0 +1,37 @@
+"""One colour, one marker and one display name per method, the same in every figure.
+
+The comparison's older IPOPT names (``planner MPC``, ``planner open-loop``) are aliases of
+``IPOPT MPC`` and ``IPOPT open-loop``: stored results that use them draw and read the same."""
+from __future__ import annotations
+
+DISPLAY = {"planner open-loop": "IPOPT open-loop", "planner MPC": "IPOPT MPC"}
+_TAB20 = ("#1f77b4", "#aec7e8", "#ff7f0e", "#ffbb78", "#2ca02c", "#98df8a", "#d62728", "#ff9896",
+          "#9467bd", "#c5b0d5", "#8c564b", "#c49c94", "#e377c2", "#f7b6d2", "#7f7f7f", "#bcbd22")
+STYLES = {  # display name -> (colour, marker): planners squares and diamonds, learners circles and triangles
+    "IPOPT open-loop": (_TAB20[1], "D"),
+    "IPOPT MPC": (_TAB20[0], "s"),
+    "iLQR MPC": (_TAB20[2], "s"),
+    "MPPI": (_TAB20[3], "D"),
+    "ppo": (_TAB20[4], "o"),
+    "ppo+curriculum": (_TAB20[5], "o"),
+    "ppo 10M": (_TAB20[15], "o"),
+    "sac": (_TAB20[6], "v"),
+    "sac+curriculum": (_TAB20[7], "v"),
+    "shac": (_TAB20[8], "^"),
+    "SHAC": (_TAB20[8], "^"),
+    "bc": (_TAB20[10], "P"),
+    "dagger": (_TAB20[11], "X"),
+    "diffusion": (_TAB20[12], "*"),
+}
+OTHER = (_TAB20[14], "o")
+
+
+def display_name(method: str) -> str:
+    """The name a figure or table shows for ``method``."""
+    return DISPLAY.get(method, method)
+
+
+def style(method: str) -> dict:
+    """matplotlib keywords ``color`` and ``marker`` of ``method`` (an alias or a display name)."""
+    color, marker = STYLES.get(display_name(method), OTHER)
+    return {"color": color, "marker": marker}
