@@ -38,6 +38,7 @@ from .style import (
 )
 
 PIXELS = 96  # observation frames are PIXELS x PIXELS (gym-pusht's size)
+FRAME_BUCKET = 64  # render_frames pads its batch to a multiple of this
 
 
 class Canvas(NamedTuple):
@@ -223,4 +224,8 @@ def render_frames(params, qs, goal, size: int = PIXELS) -> np.ndarray:
     goals = np.broadcast_to(np.asarray(goal, np.float64), (len(qs), 3))
     if not (np.all(np.isfinite(qs)) and np.all(np.isfinite(goals))):
         raise ValueError("qs and goal must be finite")
-    return np.asarray(_batched(canvas(params, size))(params, qs, goals))
+    n = len(qs)
+    padded = -(-n // FRAME_BUCKET) * FRAME_BUCKET  # one compile per bucket of lengths, not per length
+    qs = np.concatenate([qs, np.repeat(qs[-1:], padded - n, 0)])
+    goals = np.concatenate([goals, np.repeat(goals[-1:], padded - n, 0)])
+    return np.asarray(_batched(canvas(params, size))(params, qs, goals))[:n]

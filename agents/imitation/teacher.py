@@ -1,0 +1,108 @@
+"""Teacher demonstrations: a stored agent labels batched rollouts at vector-env speed.
+
+``logpush demos --expert models/pusht_shac/seed_0 --episodes 1000 --out data/teacher``: episode k
+is task k of the teacher's preset's ``demos`` split (seeds 3,000,000 + k), ``batch`` of them at
+a time in the batched env at the teacher's rho, every action the teacher's deterministic
+``act`` on the batch.  The files are the planner demonstrations' (``agents.imitation.demos``):
+``demos.zarr`` (successful episodes, same layout, with frames unless ``images=False``),
+``failed.zarr`` and ``demos.json``; ``planning_time_s`` holds each episode's share of the
+teacher's labelling time.
+"""
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from logpush_env.env import check_rho
+from logpush_env.vector_env import make_batched
+
+from ..evaluation.runs import stored_path
+from ..evaluation.suites import get_suite, preset_of
+from .datasets import EPISODE_FIELDS, ZarrWriter, episode_arrays, full_state
+
+DEMOS_FILE, FAILED_FILE, SUMMARY_FILE = "demos.zarr", "failed.zarr", "demos.json"
+
+
+def rollout_batch(agent, preset: str, seeds, rho: float, max_steps: int) -> tuple:
+    """The teacher on consecutive ``seeds`` in lockstep: per episode (configurations (T+1, nq),
+    actions (T, 2), goal (3,), success), and the teacher's total act time (s)."""
+    env = make_batched(preset, len(seeds), rho=rho, max_episode_steps=max_steps)
+    env.seed(int(seeds[0]))
+    obs, _ = env.reset()
+    agent.reset()
+    unpack = env.layout.unpack_state
+    q, _, goals = unpack(np.asarray(env.states))
+    qs, actions, labelling = [q.copy()], [], 0.0
+    length, success = np.zeros(len(seeds), np.int64), np.zeros(len(seeds), bool)
+    done = np.zeros(len(seeds), bool)
+    while not done.all():
+        start = time.perf_counter()
+        action = np.asarray(agent.act(obs), np.float64).reshape(len(seeds), 2)
+        labelling += time.perf_counter() - start
+        out = env.step(action)
+        actions.append(action)
+        qs.append(unpack(np.asarray(env.states))[0].copy())
+        ended = ~done & (out["terminated"] | out["truncated"])
+        length[ended], success[ended] = env.elapsed[ended], out["is_success"][ended]
+        done |= ended
+        obs = out["obs"]
+    qs, actions = np.stack(qs, 1), np.stack(actions, 1)
+    episodes = [(qs[i, : length[i] + 1], actions[i, : length[i]], goals[i].copy(), bool(success[i]))
+                for i in range(len(seeds))]
+    return episodes, labelling
+
+
+def teacher_demos(expert, episodes: int, out, rho=None, max_steps: int = 300, images: bool = True,
+                  batch: int = 256, progress: bool = True) -> dict:
+    """Write ``episodes`` demonstrations of the stored agent ``expert`` (a run folder) into ``out``."""
+    from ..models import load_agent
+
+    if isinstance(episodes, bool) or not isinstance(episodes, (int, np.integer)) or episodes < 1:
+        raise ValueError(f"episodes must be an integer >= 1, got {episodes!r}")
+    if isinstance(batch, bool) or not isinstance(batch, (int, np.integer)) or batch < 1:
+        raise ValueError(f"batch must be an integer >= 1, got {batch!r}")
+    agent = load_agent(expert)
+    if not getattr(agent, "batched", False) or getattr(agent, "obs_type", "state") != "state":
+        raise ValueError(f"the teacher in {str(expert)!r} must act on batches of state observations")
+    preset = preset_of(agent.env_id)
+    rho = check_rho(agent.rho if rho is None else rho)
+    suite = get_suite(f"{preset}/demos", int(episodes))
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    results, labelling = [], 0.0
+    seeds = list(suite.seeds)
+    for k in tqdm(range(0, len(seeds), batch), desc=f"teacher {preset}", unit="batch", disable=not progress):
+        chunk = seeds[k : k + batch]
+        made, spent = rollout_batch(agent, preset, chunk, rho, max_steps)
+        results += [(seed, *episode) for seed, episode in zip(chunk, made)]
+        labelling += spent
+    rollout_s = time.perf_counter() - start
+    params = make_batched(preset, 1, rho=rho).params
+    attrs = {"env_id": suite.env_id, "preset": preset, "rho": rho, "planner": "teacher", "teacher": str(expert),
+             "max_steps": int(max_steps), "split": suite.name, "units": "SI: m, rad; actions in [-1, 1] (x u_max m)"}
+    files = {}
+    for name, kept in ((DEMOS_FILE, True), (FAILED_FILE, False)):
+        chosen = [r for r in results if r[4] == kept]
+        if not chosen and not kept:
+            continue
+        writer = ZarrWriter(out / name, {**attrs, "successful": kept}, images)
+        for seed, qs, actions, goal, success in chosen:
+            episode = dict(seed=int(seed), goal=goal, final_state=full_state(params, qs[-1:])[0], success=success,
+                           planning_time_s=labelling / len(results))
+            writer.append(episode_arrays(params, qs, actions, goal, images), **{k: episode[k] for k in EPISODE_FIELDS})
+        files[name] = stored_path(writer.close())
+    successes = sum(r[4] for r in results)
+    wall = time.perf_counter() - start
+    summary = {**attrs, "episodes": len(results), "successes": successes, "failures": len(results) - successes,
+               "success_rate": successes / len(results), "failed_seeds": [int(r[0]) for r in results if not r[4]],
+               "steps_kept": int(sum(len(r[2]) for r in results if r[4])), "planning_time_s": labelling,
+               "rollout_s": rollout_s, "wall_time_s": wall, "episodes_per_s_rollout": len(results) / rollout_s,
+               "episodes_per_minute": 60.0 * len(results) / wall, "batch": int(batch), "images": images,
+               "files": files}
+    (out / SUMMARY_FILE).write_text(json.dumps(summary, indent=2))
+    return summary

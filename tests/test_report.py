@@ -1,0 +1,40 @@
+"""``logpush report``: the README's headline table is made from the stored comparison files."""
+from pathlib import Path
+
+import pytest
+
+from agents.compare.report import BEGIN, END, SOURCES, headline_table, replace_block, report
+
+ROOT = Path(__file__).resolve().parents[1]
+HEADER = "method,success_rate,success_ci,runs,max_reward_mean,planning_s_per_task,training_s\n"
+
+
+def test_committed_headline_table_matches_the_stored_files():
+    assert report(ROOT / "README.md", ROOT / "docs" / "compare", check=True)["up_to_date"]
+
+
+def test_table_joins_the_comparisons_and_names_ipopt(tmp_path):
+    (tmp_path / SOURCES[0][1]).mkdir()
+    (tmp_path / SOURCES[0][1] / "summary.csv").write_text(
+        HEADER + 'planner MPC,0.99,"0.99 [0.97, 1.00]",,,12.2,\nshac,1.0,"1.00 [0.82, 1.00]",5,,,583\n')
+    (tmp_path / SOURCES[1][1]).mkdir()
+    (tmp_path / SOURCES[1][1] / "summary.csv").write_text(HEADER + 'shac,0.05,"0.05 [0.00, 0.18]",5,0.932,,583\n')
+    lines = headline_table(tmp_path).splitlines()
+    assert len(lines) == 4  # header, rule, two methods
+    ipopt, shac = lines[2], lines[3]
+    assert ipopt.startswith("| IPOPT MPC | 0.99 [0.97, 1.00] | - | - |") and "12.2 s planning" in ipopt
+    assert "| 1.00 [0.82, 1.00], 5 seeds | 0.05 [0.00, 0.18], 5 seeds, max reward 0.932 | - |" in shac
+    assert "583 s training" in shac
+
+
+def test_check_fails_on_a_stale_table(tmp_path, cli_error):
+    readme = tmp_path / "README.md"
+    readme.write_text(f"front\n{BEGIN}\n| stale |\n{END}\nback\n")
+    error = cli_error(["report", "--readme", str(readme), "--docs", str(ROOT / "docs" / "compare"), "--check"])
+    assert "differs" in error
+    report(readme, ROOT / "docs" / "compare")
+    text = readme.read_text()
+    assert text.startswith("front\n") and text.endswith("back\n") and "| stale |" not in text
+    assert report(readme, ROOT / "docs" / "compare", check=True)["up_to_date"]
+    with pytest.raises(ValueError, match="no headline block"):
+        replace_block("no markers", "table")
