@@ -5,8 +5,8 @@ at near-hard contact (rho 1e-6).
     python benchmarks/gym_pusht_rho.py [--tasks 20] [--out docs/gym_pusht]
 
 Planners: iLQR MPC and MPPI on the calibrated model (``pusht_gym``) with the precision weights,
-planning at each rho of ``--rhos``.  SHAC: the stored runs ``models/pusht_gym_shac*`` whose
-run.json names the calibrated env, at the rho each was trained down to.  gym-pusht episodes are
+planning at each rho of ``--rhos``.  SHAC: the stored sweeps named by ``--shac`` (trained on the
+calibrated env), each at the rho it was trained down to.  gym-pusht episodes are
 its seeds 0 ... tasks-1; LogPush tasks are the first ``--tasks`` of the ``pusht_gym`` test suite,
 executed at rho 1e-6.  Writes ``rho.csv`` and ``rho.png`` into ``--out``.
 """
@@ -49,26 +49,27 @@ def success(env, controller, seeds) -> float:
     return float(np.mean([run_episode(env, controller, seed, 300)[0]["success"] for seed in seeds]))
 
 
-def shac_runs(models: Path):
-    """(trained rho, run dirs) of every stored SHAC sweep or run on the calibrated env."""
-    found = {}
-    for folder in sorted(models.glob("pusht_gym_shac*")):
-        runs = seed_dirs(folder) or ([folder] if (folder / "run.json").is_file() else [])
-        for run in runs:
-            record = json.loads((run / "run.json").read_text())
-            if record["env_id"] == CALIBRATED_ID:
-                found.setdefault(float(record["rho"]), []).append(run)
-    return sorted(found.items())
+def shac_runs(folders):
+    """(trained rho, run dirs) of each stored SHAC sweep (or run) in ``folders``, trained on the calibrated env."""
+    found = []
+    for folder in map(Path, folders):
+        runs = seed_dirs(folder) or [folder]
+        record = json.loads((runs[0] / "run.json").read_text())
+        if record["env_id"] != CALIBRATED_ID:
+            raise ValueError(f"{str(folder)!r} was trained on {record['env_id']!r}, not {CALIBRATED_ID!r}")
+        found.append((float(record["rho"]), runs))
+    return sorted(found, key=lambda item: item[0])
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--tasks", type=int, default=20)
     parser.add_argument("--rhos", type=float, nargs="+", default=[1e-2, 1e-3, 1e-4, 1e-5, 1e-6])
-    parser.add_argument("--models", default="models")
+    parser.add_argument("--shac", nargs="*", default=[], help="SHAC sweeps trained on the calibrated env")
+    parser.add_argument("--planners", nargs="*", default=list(PLANNER_RHO), choices=list(PLANNER_RHO))
     parser.add_argument("--out", default="docs/gym_pusht")
     args = parser.parse_args()
-    jobs = [("iLQR MPC" if p == "ilqr" else "MPPI", p, rho) for p in PLANNER_RHO for rho in args.rhos]
+    jobs = [("iLQR MPC" if p == "ilqr" else "MPPI", p, rho) for p in args.planners for rho in args.rhos]
     rows = []
     for world in ("gym-pusht", "logpush"):
         env, seeds = world_env(world), seeds_of(world, args.tasks)
@@ -76,7 +77,7 @@ def main():
             controller = make_controller(planner, env, **{PLANNER_RHO[planner]: rho}, **PRECISION)
             rows.append({"method": method, "rho": rho, "world": world, "runs": 1,
                          "success_rate": success(env, controller, seeds)})
-        for rho, runs in tqdm(shac_runs(Path(args.models)), desc=f"SHAC in {world}", unit="rho"):
+        for rho, runs in tqdm(shac_runs(args.shac), desc=f"SHAC in {world}", unit="rho"):
             rates = [success(env, load_agent(run), seeds) for run in runs]
             rows.append({"method": "SHAC", "rho": rho, "world": world, "runs": len(runs),
                          "success_rate": float(np.mean(rates))})
@@ -100,13 +101,15 @@ def plot(rows, path, tasks: int):
 
     from agents.evaluation.figures import save_figure
 
+    from agents.compare.style import style
+
     fig, ax = plt.subplots(figsize=(6.5, 4))
-    for k, method in enumerate(dict.fromkeys(r["method"] for r in rows)):
-        for world, style in (("gym-pusht", "-"), ("logpush", ":")):
+    for method in dict.fromkeys(r["method"] for r in rows):
+        for world, line in (("gym-pusht", "-"), ("logpush", ":")):
             mine = sorted((r["rho"], r["success_rate"]) for r in rows if r["method"] == method and r["world"] == world)
             if mine:
                 label = f"{method}, in {'gym-pusht' if world == 'gym-pusht' else 'LogPush at rho 1e-6'}"
-                ax.plot(*zip(*mine), style, marker="os^"[k % 3], color=f"C{k}", label=label)
+                ax.plot(*zip(*mine), line, label=label, **style(method))
     ax.set(xscale="log", xlabel="rho planned at (planners) or trained down to (SHAC), N m",
            ylabel=f"success ({tasks} episodes)", ylim=(-0.03, 1.03),
            title="push-T on the calibrated model, executed in gym-pusht")

@@ -149,6 +149,7 @@ def test_a_command_past_the_workspace_edge_gets_a_gradient_back_inside(spec):
     (dict(overrides=dict(bogus=1)), "bogus"),
     (dict(overrides=dict(activation="relu")), "relu"),
     (dict(overrides=dict(wall_penalty=-1.0)), "wall_penalty"),
+    (dict(overrides=dict(success_threshold=1.5)), "success_threshold"),
     (dict(obs_type="pixels"), "obs_type"),
     (dict(timesteps=0), "timesteps"),
     (dict(env_id="CartPole-v1"), "CartPole-v1"),
@@ -159,3 +160,9 @@ def test_bad_arguments_raise_value_errors_naming_them(kwargs, name, tmp_path):
     with pytest.raises(ValueError, match=name):
         train(**args)
     assert not (tmp_path / "never").exists()
+
+
+def test_training_success_threshold_reaches_the_training_config():
+    """A threshold above 0.95 makes training episodes end (and earn the bonus) only at that coverage."""
+    spec = Spec.create(preset("box"), "shac", hyperparams(BOX, {"success_threshold": 0.97}), 300)
+    assert spec.config.success_threshold == 0.97

@@ -2,7 +2,6 @@
 import json
 
 import numpy as np
-import pytest
 
 from agents.imitation.datasets import read_zarr, replay
 from agents.models import load_agent

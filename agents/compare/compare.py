@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import csv
 import json
-import time
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path

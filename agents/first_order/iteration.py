@@ -57,7 +57,8 @@ class Spec(NamedTuple):
     def create(cls, params: ModelParams, algo: str, hp: dict, max_episode_steps: int) -> "Spec":
         """From checked hyperparameters (``hyperparams.hyperparams``)."""
         keys = [k for k in cls._fields if k not in ("params", "config", "algo", "max_episode_steps")]
-        return cls(params=params, config=F.Config(reward_type=hp["reward_type"]), algo=algo,
+        config = F.Config(reward_type=hp["reward_type"], success_threshold=float(hp["success_threshold"]))
+        return cls(params=params, config=config, algo=algo,
                    max_episode_steps=int(max_episode_steps), **{k: hp[k] for k in keys})
 
     @property
