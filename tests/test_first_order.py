@@ -166,3 +166,15 @@ def test_training_success_threshold_reaches_the_training_config():
     """A threshold above 0.95 makes training episodes end (and earn the bonus) only at that coverage."""
     spec = Spec.create(preset("box"), "shac", hyperparams(BOX, {"success_threshold": 0.97}), 300)
     assert spec.config.success_threshold == 0.97
+
+
+def test_linear_lr_schedule_stops_the_actor_at_its_end(spec):
+    """With ``lr_schedule='linear'`` over 2 iterations the third update has step size 0."""
+    decayed = spec._replace(actor_decay_steps=2)
+    state = init_state(decayed, 0)
+    actors = []
+    for _ in range(3):
+        state, _ = iteration(decayed, state, 1e-3)
+        actors.append(jax.tree.leaves(eqx.filter(state.actor, eqx.is_array)))
+    assert any(not np.array_equal(a, b) for a, b in zip(actors[0], actors[1]))
+    assert all(np.array_equal(a, b) for a, b in zip(actors[1], actors[2]))

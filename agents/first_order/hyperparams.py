@@ -16,6 +16,8 @@ Override any key with ``--hp key=value`` (a Python literal).  Keys:
   steps (None: never).
 - ``reward_type``: the training reward, one of ``functional.REWARD_TYPES``.
 - ``rho_start``: the rho curriculum's start (N m) when ``train`` gets none (None: no curriculum).
+- ``lr_schedule``: ``constant``, or ``linear``: the actor's step size falls linearly to 0 over
+  the run (Xu et al.'s SHAC does so), so that the last iterate is not one step of a late jump.
 - ``success_threshold``: the coverage at which a training episode succeeds and ends (the
   success bonus): above the evaluation's 0.95, the policy learns to place the T with margin.
 - ``wall_penalty``: weight of the actor loss's penalty on commands past the workspace edge,
@@ -33,6 +35,7 @@ from ..seed_sweep import positive_int
 
 ALGOS = ("shac", "apg")
 ACTIVATIONS = ("tanh", "elu")
+LR_SCHEDULES = ("constant", "linear")
 DEFAULTS = dict(
     n_envs=64,
     window=32,
@@ -55,6 +58,7 @@ DEFAULTS = dict(
     rho_start=None,
     wall_penalty=1.0,
     success_threshold=0.95,
+    lr_schedule="constant",
 )
 # Box, seed 0, validation success: APG at rho 1e-4 at most 2% after 2.5M steps; SHAC from
 # rho_start 1e-2 over half of 2.5M steps 75% at 0.5M, 100% from 1.5M on (over half of 1.5M:
@@ -96,6 +100,8 @@ def _check(hp: dict) -> None:
     for key in ("actor_lr", "critic_lr", "grad_clip"):
         if not _finite(hp[key]) or hp[key] <= 0:
             raise ValueError(f"{key} must be a finite number > 0, got {hp[key]!r}")
+    if hp["lr_schedule"] not in LR_SCHEDULES:
+        raise ValueError(f"unknown lr_schedule {hp['lr_schedule']!r}; choose one of {list(LR_SCHEDULES)}")
     if not _finite(hp["success_threshold"]) or not 0 < hp["success_threshold"] <= 1:
         raise ValueError(f"success_threshold must be in (0, 1], got {hp['success_threshold']!r}")
     if not _finite(hp["wall_penalty"]) or hp["wall_penalty"] < 0:

@@ -52,14 +52,18 @@ class Spec(NamedTuple):
     target_alpha: float
     truncation: Optional[int]
     wall_penalty: float
+    actor_decay_steps: Optional[int] = None  # the linear lr schedule's length in actor updates (None: constant)
 
     @classmethod
-    def create(cls, params: ModelParams, algo: str, hp: dict, max_episode_steps: int) -> "Spec":
-        """From checked hyperparameters (``hyperparams.hyperparams``)."""
-        keys = [k for k in cls._fields if k not in ("params", "config", "algo", "max_episode_steps")]
+    def create(cls, params: ModelParams, algo: str, hp: dict, max_episode_steps: int,
+               iterations: Optional[int] = None) -> "Spec":
+        """From checked hyperparameters (``hyperparams.hyperparams``); ``iterations``: the run's
+        length, which a ``linear`` lr schedule spans."""
+        keys = [k for k in cls._fields if k not in ("params", "config", "algo", "max_episode_steps", "actor_decay_steps")]
+        decay = int(iterations) if hp.get("lr_schedule") == "linear" and iterations else None
         config = F.Config(reward_type=hp["reward_type"], success_threshold=float(hp["success_threshold"]))
-        return cls(params=params, config=config, algo=algo,
-                   max_episode_steps=int(max_episode_steps), **{k: hp[k] for k in keys})
+        return cls(params=params, config=config, algo=algo, max_episode_steps=int(max_episode_steps),
+                   actor_decay_steps=decay, **{k: hp[k] for k in keys})
 
     @property
     def critic(self) -> bool:
@@ -88,10 +92,12 @@ def n_obs(params: ModelParams, config: F.Config) -> int:
     return int(F.observe(params, config, state).shape[0])
 
 
-def optimizer(lr: float, spec: Spec) -> optax.GradientTransformation:
-    """Adam after global-norm clipping; non-finite gradients skip the update."""
+def optimizer(lr: float, spec: Spec, decay_steps: Optional[int] = None) -> optax.GradientTransformation:
+    """Adam after global-norm clipping, its step size falling linearly from ``lr`` to 0 over
+    ``decay_steps`` updates when given; non-finite gradients skip the update."""
+    rate = lr if decay_steps is None else optax.linear_schedule(lr, 0.0, decay_steps)
     return optax.apply_if_finite(
-        optax.chain(optax.clip_by_global_norm(spec.grad_clip), optax.adam(lr, b1=spec.betas[0], b2=spec.betas[1])),
+        optax.chain(optax.clip_by_global_norm(spec.grad_clip), optax.adam(rate, b1=spec.betas[0], b2=spec.betas[1])),
         max_consecutive_errors=2**30)
 
 
@@ -117,7 +123,7 @@ def init_state(spec: Spec, seed: int) -> TrainState:
     task_keys, env = new_tasks(spec.params, spec.config, jax.random.split(k_env, spec.n_envs))
     return TrainState(
         actor=actor, critic=critic, target=critic,
-        actor_opt=optimizer(spec.actor_lr, spec).init(eqx.filter(actor, eqx.is_array)),
+        actor_opt=optimizer(spec.actor_lr, spec, spec.actor_decay_steps).init(eqx.filter(actor, eqx.is_array)),
         critic_opt=optimizer(spec.critic_lr, spec).init(eqx.filter(critic, eqx.is_array)) if critic else None,
         norm=Normalizer.create(size), env=env, task_keys=task_keys,
         elapsed=jnp.zeros(spec.n_envs, jnp.int32), key=k_run)
@@ -225,7 +231,7 @@ def iteration(spec: Spec, state: TrainState, rho):
     (loss, ((env, task_keys, elapsed), records)), grads = eqx.filter_value_and_grad(window_loss, has_aux=True)(
         state.actor, spec, state, rho, noise)
     obs, reward, done, terminated, success, v_next = records
-    updates, actor_opt = optimizer(spec.actor_lr, spec).update(grads, state.actor_opt,
+    updates, actor_opt = optimizer(spec.actor_lr, spec, spec.actor_decay_steps).update(grads, state.actor_opt,
                                                               eqx.filter(state.actor, eqx.is_array))
     actor = eqx.apply_updates(state.actor, updates)
     critic, target, critic_opt, critic_loss = state.critic, state.target, state.critic_opt, jnp.nan

@@ -88,9 +88,9 @@ def train(algo: str, env_id: str, timesteps: int, out, n_envs: int | None = None
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
 
-    spec = Spec.create(preset_params(preset), algo, hp, MAX_EPISODE_STEPS)
     per_iteration = hp["n_envs"] * hp["window"]
     iterations = math.ceil(timesteps / per_iteration)
+    spec = Spec.create(preset_params(preset), algo, hp, MAX_EPISODE_STEPS, iterations)
     history, best = [], None
     with (out / EVAL_FILE).open("w", newline="") as f:
         csv.writer(f).writerow(EVAL_KEYS)
