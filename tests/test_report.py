@@ -22,9 +22,9 @@ def test_table_joins_the_comparisons_and_names_ipopt(tmp_path):
     lines = headline_table(tmp_path).splitlines()
     assert len(lines) == 4  # header, rule, two methods
     ipopt, shac = lines[2], lines[3]
-    assert ipopt.startswith("| IPOPT MPC | 0.99 [0.97, 1.00] | - | - |") and "12.2 s planning" in ipopt
+    assert ipopt.startswith("| IPOPT MPC | 0.99 [0.97, 1.00] | - | - |") and "12.2 s per task" in ipopt
     assert "| 1.00 [0.82, 1.00], 5 seeds | 0.05 [0.00, 0.18], 5 seeds, max reward 0.932 | - |" in shac
-    assert "583 s training" in shac
+    assert shac.endswith("| 583 s |")
 
 
 def test_check_fails_on_a_stale_table(tmp_path, cli_error):

@@ -34,9 +34,9 @@ def read_summary(path: Path) -> dict:
 def compute(row: dict) -> str:
     """A row's compute: planning s per task for a planner, else training (and demonstrations) s."""
     if row.get("planning_s_per_task"):
-        return f"{float(row['planning_s_per_task']):.1f} s planning per task"
+        return f"{float(row['planning_s_per_task']):.1f} s per task"
     if row.get("training_s"):
-        return f"{float(row['training_s']):,.0f} s training"
+        return f"{float(row['training_s']):,.0f} s"
     return "-"
 
 
@@ -52,7 +52,8 @@ def headline_table(docs="docs/compare") -> str:
     """The markdown table of every method in any of the SOURCES' summary.csv files."""
     tables = [read_summary(Path(docs) / name / "summary.csv") for _, name in SOURCES]
     methods = list(dict.fromkeys(m for table in tables for m in table))
-    lines = ["| method | " + " | ".join(title for title, _ in SOURCES) + " | compute (LogPush run) |",
+    lines = ["| method | " + " | ".join(title for title, _ in SOURCES)
+             + " | compute: planning per task, or training (imitation: + its demonstrations' planning) |",
              "|---|" + "---|" * (len(SOURCES) + 1)]
     for method in methods:
         first = next(t[method] for t in tables if method in t)
