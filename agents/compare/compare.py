@@ -45,6 +45,7 @@ from ..evaluation.statistics import (
 from ..evaluation.episodes import EPISODE_KEYS, max_reward, run_episode, world_id
 from ..evaluation.suites import standard_suite
 from ..executor import add_executor_arguments, check_executor, chunks, run_jobs
+from .style import display_name
 from ..rl.hyperparams import parse_overrides
 from ..rl.policy import SB3Agent
 
@@ -340,7 +341,8 @@ def markdown_table(rows, keys) -> str:
         return str(v)
 
     lines = ["| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
-    lines += ["| " + " | ".join(fmt(r.get(k)) for k in keys) + " |" for r in rows]
+    lines += ["| " + " | ".join(display_name(r[k]) if k == "method" else fmt(r.get(k)) for k in keys) + " |"
+              for r in rows]
     return "\n".join(lines) + "\n"
 
 
