@@ -19,7 +19,8 @@ BEGIN, END = "<!-- headline table: made by `logpush report` -->", "<!-- end of h
 SOURCES = (  # (column title, summary.csv under docs/compare)
     ("LogPush push-T, 100 test tasks, rho 1e-4", "pusht"),
     ("gym-pusht, 100 episodes: `pusht` model, `pusht` learners", "gym_pusht"),
-    ("gym-pusht, 100 episodes: calibrated `pusht_gym` model and learners", "gym_pusht_calibrated"),
+    ("gym-pusht, 100 episodes: calibrated `pusht_gym` model (planners: precision cost) and learners",
+     "gym_pusht_calibrated"),
 )
 
 
