@@ -121,7 +121,9 @@ def add_subcommands(subparsers) -> None:
     from .imitation.demos import add_subcommands as add_demos
     from .imitation.lerobot_export import add_subcommands as add_export_lerobot
 
-    add_demos(subparsers)
+    from .teacher import add_expert_option
+
+    add_expert_option(add_demos(subparsers))
     add_export_lerobot(subparsers)
     from .imitation.dagger import add_subcommands as add_dagger
 

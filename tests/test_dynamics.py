@@ -8,7 +8,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from logpush_env.dynamics import problem_data, step
+from logpush_env.dynamics import problem_data, step, to_com
+from logpush_env.ops import JAX_OPS
 from logpush_env.functional import min_gap
 from logpush_env.params import preset
 from logpush_env.scripted import push_start, straight_push
@@ -29,7 +30,7 @@ def test_complementarity_and_gap_consistency(params, jit_step):
     Q, b, phi, J = problem_data(params, q, u)
     assert bool(r.converged)
     np.testing.assert_allclose(np.asarray(r.s * r.lam), params.rho, rtol=1e-12)
-    np.testing.assert_allclose(np.asarray(phi + J @ r.dq), np.asarray(r.s), atol=1e-9)
+    np.testing.assert_allclose(np.asarray(phi + J @ in_com_coordinates(params, q, r.dq)), np.asarray(r.s), atol=1e-9)
     assert np.all(np.asarray(r.lam) > 0) and np.all(np.asarray(r.s) > 0)
 
 
@@ -40,9 +41,10 @@ def test_force_balance(params, jit_step):
     u = np.array([0.01, params.u_max])
     r = jit_step(params, q, u)
     Q, b, _, J = problem_data(params, q, u)
-    np.testing.assert_allclose(np.asarray(Q @ r.dq + b), np.asarray(J.T @ r.lam), atol=1e-9)
+    dz = np.asarray(in_com_coordinates(params, q, r.dq))  # problem_data's coordinates
+    np.testing.assert_allclose(Q @ dz + b, np.asarray(J.T @ r.lam), atol=1e-9)
     pusher_force = params.k_a * (np.asarray(u) - np.asarray(r.dq[:2]))  # applied by the spring, N
-    block_force = params.mass / params.h**2 * np.asarray(r.dq[2:4])
+    block_force = params.mass / params.h**2 * dz[2:4]  # the centre of mass's
     np.testing.assert_allclose(pusher_force, block_force, atol=1e-8)  # action = reaction
 
 
@@ -158,8 +160,15 @@ def test_recovers_from_penetration(params, jit_step):
         assert float(min_gap(params, jnp.asarray(q))) > -1e-3
 
 
+def in_com_coordinates(params, q, dq):
+    """``dq`` in the coordinates of ``problem_data`` (pusher, centre of mass, angle): ``to_com``."""
+    return jnp.stack(to_com(JAX_OPS, params, q, [dq[i] for i in range(params.nq)]))
+
+
 def barrier_objective(params, q, u, dq):
+    """The step's barrier problem in problem_data's coordinates, at ``dq`` in q's."""
     Q, b, phi, J = problem_data(params, q, u)
+    dq = in_com_coordinates(params, q, dq)
     return 0.5 * dq @ Q @ dq + b @ dq - params.rho * jnp.sum(jnp.log(phi + J @ dq))
 
 
@@ -187,7 +196,8 @@ def test_matches_an_independent_interior_point_solver(params, jit_step):
         solver = ca.nlpsol("s", "ipopt", {"x": x, "f": f, "g": gaps}, {"print_time": 0, "ipopt": {"print_level": 0, "tol": 1e-12}})
         sol = solver(x0=np.zeros(params.nq), lbg=1e-12, ubg=np.inf)
         assert solver.stats()["success"]
-        np.testing.assert_allclose(np.asarray(jit_step(params, q, u).dq), np.asarray(sol["x"]).ravel(), atol=1e-7)
+        dz = in_com_coordinates(params, q, jit_step(params, q, u).dq)
+        np.testing.assert_allclose(np.asarray(dz), np.asarray(sol["x"]).ravel(), atol=1e-7)
 
 
 def finite_difference(f, x, eps):

@@ -124,13 +124,6 @@ def make_demos(preset: str, episodes: int, out, planner: str = "ipopt", rho: flo
 def _run(args) -> dict:
     from ..rl.hyperparams import parse_overrides
 
-    if args.expert is not None:
-        from .teacher import teacher_demos
-
-        if args.preset is not None or args.option or args.planner != "ipopt":
-            raise ValueError("--expert demonstrations take the teacher's preset, and no --preset, --planner or --option")
-        return teacher_demos(args.expert, args.episodes, args.out, rho=args.rho, max_steps=args.max_steps,
-                             images=not args.no_images, batch=args.batch, progress=not args.no_progress)
     if args.preset is None:
         raise ValueError("demos need --preset (planner demonstrations) or --expert (a stored teacher agent)")
     return make_demos(args.preset, args.episodes, args.out, planner=args.planner, rho=args.rho or DEFAULT_RHO,
@@ -139,15 +132,13 @@ def _run(args) -> dict:
                       progress=not args.no_progress)
 
 
-def add_subcommands(subparsers) -> None:
-    """Add ``demos`` to an argparse subparsers object."""
+def add_subcommands(subparsers):
+    """Add ``demos`` to an argparse subparsers object; returns its parser (``agents.teacher``
+    adds ``--expert`` to it)."""
     from ..executor import add_executor_arguments
 
     cmd = subparsers.add_parser("demos", help="planner or teacher demonstrations as a zarr replay buffer (imitation data)")
     cmd.add_argument("--preset", default=None, choices=sorted(PRESET_ENV), help="planner demonstrations of this preset")
-    cmd.add_argument("--expert", default=None,
-                     help="a stored agent (e.g. models/pusht_shac/seed_0) as the teacher, on batched rollouts")
-    cmd.add_argument("--batch", type=int, default=256, help="--expert: episodes rolled out at once")
     cmd.add_argument("--episodes", type=int, required=True, help="first tasks of the preset's demos split")
     cmd.add_argument("--planner", default="ipopt", choices=PLANNERS, help="planner controller (ipopt: the IPOPT MPC)")
     cmd.add_argument("--rho", type=float, default=None,
@@ -160,3 +151,4 @@ def add_subcommands(subparsers) -> None:
     cmd.add_argument("--no-progress", action="store_true")
     add_executor_arguments(cmd, "the episodes")
     cmd.set_defaults(func=_run)
+    return cmd

@@ -6,7 +6,8 @@ a time in the batched env at the teacher's rho, every action the teacher's deter
 ``act`` on the batch.  The files are the planner demonstrations' (``agents.imitation.demos``):
 ``demos.zarr`` (successful episodes, same layout, with frames unless ``images=False``),
 ``failed.zarr`` and ``demos.json``; ``planning_time_s`` holds each episode's share of the
-teacher's labelling time.
+teacher's labelling time.  It sits above the learners (it loads any stored agent), so the
+``--expert`` option is added to ``logpush demos`` from here (``add_expert_option``).
 """
 from __future__ import annotations
 
@@ -20,9 +21,9 @@ from tqdm import tqdm
 from logpush_env.env import check_rho
 from logpush_env.vector_env import make_batched
 
-from ..evaluation.runs import stored_path
-from ..evaluation.suites import get_suite, preset_of
-from .datasets import EPISODE_FIELDS, ZarrWriter, episode_arrays, full_state
+from .evaluation.runs import stored_path
+from .evaluation.suites import get_suite, preset_of
+from .imitation.datasets import EPISODE_FIELDS, ZarrWriter, episode_arrays, full_state
 
 DEMOS_FILE, FAILED_FILE, SUMMARY_FILE = "demos.zarr", "failed.zarr", "demos.json"
 
@@ -59,7 +60,7 @@ def rollout_batch(agent, preset: str, seeds, rho: float, max_steps: int) -> tupl
 def teacher_demos(expert, episodes: int, out, rho=None, max_steps: int = 300, images: bool = True,
                   batch: int = 256, progress: bool = True) -> dict:
     """Write ``episodes`` demonstrations of the stored agent ``expert`` (a run folder) into ``out``."""
-    from ..models import load_agent
+    from .models import load_agent
 
     if isinstance(episodes, bool) or not isinstance(episodes, (int, np.integer)) or episodes < 1:
         raise ValueError(f"episodes must be an integer >= 1, got {episodes!r}")
@@ -106,3 +107,22 @@ def teacher_demos(expert, episodes: int, out, rho=None, max_steps: int = 300, im
                "files": files}
     (out / SUMMARY_FILE).write_text(json.dumps(summary, indent=2))
     return summary
+
+
+def add_expert_option(demos) -> None:
+    """Give the ``demos`` subparser ``--expert`` and ``--batch``: with ``--expert`` it makes
+    teacher demonstrations, else planner ones as before."""
+    planner_demos = demos.get_default("func")
+    demos.add_argument("--expert", default=None,
+                       help="a stored agent (e.g. models/pusht_shac/seed_0) as the teacher, on batched rollouts")
+    demos.add_argument("--batch", type=int, default=256, help="--expert: episodes rolled out at once")
+
+    def run(args) -> dict:
+        if args.expert is None:
+            return planner_demos(args)
+        if args.preset is not None or args.option or args.planner != "ipopt":
+            raise ValueError("--expert demonstrations take the teacher's preset, and no --preset, --planner or --option")
+        return teacher_demos(args.expert, args.episodes, args.out, rho=args.rho, max_steps=args.max_steps,
+                             images=not args.no_images, batch=args.batch, progress=not args.no_progress)
+
+    demos.set_defaults(func=run)
