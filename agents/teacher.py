@@ -19,6 +19,7 @@ import numpy as np
 from tqdm import tqdm
 
 from logpush_env.env import check_rho
+from logpush_env.params import preset as preset_params
 from logpush_env.vector_env import make_batched
 
 from .evaluation.runs import stored_path
@@ -83,7 +84,7 @@ def teacher_demos(expert, episodes: int, out, rho=None, max_steps: int = 300, im
         results += [(seed, *episode) for seed, episode in zip(chunk, made)]
         labelling += spent
     rollout_s = time.perf_counter() - start
-    params = make_batched(preset, 1, rho=rho).params
+    params = preset_params(preset, rho=rho)
     attrs = {"env_id": suite.env_id, "preset": preset, "rho": rho, "planner": "teacher", "teacher": str(expert),
              "max_steps": int(max_steps), "split": suite.name, "units": "SI: m, rad; actions in [-1, 1] (x u_max m)"}
     files = {}

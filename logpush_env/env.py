@@ -45,6 +45,16 @@ def observation_space(params, config: F.Config, obs_type: str) -> spaces.Space:
     return spaces.Box(-high, high, dtype=np.float32)
 
 
+def check_action(action) -> np.ndarray:
+    """``action`` as a float64 array (2,), or a ValueError naming a wrong shape or a non-finite value."""
+    action = np.asarray(action, dtype=np.float64)
+    if action.shape != (2,):
+        raise ValueError(f"action must have shape (2,), got shape {action.shape}: {action!r}")
+    if not np.all(np.isfinite(action)):
+        raise ValueError(f"action must be finite, got {action!r}")
+    return action
+
+
 class LogPushEnv(gym.Env):
     """A disk pusher moves a block (a T, or a box) on a plane, quasi-dynamically,
     with log-barrier-smoothed contact of weight ``rho`` (N m).
@@ -149,11 +159,7 @@ class LogPushEnv(gym.Env):
         return self._observation(row[:n_obs].astype(np.float32), extra), info
 
     def step(self, action):
-        action = np.asarray(action, dtype=np.float64)
-        if action.shape != (2,):
-            raise ValueError(f"action must have shape (2,), got shape {action.shape}: {action!r}")
-        if not np.all(np.isfinite(action)):
-            raise ValueError(f"action must be finite, got {action!r}")
+        action = check_action(action)
         row, extra = self._kernel.step(np.concatenate([self._vector, self._state, action]))
         row = np.asarray(row)
         out = self._kernel.layout.out_slices

@@ -28,7 +28,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from .env import check_rho, observation_space
+from .env import check_action, check_rho, observation_space
 from .params import GOAL_ANGLE, preset
 
 SCALE = 600.0  # px per m
@@ -130,7 +130,8 @@ class GymPushTEnv(gym.Env):
     ``pixels`` (LogPush's 96 x 96 frame of the mapped state) or ``gym_pixels``
     (gym-pusht's own 96 x 96 frame).  Reward, ``coverage`` and ``is_success`` are
     gym-pusht's (coverage > 0.95); ``pos_error`` (m) and ``angle_error`` (rad) are
-    LogPush's, of the mapped pose.  ``model``: the LogPush preset (or a ModelParams) the
+    LogPush's, of the mapped pose; ``gym_state`` is gym-pusht's own state (agent x, y,
+    block X, Y, theta; px, rad).  ``model``: the LogPush preset (or a ModelParams) the
     planners plan with (``params``), at ``rho`` (N m).
     """
 
@@ -204,11 +205,7 @@ class GymPushTEnv(gym.Env):
         return world.get_obs(), world._get_info()
 
     def step(self, action):
-        action = np.asarray(action, dtype=np.float64)
-        if action.shape != (2,):
-            raise ValueError(f"action must have shape (2,), got shape {action.shape}: {action!r}")
-        if not np.all(np.isfinite(action)):
-            raise ValueError(f"action must be finite, got {action!r}")
+        action = check_action(action)
         bound = self.params.pusher_bound
         desired = np.clip(self.q[:2] + np.clip(action, -1.0, 1.0) * self.params.u_max, -bound, bound)
         target = points_to_gym(desired)

@@ -9,7 +9,6 @@ clip(coverage / 0.95, 0, 1).
 """
 from __future__ import annotations
 
-import csv
 import json
 import time
 from pathlib import Path
@@ -19,6 +18,7 @@ from tqdm import tqdm
 
 from logpush_env.registration import GYM_PUSHT_ID
 
+from .evaluate import write_csv
 from .runs import seed_dirs
 
 WORLDS = {"gym-pusht": GYM_PUSHT_ID}  # the independent worlds, by name
@@ -126,17 +126,7 @@ def evaluate_in_world(model_dir, load, world: str = "gym-pusht", episodes: int =
                                  disable=not progress)]
     finally:
         env.close()
-    path = write_episodes(rows, out / "episodes.csv")
+    path = write_csv(rows, out / "episodes.csv", EPISODE_KEYS)
     return {"model": str(model_dir), "world": world, "first_seed": int(first_seed), **world_summary(rows),
             "wall_time_s": time.perf_counter() - start, "csv": str(path)}
 
-
-def write_episodes(rows, path) -> Path:
-    """One line per episode, columns EPISODE_KEYS."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=EPISODE_KEYS)
-        writer.writeheader()
-        writer.writerows(rows)
-    return path

@@ -94,12 +94,12 @@ def summarize(rows: list[dict]) -> dict:
     }
 
 
-def write_csv(rows: list[dict], path) -> Path:
-    """One line per task, columns ROW_KEYS."""
+def write_csv(rows: list[dict], path, keys=ROW_KEYS) -> Path:
+    """One line per task (or episode), columns ``keys``."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     with path.open("w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=ROW_KEYS)
+        writer = csv.DictWriter(f, fieldnames=keys)
         writer.writeheader()
         writer.writerows(rows)
     return path
