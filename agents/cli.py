@@ -6,10 +6,18 @@ from logpush_env.registration import ENV_IDS
 from .executor import add_executor_arguments
 from .rl.hyperparams import ALGORITHMS, parse_overrides
 
-TRAIN_ALGOS = ALGORITHMS + ("shac", "apg", "bc", "diffusion")
+TRAIN_ALGOS = ALGORITHMS + ("shac", "apg", "bc", "diffusion", "dagger")
 
 
 def _train(args) -> dict:
+    if (args.expert is None) == (args.algo == "dagger"):
+        raise ValueError("--expert (a stored teacher) goes with --algo dagger, and --algo dagger needs it")
+    if args.algo == "dagger":
+        from .imitation.student import train_student
+
+        summary = train_student(args.expert, args.out, obs_type=args.obs_type, seed=args.seed,
+                                progress=not args.no_progress, **parse_overrides(args.hp))
+        return {k: v for k, v in summary.items() if k != "history"}
     if args.algo == "bc":
         from .imitation.bc import train_bc
 
@@ -78,8 +86,11 @@ def add_subcommands(subparsers) -> None:
     tr.add_argument("--algo", required=True, choices=TRAIN_ALGOS,
                     help="ppo, sac, tqc or crossq (SB3; the last two need sb3-contrib), shac or apg (first-order, "
                          "through the smoothed step), or bc (behaviour cloning "
-                         "of a --dataset), or diffusion (diffusion policy of a --dataset)")
+                         "of a --dataset), diffusion (diffusion policy of a --dataset), or dagger (a student "
+                         "of a stored --expert, on the state or on frames)")
     tr.add_argument("--dataset", default=None, help="bc, diffusion: a `logpush demos` output directory or its demos.zarr")
+    tr.add_argument("--expert", default=None,
+                    help="dagger: the teacher, a stored agent on batched states (e.g. models/pusht_shac/seed_0)")
     tr.add_argument("--env", default="logpush_env/PushT-v0", help=f"env id, one of {sorted(ENV_IDS)}")
     tr.add_argument("--rho", type=float, default=None, help="barrier weight to train and evaluate at, N m (preset's)")
     tr.add_argument("--rho-start", type=float, default=None,
@@ -91,7 +102,8 @@ def add_subcommands(subparsers) -> None:
     tr.add_argument("--seed", type=int, default=0)
     tr.add_argument("--obs-type", default="state",
                     help="observation: state (MlpPolicy), pixels (CnnPolicy) or environment_state_agent_pos "
-                         "(MultiInputPolicy); bc: state or pixels (a CNN on the frames)")
+                         "(MultiInputPolicy); bc: state or pixels (a CNN on the frames); dagger: state, pixels or "
+                         "gym_pixels (gym-pusht-style frames)")
     tr.add_argument("--seeds", type=int, nargs="*", default=None,
                     help="a sweep: one run per seed, written to OUT/seed_<k>/ (replaces --seed)")
     tr.add_argument("--out", required=True, help="output directory")

@@ -39,6 +39,10 @@ def load_agent(model_dir):
         from .first_order.agent import FirstOrderAgent
 
         return FirstOrderAgent.load(model_dir)
+    if algo == "dagger":  # a student of a stored teacher
+        from .imitation.student import StudentAgent
+
+        return StudentAgent.load(model_dir)
     if algo == "diffusion":
         from .imitation.diffusion import DiffusionAgent
 

@@ -4,8 +4,8 @@ Passing a pytree of parameters and getting a dict of outputs costs more host
 time than the physics of one step, so these kernels take and return flat
 arrays: the numeric parameters (``PARAM_FIELDS``), the env state
 (q, sigma, goal) and one output row per copy, plus the observation of the
-chosen type when it is not the state vector (a 96x96 frame from ``raster``, or
-the block outline), computed in the same call.  ``Kernel`` is built once per
+chosen type when it is not the state vector (a 96x96 frame from ``raster`` or
+``gym_raster``, or the block outline), computed in the same call.  ``Kernel`` is built once per
 (static model, config, observation type) and shared by every env that uses
 them; the batched variants ``vmap`` the same functions over copies.
 """
@@ -21,9 +21,11 @@ import numpy as np
 from . import functional as F
 from .coverage import outline, to_world
 from .params import ModelParams
+from .gym_raster import gym_scene_frame
 from .raster import PIXELS, canvas, scene_frame
 
-OBS_TYPES = ("state", "environment_state_agent_pos", "pixels")
+OBS_TYPES = ("state", "environment_state_agent_pos", "pixels", "gym_pixels")
+FRAME_TYPES = ("pixels", "gym_pixels")  # 96 x 96 RGB frames: LogPush's style, gym-pusht's (``gym_raster``)
 PARAM_FIELDS = ("h", "k_a", "mass", "inertia", "mu", "rho", "pusher_radius", "u_max", "com_x", "com_y")
 
 
@@ -106,6 +108,8 @@ class Kernel:
         """The observation of this kernel's type when it is not the state vector, else None."""
         if self.obs_type == "pixels":
             return scene_frame(self.canvas, params, state.q, state.goal)
+        if self.obs_type == "gym_pixels":
+            return gym_scene_frame(params, state.q, state.goal, PIXELS)
         if self.obs_type == "environment_state_agent_pos":
             return to_world(jnp.asarray(outline(params.boxes)), F.block_pose(params, state.q)).ravel()
         return None

@@ -9,7 +9,7 @@ import numpy as np
 from gymnasium import spaces
 
 from . import functional as F
-from .compiled import OBS_TYPES, kernel, param_vector
+from .compiled import FRAME_TYPES, OBS_TYPES, kernel, param_vector
 from .coverage import outline
 from .params import PRESETS, preset
 from .processes import check_not_forked
@@ -32,7 +32,7 @@ def check_rho(rho) -> float:
 def observation_space(params, config: F.Config, obs_type: str) -> spaces.Space:
     """The observation space of ``obs_type`` for the model ``params`` (m; pixels uint8)."""
     w = params.workspace
-    if obs_type == "pixels":
+    if obs_type in FRAME_TYPES:
         return spaces.Box(0, 255, (PIXELS, PIXELS, 3), np.uint8)
     if obs_type == "environment_state_agent_pos":
         n = 2 * len(outline(params.boxes))
@@ -118,7 +118,7 @@ class LogPushEnv(gym.Env):
         """The observation of ``obs_type`` from the kernel's state observation and extra output."""
         if self.obs_type == "state":
             return np.asarray(state_obs)
-        if self.obs_type == "pixels":
+        if self.obs_type in FRAME_TYPES:
             return np.array(extra)  # a writable copy of the device buffer
         return {"environment_state": np.array(extra), "agent_pos": self.q[:2]}
 

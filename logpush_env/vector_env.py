@@ -15,7 +15,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import functional as F
-from .compiled import kernel, param_vector
+from .compiled import FRAME_TYPES, kernel, param_vector
 from .env import LogPushEnv, check_rho
 from .params import preset
 from .processes import check_not_forked
@@ -63,7 +63,9 @@ class BatchedEnv:
     steps every copy and counts episode steps; neither resets by itself.
     Observations of ``obs_type`` (``compiled.OBS_TYPES``): state rows (N, n_obs)
     float32, frames (N, 96, 96, 3) uint8, or the dict of ``environment_state``
-    (N, 2 n_vertices) and ``agent_pos`` (N, 2), float64, m.
+    (N, 2 n_vertices) and ``agent_pos`` (N, 2), float64, m.  ``state_obs`` holds the
+    state rows of the last reset or step whatever ``obs_type`` is (what a privileged
+    teacher reads beside a pixel student).
     """
 
     def __init__(self, params, config: F.Config, num_envs: int, max_episode_steps: int | None = 300,
@@ -80,6 +82,7 @@ class BatchedEnv:
         self.keys = None
         self.states = None
         self.elapsed = np.zeros(self.num_envs, np.int64)
+        self.state_obs = None
 
     def __getstate__(self):
         """Everything but the compiled kernel (rebuilt on load); device arrays as numpy."""
@@ -96,9 +99,10 @@ class BatchedEnv:
 
     def _observations(self, state_obs, extra, states):
         """Observations of ``obs_type`` from the kernel's state rows, extra output and states."""
+        self.state_obs = state_obs.astype(np.float32)
         if self.obs_type == "state":
             return state_obs.astype(np.float32)
-        if self.obs_type == "pixels":
+        if self.obs_type in FRAME_TYPES:
             return np.array(extra)  # a writable copy of the device buffer
         q = self.layout.unpack_state(np.asarray(states))[0]
         return {"environment_state": np.array(extra), "agent_pos": q[:, :2].copy()}

@@ -19,7 +19,7 @@ def test_checkers_pass(env_id):
     sb3_check_env(gym.make(env_id))
 
 
-@pytest.mark.parametrize("obs_type", ["environment_state_agent_pos", "pixels"])
+@pytest.mark.parametrize("obs_type", ["environment_state_agent_pos", "pixels", "gym_pixels"])
 def test_other_observation_types_pass_the_checker(obs_type):
     env = gym.make("logpush_env/PushT-v0", obs_type=obs_type)
     check_env(env.unwrapped, skip_render_check=True)

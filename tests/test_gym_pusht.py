@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import logpush_env  # noqa: F401
+from logpush_env import gym_frame as frame
 from logpush_env import gym_pusht as bridge
 from logpush_env.coverage import coverage, outline
 from logpush_env.params import GOAL_ANGLE, preset
@@ -31,25 +32,25 @@ def random_states(n, seed=0):
 
 def test_maps_round_trip():
     for s in random_states(50):
-        np.testing.assert_allclose(bridge.state_to_gym(bridge.state_to_logpush(s)), s, atol=1e-9)
-        q = bridge.state_to_logpush(s)
-        np.testing.assert_allclose(bridge.state_to_logpush(bridge.state_to_gym(q)), q, atol=1e-12)
+        np.testing.assert_allclose(frame.state_to_gym(frame.state_to_logpush(s)), s, atol=1e-9)
+        q = frame.state_to_logpush(s)
+        np.testing.assert_allclose(frame.state_to_logpush(frame.state_to_gym(q)), q, atol=1e-12)
     points = np.random.default_rng(1).uniform(-0.4, 0.4, (20, 2))
-    np.testing.assert_allclose(bridge.points_to_logpush(bridge.points_to_gym(points)), points, atol=1e-12)
+    np.testing.assert_allclose(frame.points_to_logpush(frame.points_to_gym(points)), points, atol=1e-12)
 
 
 def test_map_keeps_distances_and_angles():
     a, b = np.array([100.0, 200.0]), np.array([400.0, 50.0])
-    la, lb = bridge.points_to_logpush(a), bridge.points_to_logpush(b)
-    assert np.linalg.norm(la - lb) == pytest.approx(np.linalg.norm(a - b) / bridge.SCALE)
+    la, lb = frame.points_to_logpush(a), frame.points_to_logpush(b)
+    assert np.linalg.norm(la - lb) == pytest.approx(np.linalg.norm(a - b) / frame.SCALE)
     # a rotation by pi, not a mirror: the orientation of a triangle is kept
     c = np.array([300.0, 400.0])
     cross = lambda p, q, r: (q - p)[0] * (r - p)[1] - (q - p)[1] * (r - p)[0]  # noqa: E731
-    assert np.sign(cross(a, b, c)) == np.sign(cross(la, lb, bridge.points_to_logpush(c)))
+    assert np.sign(cross(a, b, c)) == np.sign(cross(la, lb, frame.points_to_logpush(c)))
 
 
 def test_goal_maps_to_the_logpush_goal_with_full_coverage():
-    goal = bridge.pose_to_logpush(bridge.GOAL_PX)
+    goal = frame.pose_to_logpush(frame.GOAL_PX)
     np.testing.assert_allclose(goal, GOAL, atol=1e-12)
     assert float(coverage(PARAMS.boxes, goal, GOAL)) == pytest.approx(1.0, abs=1e-9)
 
@@ -62,7 +63,7 @@ def test_logpush_coverage_equals_gym_pusht_coverage(env):
         world.block.angle = s[4]
         world.block.position = tuple(s[2:4])
         pose = np.array([*world.block.position, world.block.angle])
-        gaps.append(abs(world._get_coverage() - float(coverage(PARAMS.boxes, bridge.pose_to_logpush(pose), GOAL))))
+        gaps.append(abs(world._get_coverage() - float(coverage(PARAMS.boxes, frame.pose_to_logpush(pose), GOAL))))
     assert max(gaps) < 1e-3
 
 
@@ -70,8 +71,8 @@ def test_keypoints_map_to_the_logpush_outline(env):
     """gym-pusht's eight keypoints, mapped, are the corners of LogPush's outline of the mapped pose."""
     env.reset(seed=3)
     world = env.world
-    keypoints = bridge.points_to_logpush(world.get_keypoints(world._block_shapes))
-    pose = bridge.pose_to_logpush([*world.block.position, world.block.angle])
+    keypoints = frame.points_to_logpush(world.get_keypoints(world._block_shapes))
+    pose = frame.pose_to_logpush([*world.block.position, world.block.angle])
     c, s = math.cos(pose[2]), math.sin(pose[2])
     corners = outline(PARAMS.boxes) @ np.array([[c, -s], [s, c]]).T + pose[:2]
     # every outline corner is one of the keypoints (the keypoints also hold the bar's two inner corners)

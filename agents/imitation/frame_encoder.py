@@ -27,12 +27,14 @@ class FrameEncoder(torch.nn.Module):
     """Frames (N, 96, 96, 3) uint8 -> features (N, 2 * channels + 2): the CNN's keypoints of
     the frame averaged over ``downsample`` x ``downsample`` blocks (and then shifted by
     ``random_shift``, ``shift`` pooled pixels, when a generator is given) and the pusher's
-    centre read from the full, unshifted frame (``pusher_from_frames``) over the half width
-    ``workspace`` (m)."""
+    centre read from the full, unshifted frame (``pusher_from_frames``, frames of ``style``)
+    over the half width ``workspace`` (m)."""
 
-    def __init__(self, workspace: float, channels: int = 16, shift: int = 2, downsample: int = 2):
+    def __init__(self, workspace: float, channels: int = 16, shift: int = 2, downsample: int = 2,
+                 style: str = "pixels"):
         super().__init__()
         self.encoder, self.workspace, self.shift = conv_encoder(int(channels)), float(workspace), int(shift)
+        self.style = style
         self.register_buffer("pool", average_pool_weight(int(downsample)), persistent=False)
         self.features = 2 * int(channels) + 2
 
@@ -41,5 +43,5 @@ class FrameEncoder(torch.nn.Module):
         images = torch.nn.functional.conv2d(images, self.pool, stride=self.pool.shape[-1])
         if generator is not None and self.shift:
             images = random_shift(images, self.shift, generator)
-        pusher = pusher_from_frames(frames, self.workspace) / self.workspace
+        pusher = pusher_from_frames(frames, self.workspace, self.style) / self.workspace
         return torch.cat([self.encoder(images), pusher], dim=-1)

@@ -8,25 +8,42 @@ Both read positions rather than textures: a few convolutions end in a spatial so
 """
 from __future__ import annotations
 
+import numpy as np
 import torch
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 
 
-def pusher_from_frames(frames, workspace: float) -> torch.Tensor:
-    """The pusher's centre (N, 2), m, read from frames (N, H, W, 3) uint8 (a tensor): the
-    centroid of the pixels weighted by how pusher-coloured they are, from the red-minus-green
-    contrast of ``logpush_env.style``'s colours (the pusher is the only reddish shape and is
-    drawn last, so nothing covers it); 0.2 mm mean error on the box demonstrations' frames.
-    ``workspace``: the frame's half width, m (1 gives image coordinates in [-1, 1])."""
-    from logpush_env.style import BACKGROUND_COLOR, PUSHER_COLOR, rgb
+def pusher_contrast(style: str = "pixels") -> tuple:
+    """How the pusher stands out in frames of ``style`` (an env obs_type: ``pixels`` or
+    ``gym_pixels``): RGB weights of a contrast in which it is the brightest shape, and the
+    contrasts (0-255 units) of the brightest other colour of the scene and of the pusher."""
+    from logpush_env import style as logpush_style
+    from logpush_env.gym_raster import COLORS
 
-    def contrast(color):
-        r, g, _ = rgb(color)
-        return 255.0 * (r - g)
+    if style == "pixels":  # the red disk: red minus green
+        weights = (1.0, -1.0, 0.0)
+        others = [255.0 * np.array(logpush_style.rgb(c)) for c in (logpush_style.BACKGROUND_COLOR,
+                  logpush_style.BLOCK_COLOR, logpush_style.GOAL_COLOR, logpush_style.EDGE_COLOR)]
+        pusher = 255.0 * np.array(logpush_style.rgb(logpush_style.PUSHER_COLOR))
+    elif style == "gym_pixels":  # gym-pusht's royal-blue disk: blue minus green
+        weights = (0.0, -1.0, 1.0)
+        others = [np.array(COLORS[k], float) for k in ("background", "goal", "wall", "block_fill", "block_edge")]
+        pusher = np.array(COLORS["agent"], float)
+    else:
+        raise ValueError(f"unknown frame style {style!r}; choose 'pixels' or 'gym_pixels'")
+    return weights, max(float(np.dot(weights, c)) for c in others), float(np.dot(weights, pusher))
 
+
+def pusher_from_frames(frames, workspace: float, style: str = "pixels") -> torch.Tensor:
+    """The pusher's centre (N, 2), m, read from frames (N, H, W, 3) uint8 (a tensor) of
+    ``style`` (``pusher_contrast``): the centroid of the pixels weighted by how
+    pusher-coloured they are (0 at the brightest other colour, 1 at the pusher's); 0.2 mm
+    mean error on the box demonstrations' frames.  ``workspace``: the frame's half width, m
+    (1 gives image coordinates in [-1, 1])."""
+    weights, low, high = pusher_contrast(style)
     x = frames.to(torch.float32)
-    low, high = contrast(BACKGROUND_COLOR), contrast(PUSHER_COLOR)
-    weight = torch.clamp((x[..., 0] - x[..., 1] - low) / (high - low), 0.0, 1.0)
+    contrast = weights[0] * x[..., 0] + weights[1] * x[..., 1] + weights[2] * x[..., 2]
+    weight = torch.clamp((contrast - low) / (high - low), 0.0, 1.0)
     size = frames.shape[-2]
     centres = -workspace + (torch.arange(size, dtype=torch.float32) + 0.5) * (2.0 * workspace / size)
     total = torch.clamp(weight.sum((-1, -2)), min=1e-6)
