@@ -34,9 +34,7 @@ def _train(args) -> dict:
                   curriculum_fraction=args.curriculum_fraction, overrides=parse_overrides(args.hp),
                   eval_freq=args.eval_freq, n_eval_tasks=args.eval_tasks, checkpoint_freq=args.checkpoint_freq,
                   obs_type=args.obs_type)
-    if args.algo in ("shac", "apg"):  # the first-order learners (JAX): no checkpoints
-        if kwargs.pop("checkpoint_freq") is not None:
-            raise ValueError(f"--checkpoint-freq is not supported by {args.algo}, got {args.checkpoint_freq!r}")
+    if args.algo in ("shac", "apg"):  # the first-order learners (JAX)
         from .first_order.sweep import sweep
         from .first_order.train import train
     else:

@@ -2,6 +2,7 @@
 action, the mixture follows its schedule, runs resume where they stopped, and the
 gym-pusht-style frames are gym-pusht's."""
 import json
+import pickle
 
 import numpy as np
 import pytest
@@ -88,14 +89,14 @@ def test_a_run_killed_at_random_points_resumes_to_the_uninterrupted_result(tmp_p
     rng, kills = np.random.default_rng(0), 0
     for _ in range(2):
         process = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        while process.poll() is None and not (out / "checkpoint.pt").is_file():
+        while process.poll() is None and not (out / "checkpoint.pkl").is_file():
             time.sleep(0.05)
         time.sleep(float(rng.uniform(0.0, 0.5)))
         if process.poll() is None:
             os.kill(process.pid, signal.SIGKILL)
             kills += 1
         process.wait()
-        torch.load(out / "checkpoint.pt", weights_only=False)  # whatever the kill hit, the checkpoint reads
+        pickle.load((out / "checkpoint.pkl").open("rb"))  # whatever the kill hit, the checkpoint reads
     resumed = train_student(TEACHER, out, progress=False, **settings)
     assert [h["round"] for h in resumed["history"]] == [0, 1, 2, 3] and kills >= 1
     a, b = torch.load(whole / "model.pt"), torch.load(out / "model.pt")
@@ -103,8 +104,8 @@ def test_a_run_killed_at_random_points_resumes_to_the_uninterrupted_result(tmp_p
 
 
 def test_a_corrupt_checkpoint_is_named(tmp_path):
-    (tmp_path / "checkpoint.pt").write_bytes(b"not a checkpoint")
-    with pytest.raises(ValueError, match="checkpoint .*checkpoint.pt.* is unreadable"):
+    (tmp_path / "checkpoint.pkl").write_bytes(b"not a checkpoint")
+    with pytest.raises(ValueError, match="checkpoint .*checkpoint.pkl.* is unreadable"):
         train_student(TEACHER, tmp_path, progress=False, **TINY)
 
 

@@ -5,6 +5,13 @@
 last evaluation), ``evaluations.csv`` (the learning curve on the validation suite), ``best/``
 (the best actor on that suite) and ``progress.csv`` (one line per iteration: loss, gradient
 norm, critic loss, mean reward, episodes and successes).
+
+``checkpoint.pkl`` (``agents.checkpoints``) is written after every evaluation and every
+``checkpoint_freq`` env steps: the whole training state (actor, critic and target critic,
+both optimisers' states, the normaliser, the copies' env states and task keys, the PRNG
+key), the iteration, the evaluation history and the best score.  The same ``train`` rerun on
+the same ``out`` resumes from it, and on CPU ends with the same actor, to the bit, as a run
+never stopped; a finished run is returned as stored.
 """
 from __future__ import annotations
 
@@ -27,6 +34,7 @@ from logpush_env.env import check_rho
 from logpush_env.params import preset as preset_params
 from logpush_env.registration import MAX_EPISODE_STEPS
 
+from .. import checkpoints
 from ..evaluation.evaluate import run_suite, summarize
 from ..evaluation.runs import EVAL_FILE, EVAL_KEYS, RUN_FILE
 from ..evaluation.suites import preset_of, standard_suite
@@ -70,13 +78,14 @@ def check_train_args(algo, env_id, timesteps, n_envs, seed, rho, obs_type, overr
 def train(algo: str, env_id: str, timesteps: int, out, n_envs: int | None = None, seed: int = 0, rho=None,
           rho_start=None, curriculum_fraction: float = 0.5, overrides: dict | None = None,
           eval_freq: int | None = None, n_eval_tasks: int | None = None, progress: bool = True,
-          obs_type: str = "state") -> dict:
+          obs_type: str = "state", checkpoint_freq: int | None = None) -> dict:
     """Train ``algo`` ("shac" or "apg") on ``env_id`` for at least ``timesteps`` env steps (whole
     iterations of n_envs x window steps) at ``rho`` (N m; the preset's by default), or from
     ``rho_start`` (default: the preset's ``rho_start`` if above ``rho``) down to ``rho`` over the first
     ``curriculum_fraction`` of training.
     Evaluation every ``eval_freq`` env steps (default timesteps / 20) and at the end, on the
-    validation suite at ``rho``.  Returns the run summary (run.json)."""
+    validation suite at ``rho``; a checkpoint after each and every ``checkpoint_freq`` env
+    steps (module docstring).  Returns the run summary (run.json)."""
     algo, preset, timesteps, hp, rho = check_train_args(algo, env_id, timesteps, n_envs, seed, rho, obs_type,
                                                         overrides)
     seed = int(seed)
@@ -90,39 +99,56 @@ def train(algo: str, env_id: str, timesteps: int, out, n_envs: int | None = None
 
     per_iteration = hp["n_envs"] * hp["window"]
     iterations = math.ceil(timesteps / per_iteration)
+    checkpoint_freq = positive_int("checkpoint_freq", checkpoint_freq) if checkpoint_freq is not None else None
     spec = Spec.create(preset_params(preset), algo, hp, MAX_EPISODE_STEPS, iterations)
-    history, best = [], None
-    with (out / EVAL_FILE).open("w", newline="") as f:
-        csv.writer(f).writerow(EVAL_KEYS)
-    log = (out / PROGRESS_FILE).open("w", newline="")
-    writer = csv.writer(log)
-    writer.writerow(PROGRESS_KEYS)
-    start = time.perf_counter()
-    eval_time, last_eval, steps = 0.0, 0, 0
     state = init_state(spec, jnp.asarray(seed))
-    bar = tqdm(total=iterations * per_iteration, unit="step", unit_scale=True, dynamic_ncols=True, disable=not progress)
-    for i in range(iterations):
+    record = {"algo": algo, "env_id": env_id, "timesteps": timesteps, "seed": seed, "rho": rho,
+              "curriculum": rho_at.as_dict() if rho_start is not None else None, "hyperparams": hp,
+              "eval_freq": eval_freq, "eval_suite": suite.name, "eval_tasks": len(suite.seeds)}
+    resumed = checkpoints.load(out / checkpoints.CHECKPOINT_FILE, record)
+    first, steps, last_eval, last_checkpoint, history, best, eval_time, before = 0, 0, 0, 0, [], None, 0.0, 0.0
+    if resumed is not None:
+        if resumed["iteration"] == iterations - 1 and (out / RUN_FILE).is_file():
+            return json.loads((out / RUN_FILE).read_text())  # finished: kept as it is
+        state = _restore(state, resumed["state"])
+        first, steps, history, best = resumed["iteration"] + 1, resumed["steps"], resumed["history"], resumed["best"]
+        last_eval, last_checkpoint, eval_time, before = (resumed["last_eval"], steps, resumed["eval_time_s"],
+                                                         resumed["wall_time_s"])
+    _start_logs(out, first, history)
+    log = (out / PROGRESS_FILE).open("a", newline="")
+    writer = csv.writer(log)
+    start = time.perf_counter() - before
+    bar = tqdm(total=iterations * per_iteration, initial=steps, unit="step", unit_scale=True, dynamic_ncols=True,
+               disable=not progress)
+    for i in range(first, iterations):
         train_rho = float(rho_at(steps / (iterations * per_iteration)))
         state, metrics = iteration(spec, state, jnp.asarray(train_rho))
         steps += per_iteration
         writer.writerow([i, steps, train_rho] + [float(metrics[k]) for k in PROGRESS_KEYS[3:]])
         bar.update(per_iteration)
-        if steps - last_eval >= eval_freq or i == iterations - 1:
+        evaluated = steps - last_eval >= eval_freq or i == iterations - 1
+        if evaluated:
             tick = time.perf_counter()
             agent = FirstOrderAgent(state.actor, state.norm, env_id, rho)
-            record = {"timesteps": steps, "wall_time_s": tick - start, "train_rho": train_rho,
-                      **summarize(run_suite(agent, suite, rho=rho))}
-            history.append(record)
+            record_eval = {"timesteps": steps, "wall_time_s": tick - start, "train_rho": train_rho,
+                           **summarize(run_suite(agent, suite, rho=rho))}
+            history.append(record_eval)
             with (out / EVAL_FILE).open("a", newline="") as f:
-                csv.writer(f).writerow([record[k] for k in EVAL_KEYS])
-            score = (record["success_rate"], record["final_coverage_mean"])
+                csv.writer(f).writerow([record_eval[k] for k in EVAL_KEYS])
+            score = (record_eval["success_rate"], record_eval["final_coverage_mean"])
             if best is None or score > best:
                 best = score
                 save_model(out / "best", state.actor, state.norm)
             last_eval = steps
             eval_time += time.perf_counter() - tick
-            bar.set_postfix(success=f"{record['success_rate']:.2f}", loss=f"{float(metrics['actor_loss']):.3g}",
+            bar.set_postfix(success=f"{record_eval['success_rate']:.2f}", loss=f"{float(metrics['actor_loss']):.3g}",
                             rho=f"{train_rho:.1e}")
+        if evaluated or (checkpoint_freq is not None and steps - last_checkpoint >= checkpoint_freq):
+            log.flush()
+            checkpoints.save(out / checkpoints.CHECKPOINT_FILE, record, {
+                "iteration": i, "steps": steps, "state": _leaves(state), "history": history, "best": best,
+                "last_eval": last_eval, "eval_time_s": eval_time, "wall_time_s": time.perf_counter() - start})
+            last_checkpoint = steps
     bar.close()
     log.close()
     wall = time.perf_counter() - start
@@ -158,3 +184,29 @@ def train(algo: str, env_id: str, timesteps: int, out, n_envs: int | None = None
     (out / RUN_FILE).write_text(json.dumps(summary, indent=2))
     shutil.copy(out / RUN_FILE, out / "best" / RUN_FILE)
     return summary
+
+
+def _leaves(state):
+    """The arrays of a TrainState as numpy (what a checkpoint stores)."""
+    return [np.asarray(x) for x in jax.tree_util.tree_leaves(equinox.filter(state, equinox.is_array))]
+
+
+def _restore(skeleton, leaves):
+    """A TrainState of ``skeleton``'s structure with the arrays ``leaves`` (``_leaves``)."""
+    arrays, static = equinox.partition(skeleton, equinox.is_array)
+    treedef = jax.tree_util.tree_structure(arrays)
+    return equinox.combine(jax.tree_util.tree_unflatten(treedef, [jnp.asarray(x) for x in leaves]), static)
+
+
+def _start_logs(out: Path, first: int, history: list) -> None:
+    """Fresh ``progress.csv`` and ``evaluations.csv`` for a new run; for a resumed one, the
+    progress rows of the iterations before ``first`` and the evaluations of ``history`` (what
+    a kill left after the checkpoint is dropped, to be made again)."""
+    rows = []
+    if first and (out / PROGRESS_FILE).is_file():
+        with (out / PROGRESS_FILE).open(newline="") as f:
+            rows = [r for r in list(csv.reader(f))[1:] if len(r) == len(PROGRESS_KEYS) and int(r[0]) < first]
+    with (out / PROGRESS_FILE).open("w", newline="") as f:
+        csv.writer(f).writerows([PROGRESS_KEYS, *rows])
+    with (out / EVAL_FILE).open("w", newline="") as f:
+        csv.writer(f).writerows([EVAL_KEYS, *([r[k] for k in EVAL_KEYS] for r in history)])

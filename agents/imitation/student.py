@@ -19,15 +19,14 @@ samples' mean and std) -> MLP -> tanh (2,).  Loss: mean squared error to the tea
 action, both in [-1, 1]^2.
 
 ``out`` holds ``model.pt`` (weights), ``run.json`` (settings, the teacher, one history entry
-per round) and, after every round, ``checkpoint.pt``: the student, Adam's state, the
-random generators and the aggregate (configurations, goals, labels, and the state
+per round) and, after every round, ``checkpoint.pkl`` (``agents.checkpoints``): the student,
+Adam's state, the random generators and the aggregate (configurations, goals, labels, and the state
 observations; frames are drawn again from the configurations).  The same command rerun on the same ``out`` resumes after the last
 finished round (settings, teacher and obs type must match).
 """
 from __future__ import annotations
 
 import json
-import os
 import time
 from pathlib import Path
 
@@ -38,11 +37,12 @@ from tqdm import tqdm
 from logpush_env.compiled import FRAME_TYPES
 from logpush_env.vector_env import make_batched
 
+from .. import checkpoints
 from ..evaluation.runs import RUN_FILE, stored_path
 from ..evaluation.suites import get_suite, preset_of
 from .frame_encoder import FrameEncoder
 
-MODEL_FILE, CHECKPOINT_FILE = "model.pt", "checkpoint.pt"
+MODEL_FILE = "model.pt"
 OBS_TYPES = ("state",) + FRAME_TYPES
 DEFAULTS = dict(rounds=6, episodes=128, max_steps=300, beta=1.0, decay=0.5, updates=2000, batch_size=256, lr=1e-3,
                 hidden=(256, 256), channels=32, shift=2, eval_tasks=100)
@@ -206,30 +206,6 @@ def train_round(policy: StudentPolicy, optimizer, obs, labels, updates: int, bat
     return float(np.mean(losses[-max(1, updates // 10):])), time.perf_counter() - start
 
 
-def _resume(out: Path, record: dict):
-    """The checkpoint in ``out`` when it was made by the same run (``record``), else None; a
-    ValueError names what differs or the unreadable file."""
-    path = out / CHECKPOINT_FILE
-    if not path.is_file():
-        return None
-    try:
-        checkpoint = torch.load(path, weights_only=False)
-    except Exception as error:  # torch raises several types for a truncated or foreign file
-        raise ValueError(f"cannot resume: checkpoint {str(path)!r} is unreadable ({type(error).__name__}: {error})")
-    for key, value in record.items():
-        if checkpoint["record"].get(key) != value:
-            raise ValueError(f"cannot resume in {str(out)!r}: its {key} was {checkpoint['record'].get(key)!r}, "
-                             f"now {value!r} (use a new --out)")
-    return checkpoint
-
-
-def _save_atomic(obj, path: Path) -> None:
-    """torch.save to a temporary name, then rename: a kill leaves the old file or the new one."""
-    tmp = path.with_name(path.name + ".tmp")
-    torch.save(obj, tmp)
-    os.replace(tmp, path)
-
-
 def train_student(expert, out, obs_type: str = "state", seed: int = 0, progress: bool = True, **settings) -> dict:
     """DAgger from the stored teacher ``expert`` into ``out`` (module docstring); settings:
     DEFAULTS.  Returns run.json's dict."""
@@ -255,7 +231,7 @@ def train_student(expert, out, obs_type: str = "state", seed: int = 0, progress:
     rng = np.random.default_rng(seed)
     agg = {"configs": np.zeros((0, probe.params.nq)), "goals": np.zeros((0, 3)), "labels": np.zeros((0, 2), np.float32)}
     history, first = [], 0
-    checkpoint = _resume(out, record)
+    checkpoint = checkpoints.load(out / checkpoints.CHECKPOINT_FILE, record)
     if checkpoint is not None:
         policy.load_state_dict(checkpoint["policy"])
         optimizer.load_state_dict(checkpoint["optimizer"])
@@ -288,9 +264,10 @@ def train_student(expert, out, obs_type: str = "state", seed: int = 0, progress:
                         "new_samples": int(len(data["labels"])), "samples": int(len(agg["labels"])),
                         "rollout_s": rollout_s, "training_s": train_s, "loss": loss})
         torch.save(policy.state_dict(), out / MODEL_FILE)
-        _save_atomic({"record": record, "round": r, "policy": policy.state_dict(), "optimizer": optimizer.state_dict(),
-                      "generator": generator.get_state(), "rng": rng.bit_generator.state, "aggregate": agg,
-                      "history": history}, out / CHECKPOINT_FILE)
+        checkpoints.save(out / checkpoints.CHECKPOINT_FILE, record,
+                         {"round": r, "policy": policy.state_dict(), "optimizer": optimizer.state_dict(),
+                          "generator": generator.get_state(), "rng": rng.bit_generator.state, "aggregate": agg,
+                          "history": history})
         if progress:
             h = history[-1]
             print(f"round {r}: beta {beta:.3f}, rollout success {h['rollout_success']:.2f}, "

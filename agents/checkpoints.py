@@ -1,0 +1,47 @@
+"""Checkpoints that a kill cannot corrupt, and the check that a rerun is the same run.
+
+A learner writes one pickle file (``save``): to a temporary name first, then renamed over
+the old one, so a SIGKILL at any moment leaves the previous checkpoint or the new one,
+never half of either.  It holds a ``record`` of what fixes the run (learner, env, seed,
+budget, hyperparameters); ``load`` gives the checkpoint back only when the rerun's record
+is the same, and otherwise a ValueError that names the first setting that differs, or the
+file that cannot be read and why.
+"""
+from __future__ import annotations
+
+import os
+import pickle
+from pathlib import Path
+
+CHECKPOINT_FILE = "checkpoint.pkl"
+
+
+def save(path, record: dict, state: dict) -> Path:
+    """Write ``{"record": record, **state}`` to ``path`` atomically (temporary name, then rename)."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    with tmp.open("wb") as f:
+        pickle.dump({"record": record, **state}, f, protocol=pickle.HIGHEST_PROTOCOL)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+    return path
+
+
+def load(path, record: dict) -> dict | None:
+    """The checkpoint at ``path`` (None where there is none) when it was written by the run
+    that ``record`` describes; a ValueError names a differing setting or an unreadable file."""
+    path = Path(path)
+    if not path.is_file():
+        return None
+    try:
+        with path.open("rb") as f:
+            checkpoint = pickle.load(f)
+        stored = checkpoint["record"]
+    except Exception as error:  # a truncated or foreign file raises any of several types
+        raise ValueError(f"cannot resume: checkpoint {str(path)!r} is unreadable ({type(error).__name__}: {error})")
+    for key in sorted(set(record) | set(stored)):
+        if stored.get(key) != record.get(key):
+            raise ValueError(f"cannot resume in {str(path.parent)!r}: its {key} was {stored.get(key)!r}, "
+                             f"now {record.get(key)!r} (rerun with the same arguments, or use a new --out)")
+    return checkpoint

@@ -1,0 +1,93 @@
+"""Long work survives a kill: real SIGKILLs at random moments of short runs, then the same
+command again; nothing written before the kill is corrupt, and where the learner is
+deterministic the result equals an uninterrupted run's."""
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from agents import checkpoints
+from agents.first_order.train import train
+
+BOX = "logpush_env/PushBox-v0"
+TINY = dict(n_envs=4, window=4, hidden=(8,), critic_hidden=(8,), critic_iters=1, critic_batches=2)
+SHAC = dict(timesteps=12 * 16, eval_freq=32, n_eval_tasks=2)
+
+
+def kill_and_rerun(argv, out, marker, kills: int, seed: int) -> int:
+    """Start ``argv`` ``kills`` times, each time SIGKILLed at a random moment after ``marker``
+    (a file in ``out``) exists; returns how many processes were killed before they ended."""
+    rng, killed = np.random.default_rng(seed), 0
+    for _ in range(kills):
+        process = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        while process.poll() is None and not (out / marker).is_file():
+            time.sleep(0.02)
+        time.sleep(float(rng.uniform(0.0, 0.6)))
+        if process.poll() is None:
+            os.kill(process.pid, signal.SIGKILL)
+            killed += 1
+        process.wait()
+    return killed
+
+
+def rows(path, drop=()):
+    with open(path, newline="") as f:
+        table = list(csv.DictReader(f))
+    return [{k: v for k, v in r.items() if k not in drop} for r in table]
+
+
+def test_shac_killed_at_random_moments_resumes_to_the_same_actor_to_the_bit(tmp_path):
+    whole = tmp_path / "whole"
+    train("shac", BOX, SHAC["timesteps"], whole, overrides=TINY, seed=3, eval_freq=SHAC["eval_freq"],
+          n_eval_tasks=SHAC["n_eval_tasks"], progress=False)
+    out = tmp_path / "killed"
+    argv = [sys.executable, "-m", "logpush_env.cli", "train", "--algo", "shac", "--env", BOX, "--seed", "3",
+            "--timesteps", str(SHAC["timesteps"]), "--eval-freq", str(SHAC["eval_freq"]), "--eval-tasks",
+            str(SHAC["n_eval_tasks"]), "--out", str(out), "--no-progress"]
+    argv += [a for k, v in TINY.items() for a in ("--hp", f"{k}={v!r}")]
+    killed = kill_and_rerun(argv, out, checkpoints.CHECKPOINT_FILE, 3, seed=0)
+    assert killed >= 1
+    summary = train("shac", BOX, SHAC["timesteps"], out, overrides=TINY, seed=3, eval_freq=SHAC["eval_freq"],
+                    n_eval_tasks=SHAC["n_eval_tasks"], progress=False)
+    assert summary["env_steps"] == SHAC["timesteps"]
+    assert (out / "actor.eqx").read_bytes() == (whole / "actor.eqx").read_bytes()
+    assert (out / "best" / "actor.eqx").read_bytes() == (whole / "best" / "actor.eqx").read_bytes()
+    assert rows(out / "progress.csv") == rows(whole / "progress.csv")
+    assert rows(out / "evaluations.csv", drop=("wall_time_s",)) == rows(whole / "evaluations.csv", drop=("wall_time_s",))
+    again = train("shac", BOX, SHAC["timesteps"], out, overrides=TINY, seed=3, eval_freq=SHAC["eval_freq"],
+                  n_eval_tasks=SHAC["n_eval_tasks"], progress=False)
+    assert again == json.loads(json.dumps(summary))  # a finished run is kept as it is
+
+
+def test_a_rerun_with_other_settings_or_a_corrupt_checkpoint_is_refused_by_name(tmp_path, cli_error):
+    out = tmp_path / "run"
+    train("shac", BOX, 32, out, overrides=TINY, seed=0, eval_freq=16, n_eval_tasks=2, progress=False)
+    with pytest.raises(ValueError, match="its seed was 0, now 1"):
+        train("shac", BOX, 32, out, overrides=TINY, seed=1, eval_freq=16, n_eval_tasks=2, progress=False)
+    error = cli_error(["train", "--algo", "shac", "--env", BOX, "--timesteps", "64", "--eval-freq", "16",
+                       "--eval-tasks", "2", "--out", str(out), "--no-progress"]
+                      + [a for k, v in TINY.items() for a in ("--hp", f"{k}={v!r}")])
+    assert "its timesteps was 32, now 64" in error
+    (out / checkpoints.CHECKPOINT_FILE).write_bytes(b"\x80\x05garbage")
+    with pytest.raises(ValueError, match="checkpoint.pkl' is unreadable"):
+        train("shac", BOX, 32, out, overrides=TINY, seed=0, eval_freq=16, n_eval_tasks=2, progress=False)
+
+
+def test_checkpoint_writes_are_atomic(tmp_path, monkeypatch):
+    path = tmp_path / checkpoints.CHECKPOINT_FILE
+    checkpoints.save(path, {"seed": 0}, {"step": 1})
+
+    def killed(*args, **kwargs):
+        raise KeyboardInterrupt  # the process dies after the temporary file, before the rename
+
+    monkeypatch.setattr(os, "replace", killed)
+    with pytest.raises(KeyboardInterrupt):
+        checkpoints.save(path, {"seed": 0}, {"step": 2})
+    monkeypatch.undo()
+    assert checkpoints.load(path, {"seed": 0})["step"] == 1
