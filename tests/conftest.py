@@ -91,3 +91,30 @@ def local_sweep(tmp_path_factory):
                       "--seeds", 3, 1, "--eval-freq", 256, "--eval-tasks", 2, "--out", out, "--no-progress",
                       "--hp", "n_steps=64", "--hp", "batch_size=64", "--hp", "n_epochs=1")
     return out, summary
+
+
+@pytest.fixture
+def kill_and_rerun():
+    """``run(argv, marker, kills, seed)``: start the command ``argv`` ``kills`` times, each
+    SIGKILLed at a random moment (up to 0.6 s) after the file ``marker`` exists; returns how
+    many processes were killed before they ended (the fault tests' real kills)."""
+    import signal
+    import subprocess
+    import time
+
+    import numpy as np
+
+    def run(argv, marker, kills: int, seed: int) -> int:
+        rng, killed = np.random.default_rng(seed), 0
+        for _ in range(kills):
+            process = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            while process.poll() is None and not marker.is_file():
+                time.sleep(0.02)
+            time.sleep(float(rng.uniform(0.0, 0.6)))
+            if process.poll() is None:
+                os.kill(process.pid, signal.SIGKILL)
+                killed += 1
+            process.wait()
+        return killed
+
+    return run

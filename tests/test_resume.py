@@ -4,12 +4,8 @@ deterministic the result equals an uninterrupted run's."""
 import csv
 import json
 import os
-import signal
-import subprocess
 import sys
-import time
 
-import numpy as np
 import pytest
 
 from agents import checkpoints
@@ -20,29 +16,13 @@ TINY = dict(n_envs=4, window=4, hidden=(8,), critic_hidden=(8,), critic_iters=1,
 SHAC = dict(timesteps=12 * 16, eval_freq=32, n_eval_tasks=2)
 
 
-def kill_and_rerun(argv, out, marker, kills: int, seed: int) -> int:
-    """Start ``argv`` ``kills`` times, each time SIGKILLed at a random moment after ``marker``
-    (a file in ``out``) exists; returns how many processes were killed before they ended."""
-    rng, killed = np.random.default_rng(seed), 0
-    for _ in range(kills):
-        process = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        while process.poll() is None and not (out / marker).is_file():
-            time.sleep(0.02)
-        time.sleep(float(rng.uniform(0.0, 0.6)))
-        if process.poll() is None:
-            os.kill(process.pid, signal.SIGKILL)
-            killed += 1
-        process.wait()
-    return killed
-
-
 def rows(path, drop=()):
     with open(path, newline="") as f:
         table = list(csv.DictReader(f))
     return [{k: v for k, v in r.items() if k not in drop} for r in table]
 
 
-def test_shac_killed_at_random_moments_resumes_to_the_same_actor_to_the_bit(tmp_path):
+def test_shac_killed_at_random_moments_resumes_to_the_same_actor_to_the_bit(tmp_path, kill_and_rerun):
     whole = tmp_path / "whole"
     train("shac", BOX, SHAC["timesteps"], whole, overrides=TINY, seed=3, eval_freq=SHAC["eval_freq"],
           n_eval_tasks=SHAC["n_eval_tasks"], progress=False)
@@ -51,7 +31,7 @@ def test_shac_killed_at_random_moments_resumes_to_the_same_actor_to_the_bit(tmp_
             "--timesteps", str(SHAC["timesteps"]), "--eval-freq", str(SHAC["eval_freq"]), "--eval-tasks",
             str(SHAC["n_eval_tasks"]), "--out", str(out), "--no-progress"]
     argv += [a for k, v in TINY.items() for a in ("--hp", f"{k}={v!r}")]
-    killed = kill_and_rerun(argv, out, checkpoints.CHECKPOINT_FILE, 3, seed=0)
+    killed = kill_and_rerun(argv, out / checkpoints.CHECKPOINT_FILE, 3, seed=0)
     assert killed >= 1
     summary = train("shac", BOX, SHAC["timesteps"], out, overrides=TINY, seed=3, eval_freq=SHAC["eval_freq"],
                     n_eval_tasks=SHAC["n_eval_tasks"], progress=False)

@@ -71,14 +71,10 @@ def test_student_trains_resumes_and_refuses_other_settings(tmp_path):
     assert run["algo"] == "dagger" and run["teacher"] == "pusht_shac/seed_0" and run["samples"] == whole["samples"]
 
 
-def test_a_run_killed_at_random_points_resumes_to_the_uninterrupted_result(tmp_path):
-    """SIGKILL a real training process at a random moment after its first checkpoint, several
-    times, rerunning the same command each time; the final student equals an uninterrupted run's."""
-    import os
-    import signal
-    import subprocess
+def test_a_run_killed_at_random_points_resumes_to_the_uninterrupted_result(tmp_path, kill_and_rerun):
+    """SIGKILL a real training process at a random moment after its first checkpoint, twice,
+    rerunning the same command; the final student equals an uninterrupted run's."""
     import sys
-    import time
 
     settings = {**TINY, "rounds": 4, "updates": 60}
     whole = tmp_path / "whole"
@@ -86,19 +82,10 @@ def test_a_run_killed_at_random_points_resumes_to_the_uninterrupted_result(tmp_p
     out = tmp_path / "killed"
     argv = [sys.executable, "-m", "logpush_env.cli", "train", "--algo", "dagger", "--expert", TEACHER, "--out", str(out),
             "--no-progress"] + [a for k, v in settings.items() for a in ("--hp", f"{k}={v!r}")]
-    rng, kills = np.random.default_rng(0), 0
-    for _ in range(2):
-        process = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        while process.poll() is None and not (out / "checkpoint.pkl").is_file():
-            time.sleep(0.05)
-        time.sleep(float(rng.uniform(0.0, 0.5)))
-        if process.poll() is None:
-            os.kill(process.pid, signal.SIGKILL)
-            kills += 1
-        process.wait()
-        pickle.load((out / "checkpoint.pkl").open("rb"))  # whatever the kill hit, the checkpoint reads
+    assert kill_and_rerun(argv, out / "checkpoint.pkl", 2, seed=0) >= 1
+    pickle.load((out / "checkpoint.pkl").open("rb"))  # whatever the kill hit, the checkpoint reads
     resumed = train_student(TEACHER, out, progress=False, **settings)
-    assert [h["round"] for h in resumed["history"]] == [0, 1, 2, 3] and kills >= 1
+    assert [h["round"] for h in resumed["history"]] == [0, 1, 2, 3]
     a, b = torch.load(whole / "model.pt"), torch.load(out / "model.pt")
     assert all(torch.equal(a[k], b[k]) for k in a)
 
