@@ -40,8 +40,22 @@ def load(path, record: dict) -> dict | None:
         stored = checkpoint["record"]
     except Exception as error:  # a truncated or foreign file raises any of several types
         raise ValueError(f"cannot resume: checkpoint {str(path)!r} is unreadable ({type(error).__name__}: {error})")
-    for key in sorted(set(record) | set(stored)):
-        if stored.get(key) != record.get(key):
-            raise ValueError(f"cannot resume in {str(path.parent)!r}: its {key} was {stored.get(key)!r}, "
-                             f"now {record.get(key)!r} (rerun with the same arguments, or use a new --out)")
+    difference = _first_difference(stored, record)
+    if difference is not None:
+        key, was, now = difference
+        raise ValueError(f"cannot resume in {str(path.parent)!r}: its {key} was {was!r}, now {now!r} "
+                         "(rerun with the same arguments, or use a new --out)")
     return checkpoint
+
+
+def _first_difference(was: dict, now: dict, prefix: str = ""):
+    """(dotted key, old value, new value) of the first setting that differs, or None."""
+    for key in sorted(set(was) | set(now), key=str):
+        a, b = was.get(key), now.get(key)
+        if isinstance(a, dict) and isinstance(b, dict):
+            inner = _first_difference(a, b, f"{prefix}{key}.")
+            if inner is not None:
+                return inner
+        elif a != b:
+            return f"{prefix}{key}", a, b
+    return None

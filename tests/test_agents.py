@@ -97,7 +97,7 @@ def test_train_with_curriculum_saves_loads_and_evaluates(tmp_path):
     assert summary["env_steps"] == 1024 and summary["rho"] == 1e-4
     for name in ("model.zip", "vecnormalize.pkl", "run.json", "evaluations.csv", "progress.csv", "best/model.zip"):
         assert (out / name).is_file(), name
-    assert list((out / "checkpoints").glob("model_*_steps.zip"))
+    assert (out / "checkpoint.pkl").is_file() and len(list(out.glob("resume_*/model.zip"))) == 1
     run = json.loads((out / "run.json").read_text())
     assert run["curriculum"] == {"start": 1e-2, "end": 1e-4, "fraction": 0.5}
     assert run["hyperparams"]["n_steps"] == 32 and run["versions"]["stable_baselines3"]

@@ -6,6 +6,7 @@ import json
 import os
 import sys
 
+import numpy as np
 import pytest
 
 from agents import checkpoints
@@ -71,3 +72,35 @@ def test_checkpoint_writes_are_atomic(tmp_path, monkeypatch):
         checkpoints.save(path, {"seed": 0}, {"step": 2})
     monkeypatch.undo()
     assert checkpoints.load(path, {"seed": 0})["step"] == 1
+
+
+SB3 = {"ppo": ["n_steps=32", "batch_size=128", "n_epochs=2"],
+       "sac": ["learning_starts=64", "batch_size=32", "buffer_size=10000", "policy_kwargs={'net_arch': [16]}"]}
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_sb3_killed_at_random_moments_resumes_to_the_full_budget(tmp_path, kill_and_rerun, algo):
+    """Counts, not bits (SB3's episodes in flight restart): the rerun ends at the budget with
+    one evaluation per point, every file loads, and SAC's replay buffer holds every transition."""
+    from stable_baselines3.common.save_util import load_from_pkl
+
+    from agents.models import load_agent
+    from agents.rl.train import train as train_sb3
+
+    out, steps = tmp_path / algo, 1024
+    argv = [sys.executable, "-m", "logpush_env.cli", "train", "--algo", algo, "--env", BOX, "--timesteps", str(steps),
+            "--n-envs", "4", "--eval-freq", "256", "--eval-tasks", "2", "--checkpoint-freq", "128", "--out", str(out),
+            "--no-progress"] + [a for hp in SB3[algo] for a in ("--hp", hp)]
+    assert kill_and_rerun(argv, out / checkpoints.CHECKPOINT_FILE, 2, seed=1) >= 1
+    from agents.rl.hyperparams import parse_overrides
+
+    summary = train_sb3(algo, BOX, steps, out, n_envs=4, eval_freq=256, n_eval_tasks=2, checkpoint_freq=128,
+                        progress=False, overrides=parse_overrides(SB3[algo]))
+    assert summary["env_steps"] == steps
+    assert [int(r["timesteps"]) for r in rows(out / "evaluations.csv")] == [256, 512, 768, 1024]
+    assert len(list(out.glob("resume_*"))) == 1
+    agent = load_agent(out)
+    assert agent.act(np.zeros((1, 4), np.float32)).shape == (1, 2)
+    if algo == "sac":
+        folder = next(out.glob("resume_*"))
+        assert load_from_pkl(folder / "replay_buffer.pkl").size() == steps // 4

@@ -23,7 +23,8 @@ class ProgressBar(BaseCallback):
         self.bar = None
 
     def _on_training_start(self) -> None:
-        self.bar = tqdm(total=self.total, unit="step", unit_scale=True, dynamic_ncols=True)
+        self.bar = tqdm(total=self.total, initial=self.model.num_timesteps, unit="step", unit_scale=True,
+                        dynamic_ncols=True)
 
     def _on_step(self) -> bool:
         self.bar.update(self.training_env.num_envs)
@@ -36,24 +37,30 @@ class ProgressBar(BaseCallback):
 class SuiteEvalCallback(BaseCallback):
     """Every ``eval_freq`` env steps (and at the end), run the deterministic policy on
     ``suite`` at ``rho`` (observations of type ``obs_type``); log ``eval/*`` to the logger, append a line to
-    ``out/evaluations.csv`` and keep the best model in ``out/best/``."""
+    ``out/evaluations.csv`` and keep the best model in ``out/best/``.  ``resumed``: a resumed
+    run's checkpoint (its history, best score, last evaluation and wall time so far)."""
 
     def __init__(self, suite: Suite, rho, eval_freq: int, out, progress_bar: ProgressBar | None = None,
-                 obs_type: str = "state"):
+                 obs_type: str = "state", resumed: dict | None = None):
         super().__init__()
         self.obs_type = obs_type
         self.suite, self.rho, self.eval_freq = suite, rho, int(eval_freq)
         self.out = Path(out)
         self.progress_bar = progress_bar
-        self.last_eval = 0
-        self.best = None
-        self.history: list[dict] = []
+        resumed = resumed or {}
+        self.last_eval, self.best = resumed.get("last_eval", 0), resumed.get("best")
+        self.history: list[dict] = list(resumed.get("history", []))
+        self.before = resumed.get("wall_time_s", 0.0)
         self.start = time.perf_counter()
+
+    def elapsed(self) -> float:
+        """Training wall time (s) since this callback's training started."""
+        return time.perf_counter() - self.start
 
     def _on_training_start(self) -> None:
         self.start = time.perf_counter()
-        with (self.out / EVAL_FILE).open("w", newline="") as f:
-            csv.writer(f).writerow(EVAL_KEYS)
+        with (self.out / EVAL_FILE).open("w", newline="") as f:  # a resumed run: the evaluations before the kill
+            csv.writer(f).writerows([EVAL_KEYS, *([r[k] for k in EVAL_KEYS] for r in self.history)])
 
     def _on_step(self) -> bool:
         if self.num_timesteps - self.last_eval >= self.eval_freq:
@@ -69,7 +76,7 @@ class SuiteEvalCallback(BaseCallback):
         normalizer = self.model.get_vec_normalize_env()
         agent = SB3Agent(self.model, normalizer, obs_type=self.obs_type)
         summary = summarize(run_suite(agent, self.suite, rho=self.rho))
-        record = {"timesteps": self.num_timesteps, "wall_time_s": time.perf_counter() - self.start,
+        record = {"timesteps": self.num_timesteps, "wall_time_s": self.before + self.elapsed(),
                   "train_rho": self.training_env.get_attr("rho")[0], **summary}
         self.history.append(record)
         with (self.out / EVAL_FILE).open("a", newline="") as f:

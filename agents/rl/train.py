@@ -4,11 +4,12 @@
 final model and its normalization statistics), ``run.json`` (settings,
 hyperparameters, versions, wall time, env steps, last evaluation),
 ``evaluations.csv`` (the learning curve on the validation suite), ``best/`` (the
-best model on that suite), ``checkpoints/``, ``progress.csv`` and TensorBoard
-event files.
+best model on that suite), ``progress.csv`` and TensorBoard event files, and the
+checkpoint that a rerun with the same arguments resumes from (``agents.rl.resume``).
 """
 from __future__ import annotations
 
+import copy
 import json
 import platform
 import shutil
@@ -20,7 +21,7 @@ import jax
 import numpy as np
 import stable_baselines3
 import torch
-from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
+from stable_baselines3.common.callbacks import CallbackList
 from stable_baselines3.common.logger import configure
 from stable_baselines3.common.vec_env import VecNormalize
 
@@ -33,6 +34,7 @@ from .callbacks import ProgressBar, SuiteEvalCallback
 from .curriculum import RhoCurriculum, RhoCurriculumCallback
 from .hyperparams import OWN_KEYS, algorithm_class, check_algo, hyperparams
 from .policy import MODEL_FILE, NORMALIZER_FILE
+from .resume import ResumeCheckpoint, restore
 from .vec_env import LogPushSB3VecEnv
 
 
@@ -54,7 +56,9 @@ def train(algo: str, env_id: str, timesteps: int, out, n_envs: int | None = None
     ``curriculum_fraction`` of training.  Evaluation runs every ``eval_freq`` steps (default
     timesteps / 20) on the validation suite at ``rho``.  ``obs_type``: the env's observation
     (``state``, ``pixels`` or ``environment_state_agent_pos``; the preset's policy changes with
-    it, see ``agents.rl.hyperparams``).  Returns the run summary (run.json)."""
+    it, see ``agents.rl.hyperparams``).  A checkpoint after every evaluation and every
+    ``checkpoint_freq`` env steps; rerun on the same ``out``, it resumes from the last (a
+    finished run is returned as stored).  Returns the run summary (run.json)."""
     algo = check_algo(algo)
     preset = preset_of(env_id)
     timesteps = positive_int("timesteps", timesteps)
@@ -79,22 +83,31 @@ def train(algo: str, env_id: str, timesteps: int, out, n_envs: int | None = None
     env = make_training_env(env_id, hp["n_envs"], curriculum.start if curriculum else rho, seed, hp["normalize"],
                             hp["reward_type"], obs_type)
     target_rho = float(curriculum.end) if curriculum else env.get_attr("rho")[0]
-    model = algorithm_class(algo)(hp["policy"], env, seed=seed, verbose=0, **{"device": "cpu", **kwargs})  # --hp device=cuda
+    record = {"algo": algo, "env_id": env_id, "timesteps": timesteps, "seed": seed, "rho": target_rho,
+              "curriculum": curriculum.as_dict() if curriculum else None, "hyperparams": copy.deepcopy(hp),
+              "obs_type": obs_type,
+              "eval_freq": eval_freq, "eval_suite": suite.name, "eval_tasks": len(suite.seeds)}
+    restored = restore(out, record, env, algorithm_class(algo), kwargs.get("device", "cpu"))
+    resumed = restored[2] if restored else None
+    if resumed and resumed["num_timesteps"] >= timesteps and (out / RUN_FILE).is_file():
+        return json.loads((out / RUN_FILE).read_text())  # finished: kept as it is
+    if restored:
+        model, env = restored[0], restored[1]
+    else:
+        model = algorithm_class(algo)(hp["policy"], env, seed=seed, verbose=0, **{"device": "cpu", **kwargs})  # --hp device=cuda
     model.set_logger(configure(str(out), ["csv", "tensorboard"]))
     bar = ProgressBar(timesteps) if progress else None
-    evaluator = SuiteEvalCallback(suite, target_rho, eval_freq, out, bar, obs_type)
-    callbacks = [evaluator]
-    if checkpoint_freq is not None:
-        callbacks.append(CheckpointCallback(max(positive_int("checkpoint_freq", checkpoint_freq) // hp["n_envs"], 1),
-                                            str(out / "checkpoints"), name_prefix="model",
-                                            save_vecnormalize=hp["normalize"] is not None))
+    evaluator = SuiteEvalCallback(suite, target_rho, eval_freq, out, bar, obs_type, resumed)
+    every = positive_int("checkpoint_freq", checkpoint_freq) if checkpoint_freq is not None else None
+    callbacks = [evaluator, ResumeCheckpoint(out, record, evaluator, every, evaluator.before)]
     if curriculum:
         callbacks.insert(0, RhoCurriculumCallback(curriculum, timesteps))
     if bar:
         callbacks.insert(0, bar)
 
-    start = time.perf_counter()
-    model.learn(total_timesteps=timesteps, callback=CallbackList(callbacks))
+    start = time.perf_counter() - evaluator.before
+    model.learn(total_timesteps=timesteps - model.num_timesteps, callback=CallbackList(callbacks),
+                reset_num_timesteps=restored is None)
     wall = time.perf_counter() - start
     model.save(out / MODEL_FILE)
     if hp["normalize"]:
