@@ -59,3 +59,18 @@ def _first_difference(was: dict, now: dict, prefix: str = ""):
         elif a != b:
             return f"{prefix}{key}", a, b
     return None
+
+
+def torch_training(model, optimizer, schedule, generator, **more) -> dict:
+    """What a torch learner's checkpoint holds: the weights, the optimiser's and the learning
+    rate schedule's states, the random generator's state, and ``more``."""
+    return {"model": model.state_dict(), "optimizer": optimizer.state_dict(), "schedule": schedule.state_dict(),
+            "generator": generator.get_state(), **more}
+
+
+def restore_torch_training(checkpoint: dict, model, optimizer, schedule, generator) -> None:
+    """Load ``torch_training``'s states back into the same objects, freshly built."""
+    model.load_state_dict(checkpoint["model"])
+    optimizer.load_state_dict(checkpoint["optimizer"])
+    schedule.load_state_dict(checkpoint["schedule"])
+    generator.set_state(checkpoint["generator"])

@@ -104,3 +104,39 @@ def test_sb3_killed_at_random_moments_resumes_to_the_full_budget(tmp_path, kill_
     if algo == "sac":
         folder = next(out.glob("resume_*"))
         assert load_from_pkl(folder / "replay_buffer.pkl").size() == steps // 4
+
+
+@pytest.fixture(scope="module")
+def teacher_data(tmp_path_factory):
+    """Six push-T teacher demonstrations (no frames): a dataset a subprocess can read."""
+    from agents.teacher import teacher_demos
+
+    out = tmp_path_factory.mktemp("teacher")
+    teacher_demos("models/pusht_shac/seed_0", 6, out, max_steps=60, images=False, batch=6, progress=False)
+    return out
+
+
+IMITATION = {"bc": dict(epochs=8, hidden=(16,), batch_size=32),
+             "diffusion": dict(epochs=6, n_obs_steps=2, horizon=4, execute=2, down_dims=(16,), step_dim=8,
+                               train_steps=10, batch_size=32, warmup_steps=4)}
+
+
+@pytest.mark.parametrize("algo", ["bc", "diffusion"])
+def test_imitation_killed_at_random_moments_resumes_to_the_same_weights_to_the_bit(tmp_path, kill_and_rerun,
+                                                                                   teacher_data, algo):
+    import torch
+
+    from agents.imitation.bc import train_bc
+    from agents.imitation.diffusion import train_diffusion
+
+    learn = {"bc": train_bc, "diffusion": train_diffusion}[algo]
+    settings = IMITATION[algo]
+    learn(teacher_data, tmp_path / "whole", progress=False, **settings)
+    out = tmp_path / "killed"
+    argv = [sys.executable, "-m", "logpush_env.cli", "train", "--algo", algo, "--dataset", str(teacher_data),
+            "--out", str(out), "--no-progress"] + [a for k, v in settings.items() for a in ("--hp", f"{k}={v!r}")]
+    assert kill_and_rerun(argv, out / checkpoints.CHECKPOINT_FILE, 2, seed=2) >= 1
+    summary = learn(teacher_data, out, progress=False, **settings)
+    whole, resumed = torch.load(tmp_path / "whole" / "model.pt"), torch.load(out / "model.pt")
+    assert all(torch.equal(whole[k], resumed[k]) for k in whole)
+    assert summary["samples"] > 0 and (out / "run.json").is_file()

@@ -17,7 +17,8 @@ not import beside this project's torch; the ``imitation`` package's BC predicts 
 actions.  This module is one regression network, a training loop and a controller.
 
 ``out`` receives ``model.pt`` (weights), ``run.json`` (settings, normalization, the
-dataset's planning time and this training time).
+dataset's planning time and this training time) and, after every epoch, ``checkpoint.pkl``
+(``agents.checkpoints``), from which the same call rerun on the same ``out`` resumes.
 """
 from __future__ import annotations
 
@@ -33,6 +34,7 @@ import torch
 
 from logpush_env import functional as F
 
+from .. import checkpoints
 from ..evaluation.runs import saved_algo, stored_path
 from ..rl.pixel_encoder import conv_encoder, pusher_from_frames
 from .datasets import IMAGE_SIZE as PIXELS
@@ -172,20 +174,28 @@ def label_scale(params, predict: str) -> float:
 
 
 def fit(policy, inputs, targets, mask, s: dict, seed: int = 0, noise=None, progress: bool = True,
-        desc: str = "bc"):
+        desc: str = "bc", checkpoint: tuple | None = None):
     """Train ``policy`` in place on ``inputs`` (a tuple of tensors, first axis the sample),
     ``targets`` (T, chunk, 2) and ``mask`` (T, chunk, 1) by masked MSE (AdamW, cosine
     learning rate over ``s["epochs"]``); ``noise`` (per input of ``inputs[0]``, or None):
-    the std of Gaussian input noise.  Returns (final loss over all samples, wall time s)."""
+    the std of Gaussian input noise.  ``checkpoint``: (path, record), to write
+    ``agents.checkpoints`` after every epoch and resume from the last one (to the bit).
+    Returns (final loss over all samples, wall time s)."""
     from tqdm import tqdm
 
     optimizer = torch.optim.AdamW(policy.parameters(), lr=s["lr"], weight_decay=s["weight_decay"])
     steps_per_epoch = max(len(targets) // s["batch_size"], 1)
     schedule = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, s["epochs"] * steps_per_epoch)
     generator = torch.Generator().manual_seed(int(seed))
+    first, before = 0, 0.0
+    resumed = checkpoints.load(*checkpoint) if checkpoint else None
+    if resumed is not None:
+        checkpoints.restore_torch_training(resumed, policy, optimizer, schedule, generator)
+        first, before = resumed["epoch"] + 1, resumed["wall_time_s"]
     policy.train()
-    start = time.perf_counter()
-    for _ in tqdm(range(s["epochs"]), desc=desc, unit="epoch", disable=not progress):
+    start = time.perf_counter() - before
+    for epoch in tqdm(range(first, s["epochs"]), desc=desc, unit="epoch", disable=not progress, initial=first,
+                      total=s["epochs"]):
         order = torch.randperm(len(targets), generator=generator)
         for b in range(steps_per_epoch):
             batch = order[b * s["batch_size"] : (b + 1) * s["batch_size"]]
@@ -197,6 +207,9 @@ def fit(policy, inputs, targets, mask, s: dict, seed: int = 0, noise=None, progr
             loss.backward()
             optimizer.step()
             schedule.step()
+        if checkpoint:
+            checkpoints.save(*checkpoint, checkpoints.torch_training(policy, optimizer, schedule, generator, epoch=epoch,
+                                                                     wall_time_s=time.perf_counter() - start))
     wall = time.perf_counter() - start
     policy.eval()
     with torch.no_grad():
@@ -265,8 +278,11 @@ def train_bc(dataset, out, seed: int = 0, torch_threads: int = 1, progress: bool
         policy = ChunkPolicy(obs.shape[1], s["chunk"], s["hidden"])
         x = torch.from_numpy((obs - mean) / std)
         noise = torch.from_numpy((s["obs_noise"] / std).astype(np.float32))  # zeros still draw: same stream
+    record = {"dataset": stored_path(path), "obs_type": obs_type, "seed": int(seed), "torch_threads": int(torch_threads),
+              **s}
+    Path(out).mkdir(parents=True, exist_ok=True)
     final_loss, wall = fit(policy, (x,), torch.from_numpy(targets), torch.from_numpy(mask[..., None]), s, seed,
-                           noise, progress)
+                           noise, progress, checkpoint=(Path(out) / checkpoints.CHECKPOINT_FILE, record))
     summary = {
         "algo": "bc",
         "obs_type": obs_type,

@@ -26,7 +26,11 @@ given the initial noise, which a seeded torch generator draws), executes its fir
 then samples again; it keeps each env's observation history and place in its chunk.
 
 ``out`` receives ``model.pt`` (the EMA weights) and ``run.json`` (algo "diffusion",
-settings, normalisation, the dataset's name, the loss per epoch, the training time).
+settings, normalisation, the dataset's name, the loss per epoch, the training time), and
+after every epoch ``checkpoint.pkl`` (``agents.checkpoints``: the network, the EMA, AdamW's
+and the schedule's states, the random generator, the epoch): the same call rerun on the
+same ``out`` resumes after the last finished epoch and ends with the same weights, to the
+bit, as a run never stopped.
 """
 from __future__ import annotations
 
@@ -36,7 +40,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from ..evaluation.runs import saved_algo, stored_path
+from .. import checkpoints
+from ..evaluation.runs import RUN_FILE, saved_algo, stored_path
 from ..rl.pixel_encoder import pusher_from_frames
 from .bc import (
     MODEL_FILE,
@@ -258,9 +263,21 @@ def train_diffusion(dataset, out, seed: int = 0, torch_threads: int = 1, progres
     schedule = get_cosine_schedule_with_warmup(optimizer, int(s["warmup_steps"]), s["epochs"] * steps_per_epoch)
     ema = EMAModel(model.parameters(), power=s["ema_power"], use_ema_warmup=True)
     generator = torch.Generator().manual_seed(int(seed))
-    epoch_losses = []
-    start = time.perf_counter()
-    for _ in tqdm(range(s["epochs"]), desc="diffusion", unit="epoch", disable=not progress):
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    record = {"dataset": stored_path(path), "obs_type": obs_type, "seed": int(seed), "torch_threads": int(torch_threads),
+              **s}
+    resumed = checkpoints.load(out / checkpoints.CHECKPOINT_FILE, record)
+    epoch_losses, first, before = [], 0, 0.0
+    if resumed is not None:
+        if resumed["epoch"] == s["epochs"] - 1 and (out / RUN_FILE).is_file():
+            return read_run(out, "diffusion")  # finished: kept as it is
+        checkpoints.restore_torch_training(resumed, model, optimizer, schedule, generator)
+        ema.load_state_dict(resumed["ema"])
+        epoch_losses, first, before = resumed["epoch_losses"], resumed["epoch"] + 1, resumed["wall_time_s"]
+    start = time.perf_counter() - before
+    for epoch in tqdm(range(first, s["epochs"]), desc="diffusion", unit="epoch", disable=not progress,
+                      initial=first, total=s["epochs"]):
         model.train()
         order, total = torch.randperm(len(chunks), generator=generator), 0.0
         for b in range(steps_per_epoch):
@@ -274,6 +291,9 @@ def train_diffusion(dataset, out, seed: int = 0, torch_threads: int = 1, progres
             ema.step(model.parameters())
             total += loss.item()
         epoch_losses.append(total / steps_per_epoch)
+        checkpoints.save(out / checkpoints.CHECKPOINT_FILE, record, checkpoints.torch_training(
+            model, optimizer, schedule, generator, ema=ema.state_dict(), epoch=epoch, epoch_losses=epoch_losses,
+            wall_time_s=time.perf_counter() - start))
     wall = time.perf_counter() - start
     ema.copy_to(model.parameters())
     summary = {
