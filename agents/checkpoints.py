@@ -74,3 +74,49 @@ def restore_torch_training(checkpoint: dict, model, optimizer, schedule, generat
     optimizer.load_state_dict(checkpoint["optimizer"])
     schedule.load_state_dict(checkpoint["schedule"])
     generator.set_state(checkpoint["generator"])
+
+
+def write_text(path, text: str) -> Path:
+    """Write a results file atomically (temporary name, then rename)."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+    return path
+
+
+def replace_folder(tmp, path) -> Path:
+    """Move the finished folder ``tmp`` to ``path``, the old one at ``path`` removed first (a
+    kill in between leaves no folder, which the command's journal makes again)."""
+    import shutil
+
+    tmp, path = Path(tmp), Path(path)
+    if path.exists():
+        shutil.rmtree(path)
+    os.replace(tmp, path)
+    return path
+
+
+class Journal:
+    """The finished jobs of a long command (episodes, task chunks), one atomic file each in
+    ``folder``, written under the command's ``record``: a rerun with the same record gets
+    them back (``done``) and runs only the others; another record is refused by name."""
+
+    def __init__(self, folder, record: dict):
+        self.folder, self.record = Path(folder), record
+        self.folder.mkdir(parents=True, exist_ok=True)
+        if load(self.folder / "record.pkl", record) is None:
+            save(self.folder / "record.pkl", record, {})
+
+    def done(self) -> dict:
+        """key -> result of every finished job."""
+        return {p.stem: load(p, self.record)["result"] for p in sorted(self.folder.glob("job_*.pkl"))}
+
+    def add(self, key: str, result) -> None:
+        save(self.folder / f"{key}.pkl", self.record, {"result": result})
+
+    def close(self) -> None:
+        """Remove the journal once the command's files are written."""
+        import shutil
+
+        shutil.rmtree(self.folder, ignore_errors=True)

@@ -77,23 +77,26 @@ def chunks(items, size: int | None = None) -> list[list]:
 
 def run_jobs(fn: Callable, jobs: Sequence[dict], executor: str = "local", workers: int | None = None,
              address: str | None = None, progress: bool = True, desc: str = "jobs",
-             connect_timeout_s: float = CONNECT_TIMEOUT_S, compile_cache=None) -> list:
+             connect_timeout_s: float = CONNECT_TIMEOUT_S, compile_cache=None, on_result=None) -> list:
     """``[fn(**job) for job in jobs]`` through ``executor`` (see the module docstring);
     ``workers``: CPUs of a local Ray instance (default: all cores), one per job;
-    ``compile_cache``: see ``compile_cache_dir`` (Ray only)."""
+    ``compile_cache``: see ``compile_cache_dir`` (Ray only); ``on_result(i, result)``, if
+    given, is called as each job ``i`` finishes (e.g. to journal it)."""
     executor = check_executor(executor, workers, address)
     jobs = [dict(job) for job in jobs]
+    on_result = on_result or (lambda i, result: None)
     with tqdm(total=len(jobs), desc=desc, unit="job", disable=not progress) as bar:
         if executor == "local":
             results = []
-            for job in jobs:
+            for i, job in enumerate(jobs):
                 results.append(fn(**job))
+                on_result(i, results[-1])
                 bar.update()
             return results
-        return _run_ray(fn, jobs, workers, address, connect_timeout_s, bar, compile_cache)
+        return _run_ray(fn, jobs, workers, address, connect_timeout_s, bar, compile_cache, on_result)
 
 
-def _run_ray(fn, jobs, workers, address, connect_timeout_s, bar, compile_cache) -> list:
+def _run_ray(fn, jobs, workers, address, connect_timeout_s, bar, compile_cache, on_result) -> list:
     with ray_session(workers, address, compile_cache, connect_timeout_s) as ray:
         remote = ray.remote(num_cpus=1, max_retries=0)(fn)
         refs = [remote.remote(**job) for job in jobs]
@@ -103,6 +106,7 @@ def _run_ray(fn, jobs, workers, address, connect_timeout_s, bar, compile_cache) 
             done, pending = ray.wait(pending, num_returns=1)
             for ref in done:
                 results[index[ref]] = ray.get(ref)
+                on_result(index[ref], results[index[ref]])
                 bar.update()
         return results
 

@@ -6,7 +6,8 @@ a time in the batched env at the teacher's rho, every action the teacher's deter
 ``act`` on the batch.  The files are the planner demonstrations' (``agents.imitation.demos``):
 ``demos.zarr`` (successful episodes, same layout, with frames unless ``images=False``),
 ``failed.zarr`` and ``demos.json``; ``planning_time_s`` holds each episode's share of the
-teacher's labelling time.  It sits above the learners (it loads any stored agent), so the
+teacher's labelling time.  Finished batches are journaled as the planner demonstrations'
+episodes are: a killed run rerun with the same arguments keeps them.  It sits above the learners (it loads any stored agent), so the
 ``--expert`` option is added to ``logpush demos`` from here (``add_expert_option``).
 """
 from __future__ import annotations
@@ -24,9 +25,10 @@ from logpush_env.vector_env import make_batched
 
 from .evaluation.runs import stored_path
 from .evaluation.suites import get_suite, preset_of
-from .imitation.datasets import EPISODE_FIELDS, ZarrWriter, episode_arrays, full_state
+from . import checkpoints
+from .imitation.datasets import episode_arrays, full_state
+from .imitation.demos import JOURNAL, SUMMARY_FILE, write_demo_files
 
-DEMOS_FILE, FAILED_FILE, SUMMARY_FILE = "demos.zarr", "failed.zarr", "demos.json"
 
 
 def rollout_batch(agent, preset: str, seeds, rho: float, max_steps: int) -> tuple:
@@ -75,39 +77,45 @@ def teacher_demos(expert, episodes: int, out, rho=None, max_steps: int = 300, im
     suite = get_suite(f"{preset}/demos", int(episodes))
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    params = preset_params(preset, rho=rho)
+    attrs = {"env_id": suite.env_id, "preset": preset, "rho": rho, "planner": "teacher", "teacher": stored_path(expert),
+             "max_steps": int(max_steps), "split": suite.name, "units": "SI: m, rad; actions in [-1, 1] (x u_max m)"}
+    journal = checkpoints.Journal(out / JOURNAL, {**attrs, "images": images, "batch": int(batch)})
+    done = journal.done()
     start = time.perf_counter()
-    results, labelling = [], 0.0
     seeds = list(suite.seeds)
     for k in tqdm(range(0, len(seeds), batch), desc=f"teacher {preset}", unit="batch", disable=not progress):
-        chunk = seeds[k : k + batch]
-        made, spent = rollout_batch(agent, preset, chunk, rho, max_steps)
-        results += [(seed, *episode) for seed, episode in zip(chunk, made)]
-        labelling += spent
-    rollout_s = time.perf_counter() - start
-    params = preset_params(preset, rho=rho)
-    attrs = {"env_id": suite.env_id, "preset": preset, "rho": rho, "planner": "teacher", "teacher": str(expert),
-             "max_steps": int(max_steps), "split": suite.name, "units": "SI: m, rad; actions in [-1, 1] (x u_max m)"}
-    files = {}
-    for name, kept in ((DEMOS_FILE, True), (FAILED_FILE, False)):
-        chosen = [r for r in results if r[4] == kept]
-        if not chosen and not kept:
+        if f"job_{k}" in done:
             continue
-        writer = ZarrWriter(out / name, {**attrs, "successful": kept}, images)
-        for seed, qs, actions, goal, success in chosen:
-            episode = dict(seed=int(seed), goal=goal, final_state=full_state(params, qs[-1:])[0], success=success,
-                           planning_time_s=labelling / len(results))
-            writer.append(episode_arrays(params, qs, actions, goal, images), **{k: episode[k] for k in EPISODE_FIELDS})
-        files[name] = stored_path(writer.close())
-    successes = sum(r[4] for r in results)
+        chunk = seeds[k : k + batch]
+        tick = time.perf_counter()
+        made, spent = rollout_batch(agent, preset, chunk, rho, max_steps)
+        rolled = time.perf_counter() - tick
+        journal.add(f"job_{k}", ([episode_record(params, seed, *episode, spent / len(chunk), images)
+                                  for seed, episode in zip(chunk, made)], spent, rolled))
+    done = journal.done()
+    batches = [done[f"job_{k}"] for k in range(0, len(seeds), batch)]
+    results = [r for records, _, _ in batches for r in records]
+    labelling, rollout_s = sum(b[1] for b in batches), sum(b[2] for b in batches)
+    files = write_demo_files(out, attrs, results, images)
+    successes = sum(r["success"] for r in results)
     wall = time.perf_counter() - start
     summary = {**attrs, "episodes": len(results), "successes": successes, "failures": len(results) - successes,
-               "success_rate": successes / len(results), "failed_seeds": [int(r[0]) for r in results if not r[4]],
-               "steps_kept": int(sum(len(r[2]) for r in results if r[4])), "planning_time_s": labelling,
+               "success_rate": successes / len(results), "failed_seeds": [r["seed"] for r in results if not r["success"]],
+               "steps_kept": int(sum(len(r["steps"]["action"]) for r in results if r["success"])),
+               "planning_time_s": labelling,
                "rollout_s": rollout_s, "wall_time_s": wall, "episodes_per_s_rollout": len(results) / rollout_s,
                "episodes_per_minute": 60.0 * len(results) / wall, "batch": int(batch), "images": images,
                "files": files}
-    (out / SUMMARY_FILE).write_text(json.dumps(summary, indent=2))
+    checkpoints.write_text(out / SUMMARY_FILE, json.dumps(summary, indent=2))
+    journal.close()
     return summary
+
+
+def episode_record(params, seed, qs, actions, goal, success, labelling_s, images) -> dict:
+    """One teacher episode as a planner demonstration's result (``imitation.demos``)."""
+    return {"steps": episode_arrays(params, qs, actions, goal, images), "seed": int(seed), "goal": goal,
+            "final_state": full_state(params, qs[-1:])[0], "success": bool(success), "planning_time_s": labelling_s}
 
 
 def add_expert_option(demos) -> None:

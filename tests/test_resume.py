@@ -140,3 +140,53 @@ def test_imitation_killed_at_random_moments_resumes_to_the_same_weights_to_the_b
     whole, resumed = torch.load(tmp_path / "whole" / "model.pt"), torch.load(out / "model.pt")
     assert all(torch.equal(whole[k], resumed[k]) for k in whole)
     assert summary["samples"] > 0 and (out / "run.json").is_file()
+
+
+def test_demos_killed_at_random_moments_keep_their_episodes_and_finish(tmp_path, kill_and_rerun):
+    """Planner demonstrations: the rerun keeps the journaled episodes, plans the rest, and
+    writes the same dataset as an uninterrupted run (IPOPT is deterministic); no zarr file is
+    ever half-written (each is renamed into place when whole)."""
+    from agents.imitation.datasets import read_zarr
+    from agents.imitation.demos import make_demos
+
+    settings = dict(rho=1e-4, max_steps=30, images=False, progress=False)
+    whole = make_demos("box", 3, tmp_path / "whole", **settings)
+    out = tmp_path / "killed"
+    argv = [sys.executable, "-m", "logpush_env.cli", "demos", "--preset", "box", "--episodes", "3", "--rho", "1e-4",
+            "--max-steps", "30", "--no-images", "--no-progress", "--out", str(out)]
+    assert kill_and_rerun(argv, out / "journal" / "record.pkl", 2, seed=3) >= 1
+    assert not (out / "demos.zarr").exists() or read_zarr(out / "demos.zarr").n_episodes == whole["successes"]
+    summary = make_demos("box", 3, out, **settings)
+    assert summary["episodes"] == 3 and summary["failed_seeds"] == whole["failed_seeds"] and whole["successes"] >= 1
+    assert not (out / "journal").exists() and not list(out.glob("*.tmp"))
+    for name in whole["files"]:
+        a, b = read_zarr(tmp_path / "whole" / name, images=False), read_zarr(out / name, images=False)
+        assert list(a.meta["seed"]) == list(b.meta["seed"]) and a.n_episodes == b.n_episodes
+        if a.n_episodes:
+            np.testing.assert_array_equal(a.data["state"], b.data["state"])
+
+
+def test_a_rerun_of_demos_with_other_arguments_is_refused(tmp_path, monkeypatch):
+    """A run killed after its episodes (the journal stays) and rerun with another argument."""
+    import agents.imitation.demos as demos
+    import agents.teacher as teacher
+
+    def killed(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    for module in (demos, teacher):
+        monkeypatch.setattr(module, "write_demo_files", killed)
+    with pytest.raises(KeyboardInterrupt):
+        demos.make_demos("box", 1, tmp_path / "p", rho=1e-4, max_steps=2, images=False, progress=False)
+    with pytest.raises(KeyboardInterrupt):
+        teacher.teacher_demos("models/pusht_shac/seed_0", 3, tmp_path / "t", max_steps=5, images=False, batch=2,
+                              progress=False)
+    monkeypatch.undo()
+    with pytest.raises(ValueError, match="its max_steps was 2, now 3"):
+        demos.make_demos("box", 1, tmp_path / "p", rho=1e-4, max_steps=3, images=False, progress=False)
+    with pytest.raises(ValueError, match="its batch was 2, now 3"):
+        teacher.teacher_demos("models/pusht_shac/seed_0", 3, tmp_path / "t", max_steps=5, images=False, batch=3,
+                              progress=False)
+    kept = teacher.teacher_demos("models/pusht_shac/seed_0", 3, tmp_path / "t", max_steps=5, images=False, batch=2,
+                                 progress=False)
+    assert kept["episodes"] == 3 and not (tmp_path / "t" / "journal").exists()

@@ -11,10 +11,16 @@ most ``max_steps`` steps.  Jobs (one per episode) go through the shared executor
 - ``demos.zarr``: the successful episodes (``agents.imitation.datasets`` layout);
 - ``failed.zarr``: the failed ones, same layout, never mixed in (only when there are any);
 - ``demos.json``: counts, success rate, planning and wall times, episodes per minute.
+
+Each finished episode is journaled as it ends (``agents.checkpoints.Journal``, in
+``out/journal``); a killed run rerun with the same arguments keeps them and plans the rest.
+The zarr files are written under a temporary name and renamed, and the journal removed
+after ``demos.json``: no file is ever left half-written.
 """
 from __future__ import annotations
 
 import json
+import shutil
 import time
 from pathlib import Path
 
@@ -25,12 +31,13 @@ from logpush_env.env import check_rho
 from planners import CONTROLLER_NAMES as PLANNERS
 from planners import make_controller
 
+from .. import checkpoints
 from ..evaluation.runs import stored_path
 from ..evaluation.suites import PRESET_ENV, get_suite
 from .datasets import EPISODE_FIELDS, ZarrWriter, episode_arrays, full_state
 
 DEFAULT_RHO = 1e-6  # N m: near-hard contact
-DEMOS_FILE, FAILED_FILE, SUMMARY_FILE = "demos.zarr", "failed.zarr", "demos.json"
+DEMOS_FILE, FAILED_FILE, SUMMARY_FILE, JOURNAL = "demos.zarr", "failed.zarr", "demos.json", "journal"
 
 
 def solve_episode(env_id: str, seed: int, rho: float, planner: str, max_steps: int, images: bool,
@@ -83,23 +90,20 @@ def make_demos(preset: str, episodes: int, out, planner: str = "ipopt", rho: flo
     options = dict(options or {})
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    jobs = [dict(env_id=suite.env_id, seed=seed, rho=rho, planner=planner, max_steps=int(max_steps), images=images,
-                 options=options) for seed in suite.seeds]
-    start = time.perf_counter()
-    results = run_jobs(solve_episode, jobs, executor=executor, workers=workers, address=address, progress=progress,
-                       desc=f"demos {preset}")
-    wall = time.perf_counter() - start
     attrs = {"env_id": suite.env_id, "preset": preset, "rho": rho, "planner": planner, "planner_options": options,
              "max_steps": int(max_steps), "split": suite.name, "units": "SI: m, rad; actions in [-1, 1] (x u_max m)"}
-    files = {}
-    for name, kept in ((DEMOS_FILE, True), (FAILED_FILE, False)):
-        chosen = [r for r in results if r["success"] == kept]
-        if not chosen and not kept:
-            continue
-        writer = ZarrWriter(out / name, {**attrs, "successful": kept}, images)
-        for r in chosen:
-            writer.append(r["steps"], **{k: r[k] for k in EPISODE_FIELDS})
-        files[name] = stored_path(writer.close())
+    journal = checkpoints.Journal(out / JOURNAL, {**attrs, "images": images})
+    done = journal.done()
+    todo = [seed for seed in suite.seeds if f"job_{seed}" not in done]
+    jobs = [dict(env_id=suite.env_id, seed=seed, rho=rho, planner=planner, max_steps=int(max_steps), images=images,
+                 options=options) for seed in todo]
+    start = time.perf_counter()
+    run_jobs(solve_episode, jobs, executor=executor, workers=workers, address=address, progress=progress,
+             desc=f"demos {preset}", on_result=lambda i, result: journal.add(f"job_{todo[i]}", result))
+    wall = time.perf_counter() - start
+    done = journal.done()
+    results = [done[f"job_{seed}"] for seed in suite.seeds]
+    files = write_demo_files(out, attrs, results, images)
     successes = sum(r["success"] for r in results)
     summary = {
         **attrs,
@@ -111,14 +115,34 @@ def make_demos(preset: str, episodes: int, out, planner: str = "ipopt", rho: flo
         "steps_kept": int(sum(len(r["steps"]["action"]) for r in results if r["success"])),
         "planning_time_s": float(sum(r["planning_time_s"] for r in results)),
         "wall_time_s": wall,
-        "episodes_per_minute": 60.0 * len(results) / wall,
+        "episodes_per_minute": 60.0 * len(todo) / wall if todo else None,
+        "episodes_from_journal": len(results) - len(todo),  # finished before a kill, kept by this run
         "executor": executor,
         "workers": workers,
         "images": images,
         "files": files,
     }
-    (out / SUMMARY_FILE).write_text(json.dumps(summary, indent=2))
+    checkpoints.write_text(out / SUMMARY_FILE, json.dumps(summary, indent=2))
+    journal.close()
     return summary
+
+
+def write_demo_files(out: Path, attrs: dict, results, images: bool) -> dict:
+    """``demos.zarr`` (the successful ``results``) and ``failed.zarr`` (the others, when there
+    are any) in ``out``, each written under a temporary name and renamed; their stored names."""
+    files = {}
+    for name, kept in ((DEMOS_FILE, True), (FAILED_FILE, False)):
+        chosen = [r for r in results if r["success"] == kept]
+        if not chosen and not kept:
+            if (out / name).exists():  # an older run's failures
+                shutil.rmtree(out / name)
+            continue
+        writer = ZarrWriter(out / f"{name}.tmp", {**attrs, "successful": kept}, images)
+        for r in chosen:
+            writer.append(r["steps"], **{k: r[k] for k in EPISODE_FIELDS})
+        writer.close()
+        files[name] = stored_path(checkpoints.replace_folder(out / f"{name}.tmp", out / name))
+    return files
 
 
 def _run(args) -> dict:
