@@ -190,3 +190,22 @@ def test_a_rerun_of_demos_with_other_arguments_is_refused(tmp_path, monkeypatch)
     kept = teacher.teacher_demos("models/pusht_shac/seed_0", 3, tmp_path / "t", max_steps=5, images=False, batch=2,
                                  progress=False)
     assert kept["episodes"] == 3 and not (tmp_path / "t" / "journal").exists()
+
+
+def test_a_comparison_killed_at_random_moments_keeps_its_finished_jobs(tmp_path, kill_and_rerun):
+    """Stored SHAC seeds on box tasks, one task per job: the rerun keeps the journaled jobs
+    and its results equal an uninterrupted run's (but for the compute column)."""
+    from agents.compare.compare import compare
+
+    settings = dict(preset="box", tasks=6, sweep=(1e-3,), sweep_tasks=2, methods=("shac",), tasks_per_job=1,
+                    max_steps=60, progress=False)
+    compare(out=tmp_path / "whole", **settings)
+    out = tmp_path / "killed"
+    argv = [sys.executable, "-m", "logpush_env.cli", "compare", "--preset", "box", "--tasks", "6", "--sweep", "1e-3",
+            "--sweep-tasks", "2", "--methods", "shac", "--tasks-per-job", "1", "--max-steps", "60", "--no-progress",
+            "--out", str(out)]
+    assert kill_and_rerun(argv, out / "journal" / "record.pkl", 2, seed=4) >= 1
+    compare(out=out, **settings)
+    assert not (out / "journal").exists() and not list(out.glob("*.tmp*"))
+    drop = ("compute_s",)
+    assert rows(out / "results.csv", drop) == rows(tmp_path / "whole" / "results.csv", drop)

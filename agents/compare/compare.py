@@ -17,6 +17,11 @@ one single env per episode, and writes:
 - ``run.json`` (settings and summary rows) and ``trajectories.npz`` (each method's first
   task), which with ``results.csv`` let ``--append`` add methods to the run later.
 
+Every finished job (a method's tasks at one rho, or ``--tasks-per-job`` of them) is journaled
+in ``out/journal`` as it ends (``agents.checkpoints.Journal``): a killed run rerun with the
+same arguments keeps them and runs the rest; the files are written under temporary names
+and renamed, and the journal removed last.
+
 ``--quick`` uses a few tasks and trains tiny RL models (and BC on two demonstrations) on the
 spot (labelled ``quick``); the full mode loads the models stored by ``logpush train`` under
 ``--models``.  ``--executor ray`` (``--workers``, ``--address``, ``--tasks-per-job``) runs the
@@ -25,7 +30,9 @@ episodes as jobs on Ray (``agents.executor``), with the same files.
 from __future__ import annotations
 
 import csv
+import io
 import json
+import os
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
@@ -44,6 +51,7 @@ from ..evaluation.statistics import (
 )
 from ..evaluation.episodes import EPISODE_KEYS, max_reward, run_episode, world_id
 from ..evaluation.suites import standard_suite
+from ..checkpoints import Journal, write_text
 from ..executor import add_executor_arguments, check_executor, chunks, run_jobs
 from .style import display_name
 from ..rl.hyperparams import parse_overrides
@@ -325,11 +333,12 @@ def curriculum_improvement(results, base_rho: float) -> dict:
 
 
 def write_csv(path: Path, rows, keys) -> Path:
-    with path.open("w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=keys)
-        writer.writeheader()
-        writer.writerows(rows)
-    return path
+    """The rows as a CSV file of columns ``keys``, written atomically."""
+    text = io.StringIO(newline="")
+    writer = csv.DictWriter(text, fieldnames=keys)
+    writer.writeheader()
+    writer.writerows(rows)
+    return write_text(path, text.getvalue())
 
 
 def markdown_table(rows, keys) -> str:
@@ -458,8 +467,14 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
                              episode=partial(run_episode, max_steps=max_steps),
                              env_kwargs={"rho": rho, **({"model": preset} if in_world else {})}))
             owners.append(k)
-    done = run_jobs(run_tasks, jobs, executor=executor, workers=workers, address=address, progress=progress,
-                    desc=f"compare {preset}")
+    journal = Journal(out / "journal", {**settings, "cells": [(m.name, m.run, float(r)) for m, r in cells],
+                                         "seeds": [int(x) for x in seeds], "tasks_per_job": tasks_per_job})
+    finished = journal.done()
+    todo = [i for i in range(len(jobs)) if f"job_{i}" not in finished]
+    run_jobs(run_tasks, [jobs[i] for i in todo], executor=executor, workers=workers, address=address,
+             progress=progress, desc=f"compare {preset}", on_result=lambda i, result: journal.add(f"job_{todo[i]}", result))
+    finished = journal.done()
+    done = [finished[f"job_{i}"] for i in range(len(jobs))]
     computed = []
     for k, (method, rho) in enumerate(cells):
         episodes = [episode for owner, chunk in zip(owners, done) if owner == k for episode in chunk]
@@ -477,8 +492,9 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
     done = [row["method"] for row in summary]
     curves.update(training_curves(methods))
     # run.json, results.csv and trajectories.npz together are what --append reads back
-    (out / "run.json").write_text(json.dumps({"settings": settings, "summary": summary, "curves": curves}))
-    np.savez(out / "trajectories.npz", **trajectories)
+    write_text(out / "run.json", json.dumps({"settings": settings, "summary": summary, "curves": curves}))
+    np.savez(out / "trajectories.tmp.npz", **trajectories)
+    os.replace(out / "trajectories.tmp.npz", out / "trajectories.npz")
     files = {
         "results": write_csv(out / "results.csv", results, RESULT_KEYS),
         "summary_csv": write_csv(out / "summary.csv", summary, SUMMARY_KEYS),
@@ -488,7 +504,7 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
     title += " (quick)" if quick else ""
     improvement = curriculum_improvement(results, base_rho)
     keys = TABLE_KEYS + (("logpush_success",) if in_world else ())
-    (out / "summary.md").write_text(f"# {title}\n\n" + markdown_table(summary, keys) + "".join(
+    write_text(out / "summary.md", f"# {title}\n\n" + markdown_table(summary, keys) + "".join(
         f"\nProbability of improvement, {pair}: {format_interval(p['probability'], p['ci'])}\n"
         for pair, p in improvement.items()))
     files["summary_md"] = out / "summary.md"
@@ -503,6 +519,7 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
     from .plots import plot_all
 
     files.update(plot_all(out, preset, summary, results, sweep_rows, trajectories, base_rho, curves))
+    journal.close()
     return {"preset": preset, "quick": quick, "tasks": tasks, "summary": summary,
             "probability_of_improvement": improvement, "files": {k: str(v) for k, v in files.items()}}
 
