@@ -209,3 +209,19 @@ def test_a_comparison_killed_at_random_moments_keeps_its_finished_jobs(tmp_path,
     assert not (out / "journal").exists() and not list(out.glob("*.tmp*"))
     drop = ("compute_s",)
     assert rows(out / "results.csv", drop) == rows(tmp_path / "whole" / "results.csv", drop)
+
+
+def test_a_sweep_rerun_keeps_finished_seeds_and_trains_the_missing_one(tmp_path):
+    from agents.first_order.sweep import sweep
+
+    kwargs = dict(overrides=TINY, eval_freq=32, n_eval_tasks=2, progress=False)
+    sweep("shac", BOX, 64, tmp_path, [0, 1], **kwargs)
+    kept = (tmp_path / "seed_0" / "actor.eqx").stat().st_mtime_ns
+    lost = (tmp_path / "seed_1" / "actor.eqx").read_bytes()
+    for path in (tmp_path / "seed_1").iterdir():  # seed 1 killed before its first checkpoint
+        if path.is_file():
+            path.unlink()
+    summary = sweep("shac", BOX, 64, tmp_path, [0, 1], **kwargs)
+    assert [r["seed"] for r in summary["runs"]] == [0, 1]
+    assert (tmp_path / "seed_0" / "actor.eqx").stat().st_mtime_ns == kept
+    assert (tmp_path / "seed_1" / "actor.eqx").read_bytes() == lost
