@@ -175,3 +175,13 @@ def test_the_full_budget_ppo_sweep_is_its_own_row_with_each_seeds_training():
                                                                                runs[m.run]["env_steps"])
     assert stored_methods("box", False, models, ("ppo 10M",)) == []
     assert stored_methods("pusht", True, models, ("ppo 10M",)) == []  # quick mode trains its own
+
+
+def test_every_method_has_its_own_colour_and_marker():
+    from agents.compare.compare import METHOD_NAMES
+    from agents.compare.style import STYLES, display_name, style
+
+    shown = [display_name(name) for name in METHOD_NAMES]
+    assert all(name in STYLES for name in shown)
+    looks = [(style(name)["color"], style(name)["marker"]) for name in METHOD_NAMES]
+    assert len(set(looks)) == len(looks) and len({c for c, _ in looks}) == len(looks)

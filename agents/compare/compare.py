@@ -65,11 +65,18 @@ RL_NAMES = tuple(f"{algo}{'+curriculum' if curriculum else ''}" for algo, curric
 LONG_RL_NAMES = ("ppo 10M",)  # PPO's full-budget sweep, where one is stored (push-T)
 FIRST_ORDER_NAMES = ("shac",)  # learning through the smoothed step
 IMITATION_NAMES = ("bc", "dagger", "diffusion")
-METHOD_NAMES = PLANNER_NAMES + SHOOTING_NAMES + RL_NAMES + LONG_RL_NAMES + FIRST_ORDER_NAMES + IMITATION_NAMES
+TEACHER_NAMES = ("dagger student", "dagger student pixels", "dagger student gym pixels", "diffusion teacher",
+                 "diffusion teacher pixels")  # imitation of a stored SHAC teacher (agents.imitation.student, teacher)
+METHOD_NAMES = (PLANNER_NAMES + SHOOTING_NAMES + RL_NAMES + LONG_RL_NAMES + FIRST_ORDER_NAMES + IMITATION_NAMES
+                + TEACHER_NAMES)
 METHOD_GROUPS = {"all": METHOD_NAMES, "planner": PLANNER_NAMES, "shooting": SHOOTING_NAMES,
-                 "rl": RL_NAMES + LONG_RL_NAMES, "first_order": FIRST_ORDER_NAMES, "imitation": IMITATION_NAMES}
+                 "rl": RL_NAMES + LONG_RL_NAMES, "first_order": FIRST_ORDER_NAMES, "imitation": IMITATION_NAMES,
+                 "teacher": TEACHER_NAMES}
 STORED_FOLDERS = {"ppo 10M": "{preset}_ppo_none_10M", "shac": "{preset}_shac",  # under --models
-                  "diffusion": "diffusion_{preset}"}
+                  "diffusion": "diffusion_{preset}", "dagger student": "student_{preset}_state",
+                  "dagger student pixels": "student_{preset}_pixels",
+                  "dagger student gym pixels": "student_pusht_gymstyle_pixels",  # trained on pusht_gym's frames
+                  "diffusion teacher": "diffusion_{preset}_teacher", "diffusion teacher pixels": "diffusion_{preset}_teacher_pixels"}
 RESULT_KEYS = ("method", "train_seed", "exec_rho") + EPISODE_KEYS  # exec_rho: in gym-pusht, the planners' model rho
 TABLE_KEYS = ("method", "success_rate", "success_ci", "runs", "max_reward_mean", "final_coverage_mean", "pos_error_mean_mm",
               "angle_error_mean_deg", "steps_to_success_mean", "planning_s_per_task", "training_s", "training_env_steps",
@@ -99,6 +106,7 @@ class Method:
     note: str = ""
     run: Optional[int] = None  # the training seed of one run of a sweep
     run_dir: Optional[str] = None  # a training run's folder: its validation curve (evaluations.csv)
+    obs_type: str = "state"  # the env observation its controller reads
 
 
 def select_methods(names) -> tuple:
@@ -210,13 +218,20 @@ def stored_methods(preset: str, quick: bool, models: Path, names):
         for run_dir in runs:
             run = json.loads((run_dir / "run.json").read_text())
             make = partial(stored_agent, cls=None, path=str(run_dir.resolve()))
-            if name == "diffusion":
-                methods.append(bc_method(name, run_dir, run, f"stored model {folder.name}", f"{run['episodes']} demos",
-                                         make))
+            obs_type = run.get("obs_type", "state")
+            if name.startswith("diffusion"):
+                method = bc_method(name, run_dir, run, f"stored model {folder.name}", f"{run['episodes']} demos", make)
+            elif run["algo"] == "dagger":  # a student: its rounds plus its teacher's training
+                teacher = json.loads((models / run["teacher"] / "run.json").read_text())
+                method = Method(name, make, False, run["wall_time_s"] + teacher["wall_time_s"], run["samples"],
+                                f"stored model {folder.name}; DAgger from {run['teacher']} ({teacher['wall_time_s']:.0f} s "
+                                f"training), {run['samples']} labelled states, {run['wall_time_s']:.0f} s")
             else:
-                methods.append(Method(name, make, False, run["wall_time_s"], run["env_steps"],
-                                      f"stored {'sweep ' if len(runs) > 1 else ''}{folder.name} (training per seed)",
-                                      run["seed"] if len(runs) > 1 else None, str(run_dir)))
+                method = Method(name, make, False, run["wall_time_s"], run["env_steps"],
+                                f"stored {'sweep ' if len(runs) > 1 else ''}{folder.name} (training per seed)",
+                                run["seed"] if len(runs) > 1 else None, str(run_dir))
+            method.obs_type = obs_type
+            methods.append(method)
     return methods
 
 
@@ -465,7 +480,8 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
         for chunk in chunks(seeds if rho == base_rho else seeds[:sweep_tasks], tasks_per_job):
             jobs.append(dict(env_id=env_id, make_controller=method.make, seeds=chunk,
                              episode=partial(run_episode, max_steps=max_steps),
-                             env_kwargs={"rho": rho, **({"model": preset} if in_world else {})}))
+                             env_kwargs={"rho": rho, **({"model": preset} if in_world else {}),
+                                         **({"obs_type": method.obs_type} if method.obs_type != "state" else {})}))
             owners.append(k)
     journal = Journal(out / "journal", {**settings, "cells": [(m.name, m.run, float(r)) for m, r in cells],
                                          "seeds": [int(x) for x in seeds], "tasks_per_job": tasks_per_job})

@@ -22,6 +22,11 @@ STYLES = {  # display name -> (colour, marker): planners squares and diamonds, l
     "bc": (_TAB20[10], "P"),
     "dagger": (_TAB20[11], "X"),
     "diffusion": (_TAB20[12], "*"),
+    "dagger student": ("#17becf", "X"),  # imitation of the SHAC teacher: tab10's cyan and olive, tab20c's greys
+    "dagger student pixels": ("#9edae5", "X"),
+    "dagger student gym pixels": ("#393b79", "X"),
+    "diffusion teacher": ("#dbdb8d", "*"),
+    "diffusion teacher pixels": ("#637939", "*"),
 }
 OTHER = (_TAB20[14], "o")
 
