@@ -9,8 +9,9 @@ ROOT = Path(__file__).resolve().parents[1]
 HEADER = "method,success_rate,success_ci,runs,max_reward_mean,planning_s_per_task,training_s\n"
 
 
-def test_committed_headline_table_matches_the_stored_files():
-    assert report(ROOT / "README.md", ROOT / "docs" / "compare", check=True)["up_to_date"]
+def test_committed_headline_tables_match_the_stored_files():
+    assert report(ROOT / "README.md", ROOT / "docs" / "compare", check=True,
+                  imitation=ROOT / "docs" / "imitation.md")["up_to_date"]
 
 
 def test_table_joins_the_comparisons_and_names_ipopt(tmp_path):
@@ -36,5 +37,5 @@ def test_check_fails_on_a_stale_table(tmp_path, cli_error):
     text = readme.read_text()
     assert text.startswith("front\n") and text.endswith("back\n") and "| stale |" not in text
     assert report(readme, ROOT / "docs" / "compare", check=True)["up_to_date"]
-    with pytest.raises(ValueError, match="no headline block"):
+    with pytest.raises(ValueError, match="no generated block"):
         replace_block("no markers", "table")

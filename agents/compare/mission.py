@@ -8,7 +8,8 @@ from __future__ import annotations
 from .compare import METHOD_NAMES, compare
 
 MISSION_TASKS = 3
-MISSION_METHODS = tuple(n for n in METHOD_NAMES if n not in ("planner open-loop", "ppo+curriculum", "sac+curriculum"))
+MISSION_METHODS = tuple(n for n in METHOD_NAMES if n not in ("planner open-loop", "ppo+curriculum", "sac+curriculum",
+                                                             "dagger student gym pixels"))  # that one: for gym-pusht
 
 
 def mission(tasks: int = MISSION_TASKS, out="logpush_out/mission", models="models", progress: bool = True) -> dict:

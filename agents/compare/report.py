@@ -5,8 +5,10 @@ comparison in ``SOURCES`` (LogPush's own push-T, gym-pusht with the ``pusht`` mo
 stored learners, gym-pusht with the calibrated ``pusht_gym`` model and the learners trained
 on it), each cell the method's success rate with its 95% interval (IQM over seeds for a
 sweep), plus each row's compute.  ``logpush report`` rewrites the block between
-``BEGIN`` and ``END`` in the README; ``logpush report --check`` fails (exit 2) when the
-committed block differs from the files, as the test suite does.
+``BEGIN`` and ``END`` in the README, and the same table of the methods that imitate the SHAC
+teacher (``TEACHER_NAMES``) between ``TEACHER_BEGIN`` and ``TEACHER_END`` in
+docs/imitation.md; ``logpush report --check`` fails (exit 2) when a committed block differs
+from the files, as the test suite does.
 """
 from __future__ import annotations
 
@@ -16,6 +18,8 @@ from pathlib import Path
 from .style import display_name
 
 BEGIN, END = "<!-- headline table: made by `logpush report` -->", "<!-- end of headline table -->"
+TEACHER_BEGIN = "<!-- teacher imitation table: made by `logpush report` -->"
+TEACHER_END = "<!-- end of teacher imitation table -->"
 SOURCES = (  # (column title, summary.csv under docs/compare)
     ("LogPush push-T, 100 test tasks, rho 1e-4", "pusht"),
     ("gym-pusht, 100 episodes: `pusht` model, `pusht` learners", "gym_pusht"),
@@ -49,10 +53,11 @@ def cell(row) -> str:
     return f"{row['success_ci']}{runs}{reward}"
 
 
-def headline_table(docs="docs/compare") -> str:
-    """The markdown table of every method in any of the SOURCES' summary.csv files."""
+def headline_table(docs="docs/compare", only=None) -> str:
+    """The markdown table of every method in any of the SOURCES' summary.csv files (those in
+    ``only``, when given)."""
     tables = [read_summary(Path(docs) / name / "summary.csv") for _, name in SOURCES]
-    methods = list(dict.fromkeys(m for table in tables for m in table))
+    methods = [m for m in dict.fromkeys(m for table in tables for m in table) if only is None or m in only]
     lines = ["| method | " + " | ".join(title for title, _ in SOURCES)
              + " | compute: planning per task, or training (imitation: + its demonstrations' planning) |",
              "|---|" + "---|" * (len(SOURCES) + 1)]
@@ -63,38 +68,45 @@ def headline_table(docs="docs/compare") -> str:
     return "\n".join(lines) + "\n"
 
 
-def replace_block(text: str, table: str) -> str:
-    """``text`` with the block between BEGIN and END replaced by ``table``."""
-    if BEGIN not in text or END not in text:
-        raise ValueError(f"the README has no headline block (the lines {BEGIN!r} and {END!r})")
-    head, rest = text.split(BEGIN, 1)
-    _, tail = rest.split(END, 1)
-    return f"{head}{BEGIN}\n{table}{END}{tail}"
+def replace_block(text: str, table: str, begin: str = BEGIN, end: str = END) -> str:
+    """``text`` with the block between ``begin`` and ``end`` replaced by ``table``."""
+    if begin not in text or end not in text:
+        raise ValueError(f"the file has no generated block (the lines {begin!r} and {end!r})")
+    head, rest = text.split(begin, 1)
+    _, tail = rest.split(end, 1)
+    return f"{head}{begin}\n{table}{end}{tail}"
 
 
-def report(readme="README.md", docs="docs/compare", check: bool = False) -> dict:
-    """Rewrite (or with ``check`` only compare) the README's headline table from the stored files."""
-    path = Path(readme)
-    text = path.read_text()
-    table = headline_table(docs)
-    new = replace_block(text, table)
-    if check:
-        if new != text:
-            raise ValueError(f"the headline table in {str(path)!r} differs from the files under {docs!r}: "
+def report(readme="README.md", docs="docs/compare", check: bool = False, imitation=None) -> dict:
+    """Rewrite (or with ``check`` only compare) the README's headline table and, when
+    ``imitation`` (a path) is given, its teacher imitation table, from the stored files."""
+    from .compare import TEACHER_NAMES
+
+    blocks = [(Path(readme), headline_table(docs), BEGIN, END)]
+    if imitation is not None:
+        blocks.append((Path(imitation), headline_table(docs, TEACHER_NAMES), TEACHER_BEGIN, TEACHER_END))
+    rows = {}
+    for path, table, begin, end in blocks:
+        text = path.read_text()
+        new = replace_block(text, table, begin, end)
+        if check and new != text:
+            raise ValueError(f"the generated table in {str(path)!r} differs from the files under {str(docs)!r}: "
                              f"run `logpush report`")
-        return {"readme": str(path), "up_to_date": True}
-    path.write_text(new)
-    return {"readme": str(path), "rows": table.count("\n") - 2}
+        if not check:
+            path.write_text(new)
+        rows[str(path)] = table.count("\n") - 2
+    return {"readme": str(readme), "up_to_date": True} if check else {"rows": rows}
 
 
 def _run(args) -> dict:
-    return report(args.readme, args.docs, args.check)
+    return report(args.readme, args.docs, args.check, args.imitation)
 
 
 def add_subcommands(subparsers) -> None:
     """Add ``report`` to an argparse subparsers object."""
     cmd = subparsers.add_parser("report", help="the README's headline table from the stored comparison files")
     cmd.add_argument("--readme", default="README.md")
+    cmd.add_argument("--imitation", default="docs/imitation.md", help="the page with the teacher imitation table")
     cmd.add_argument("--docs", default="docs/compare", help="the folder of the stored comparisons")
     cmd.add_argument("--check", action="store_true", help="only check that the README's table matches the files")
     cmd.set_defaults(func=_run)
