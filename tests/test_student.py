@@ -47,7 +47,7 @@ def test_the_mixture_follows_its_schedule():
     assert mixture_beta(2, 0.8, 1.0) == 0.8
     teacher = load_agent(TEACHER)
     torch.manual_seed(0)
-    student = StudentAgent(StudentPolicy("state", 6, (16,), 4, 0, 1.0), "state", teacher.env_id, teacher.rho)
+    student = StudentAgent(StudentPolicy("state", 6, (16,), 4, 0), "state", teacher.env_id, teacher.rho)
     for beta in (0.0, 0.3, 1.0):
         data = collect(teacher, student, "pusht", "state", SEEDS, teacher.rho, beta, 40, np.random.default_rng(1))
         share, n = data["teacher_steps"] / data["steps"], data["steps"]

@@ -81,9 +81,10 @@ def check_obs_type(obs_type: str) -> str:
 
 
 class StudentPolicy(torch.nn.Module):
-    """Observations (N, n_obs) float32 or frames (N, 96, 96, 3) uint8 -> actions (N, 2) in [-1, 1]."""
+    """Observations (N, n_obs) float32 or frames (N, 96, 96, 3) uint8 of ``obs_type`` -> actions
+    (N, 2) in [-1, 1] (the pusher's position is read from frames in image coordinates)."""
 
-    def __init__(self, obs_type: str, n_obs: int, hidden, channels: int, shift: int, workspace: float):
+    def __init__(self, obs_type: str, n_obs: int, hidden, channels: int, shift: int):
         super().__init__()
         self.frames = obs_type in FRAME_TYPES
         if self.frames:
@@ -117,7 +118,7 @@ class StudentAgent:
         model_dir = Path(model_dir)
         run = read_run(model_dir)
         s = run["settings"]
-        policy = StudentPolicy(run["obs_type"], run["n_obs"], s["hidden"], s["channels"], s["shift"], 1.0)
+        policy = StudentPolicy(run["obs_type"], run["n_obs"], s["hidden"], s["channels"], s["shift"])
         policy.load_state_dict(torch.load(model_dir / MODEL_FILE, weights_only=True))
         return cls(policy, run["obs_type"], run["env_id"], run["rho"])
 
@@ -225,7 +226,7 @@ def train_student(expert, out, obs_type: str = "state", seed: int = 0, progress:
     probe.seed(0)
     n_obs = int(probe.reset()[0].shape[1])
     torch.manual_seed(int(seed))
-    policy = StudentPolicy(obs_type, n_obs, s["hidden"], s["channels"], s["shift"], float(probe.params.workspace))
+    policy = StudentPolicy(obs_type, n_obs, s["hidden"], s["channels"], s["shift"])
     optimizer = torch.optim.Adam(policy.parameters(), lr=s["lr"])
     generator = torch.Generator().manual_seed(int(seed))
     rng = np.random.default_rng(seed)
