@@ -55,12 +55,12 @@ def test_the_mixture_follows_its_schedule():
         np.testing.assert_allclose(data["labels"], teacher.act(data["obs"]), atol=1e-6)
 
 
-TINY = dict(rounds=2, episodes=3, max_steps=20, updates=4, batch_size=16, hidden=(16,), eval_tasks=0)
+TINY = dict(rounds=2, episodes=3, max_steps=20, updates=4, batch_size=16, hidden=(16,), polish=3, eval_tasks=0)
 
 
 def test_student_trains_resumes_and_refuses_other_settings(tmp_path):
     whole = train_student(TEACHER, tmp_path / "whole", progress=False, **TINY)
-    assert [h["round"] for h in whole["history"]] == [0, 1] and whole["history"][0]["teacher_share"] == 1.0
+    assert [h["round"] for h in whole["history"]] == [0, 1, "polish"] and whole["history"][0]["teacher_share"] == 1.0
     half = tmp_path / "half"
     train_student(TEACHER, half, progress=False, **{**TINY, "rounds": 1})
     with pytest.raises(ValueError, match="its rounds was 1, now 2"):
@@ -85,7 +85,7 @@ def test_a_run_killed_at_random_points_resumes_to_the_uninterrupted_result(tmp_p
     assert kill_and_rerun(argv, out / "checkpoint.pkl", 2, seed=0) >= 1
     pickle.load((out / "checkpoint.pkl").open("rb"))  # whatever the kill hit, the checkpoint reads
     resumed = train_student(TEACHER, out, progress=False, **settings)
-    assert [h["round"] for h in resumed["history"]] == [0, 1, 2, 3]
+    assert [h["round"] for h in resumed["history"]] == [0, 1, 2, 3, "polish"]
     a, b = torch.load(whole / "model.pt"), torch.load(out / "model.pt")
     assert all(torch.equal(a[k], b[k]) for k in a)
 
@@ -101,3 +101,16 @@ def test_cli_needs_an_expert_for_dagger(cli_error, tmp_path):
     assert "--expert" in cli_error(["train", "--algo", "bc", "--expert", TEACHER, "--dataset", "x", "--out", str(tmp_path)])
     assert "obs_type 'rgb'" in cli_error(["train", "--algo", "dagger", "--expert", TEACHER, "--obs-type", "rgb",
                                           "--out", str(tmp_path)])
+
+
+def test_polish_ends_with_a_learning_rate_of_zero_and_may_be_added_to_a_finished_run(tmp_path):
+    train_student(TEACHER, tmp_path, progress=False, **{**TINY, "polish": 0})
+    before = torch.load(tmp_path / "model.pt")
+    polished = train_student(TEACHER, tmp_path, progress=False, **{**TINY, "polish": 5})
+    assert polished["history"][-1] == {**polished["history"][-1], "round": "polish", "updates": 5}
+    after = torch.load(tmp_path / "model.pt")
+    assert any(not torch.equal(before[k], after[k]) for k in before)
+    state = pickle.load((tmp_path / "checkpoint.pkl").open("rb"))
+    assert state["polished"] == 5 and state["optimizer"]["param_groups"][0]["lr"] == 0.0
+    again = train_student(TEACHER, tmp_path, progress=False, **{**TINY, "polish": 5})
+    assert len(again["history"]) == len(polished["history"])  # polished once

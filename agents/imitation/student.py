@@ -11,7 +11,9 @@ teacher's rho; at every step each episode executes the teacher's action with pro
 teacher's own rollouts), else the student's.  The teacher labels every visited state (its
 deterministic action on the env's privileged ``state_obs``), the samples join the
 aggregate, and the student trains on the whole aggregate for ``updates`` minibatches
-(Adam, warm start; frames random-shifted by ``shift`` pooled pixels, as DrQ).
+(Adam, warm start; frames random-shifted by ``shift`` pooled pixels, as DrQ).  After the last
+round, ``polish`` more minibatches on the aggregate with the learning rate falling linearly
+to 0 (at a constant rate the last round's student is one noisy snapshot of many).
 
 Student: frames -> ``FrameEncoder`` (the pixel learners' CNN with a spatial softmax, and
 the pusher read from its colour) -> MLP -> tanh (2,); states -> normalised (the round-0
@@ -22,7 +24,8 @@ action, both in [-1, 1]^2.
 per round) and, after every round, ``checkpoint.pkl`` (``agents.checkpoints``): the student,
 Adam's state, the random generators and the aggregate (configurations, goals, labels, and the state
 observations; frames are drawn again from the configurations).  The same command rerun on the same ``out`` resumes after the last
-finished round (settings, teacher and obs type must match).
+finished round (settings, teacher and obs type must match; ``polish`` alone may differ: a
+finished run that was not polished is polished by a rerun with ``polish`` > 0).
 """
 from __future__ import annotations
 
@@ -45,7 +48,7 @@ from .frame_encoder import FrameEncoder
 MODEL_FILE = "model.pt"
 OBS_TYPES = ("state",) + FRAME_TYPES
 DEFAULTS = dict(rounds=6, episodes=128, max_steps=300, beta=1.0, decay=0.5, updates=2000, batch_size=256, lr=1e-3,
-                hidden=(256, 256), channels=32, shift=2, eval_tasks=100)
+                hidden=(256, 256), channels=32, shift=2, polish=2000, eval_tasks=100)
 
 
 def mixture_beta(round_: int, beta: float, decay: float) -> float:
@@ -59,8 +62,8 @@ def check_settings(**settings) -> dict:
     if unknown:
         raise ValueError(f"unknown DAgger student setting(s) {sorted(unknown)}; known: {sorted(DEFAULTS)}")
     s = {**DEFAULTS, **settings}
-    for name in ("rounds", "episodes", "max_steps", "updates", "batch_size", "channels", "shift", "eval_tasks"):
-        least = 0 if name in ("shift", "eval_tasks") else 1
+    for name in ("rounds", "episodes", "max_steps", "updates", "batch_size", "channels", "shift", "polish", "eval_tasks"):
+        least = 0 if name in ("shift", "polish", "eval_tasks") else 1
         if isinstance(s[name], bool) or not isinstance(s[name], (int, np.integer)) or s[name] < least:
             raise ValueError(f"{name} must be an integer >= {least}, got {s[name]!r}")
     for name, low, high in (("beta", 0.0, 1.0), ("decay", 0.0, 1.0)):
@@ -190,8 +193,9 @@ def collect(teacher, student: StudentAgent | None, preset: str, obs_type: str, s
 
 
 def train_round(policy: StudentPolicy, optimizer, obs, labels, updates: int, batch_size: int, generator,
-                progress: bool, desc: str) -> tuple:
-    """``updates`` Adam minibatches on (obs, labels); returns (mean loss of the last tenth, wall s)."""
+                progress: bool, desc: str, schedule=None) -> tuple:
+    """``updates`` Adam minibatches on (obs, labels) (``schedule``: a learning-rate scheduler
+    stepped after each); returns (mean loss of the last tenth, wall s)."""
     policy.train()
     start, losses = time.perf_counter(), []
     labels = torch.from_numpy(labels)
@@ -202,6 +206,8 @@ def train_round(policy: StudentPolicy, optimizer, obs, labels, updates: int, bat
         optimizer.zero_grad()
         loss.backward()
         optimizer.step()
+        if schedule is not None:
+            schedule.step()
         losses.append(float(loss.detach()))
     policy.eval()
     return float(np.mean(losses[-max(1, updates // 10):])), time.perf_counter() - start
@@ -221,7 +227,7 @@ def train_student(expert, out, obs_type: str = "state", seed: int = 0, progress:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     record = {"expert": stored_path(expert), "obs_type": obs_type, "seed": int(seed),
-              **{k: v for k, v in s.items() if k != "eval_tasks"}}
+              **{k: v for k, v in s.items() if k not in ("eval_tasks", "polish")}}
     probe = make_batched(preset, 1, rho=rho)
     probe.seed(0)
     n_obs = int(probe.reset()[0].shape[1])
@@ -239,6 +245,7 @@ def train_student(expert, out, obs_type: str = "state", seed: int = 0, progress:
         generator.set_state(checkpoint["generator"])
         rng.bit_generator.state = checkpoint["rng"]
         agg, history, first = checkpoint["aggregate"], checkpoint["history"], checkpoint["round"] + 1
+    polished = checkpoint.get("polished", 0) if checkpoint is not None else 0
     frames = obs_type in FRAME_TYPES
     if not frames:
         agg.setdefault("obs", np.zeros((0, n_obs), np.float32))
@@ -273,6 +280,19 @@ def train_student(expert, out, obs_type: str = "state", seed: int = 0, progress:
             h = history[-1]
             print(f"round {r}: beta {beta:.3f}, rollout success {h['rollout_success']:.2f}, "
                   f"{h['samples']} samples, loss {loss:.2e}, {rollout_s:.0f} s rollout, {train_s:.0f} s training")
+    if s["polish"] and not polished:
+        for group in optimizer.param_groups:
+            group["lr"] = s["lr"]
+        decay = torch.optim.lr_scheduler.LambdaLR(optimizer, lambda k: max(0.0, 1.0 - k / s["polish"]))
+        loss, train_s = train_round(policy, optimizer, obs_all, agg["labels"], s["polish"], s["batch_size"],
+                                    generator, progress, "dagger polish", decay)
+        history.append({"round": "polish", "updates": s["polish"], "samples": int(len(agg["labels"])),
+                        "rollout_s": 0.0, "training_s": train_s, "loss": loss})
+        torch.save(policy.state_dict(), out / MODEL_FILE)
+        checkpoints.save(out / checkpoints.CHECKPOINT_FILE, record,
+                         {"round": s["rounds"] - 1, "policy": policy.state_dict(), "optimizer": optimizer.state_dict(),
+                          "generator": generator.get_state(), "rng": rng.bit_generator.state, "aggregate": agg,
+                          "history": history, "polished": s["polish"]})
     summary = {"algo": "dagger", "env_id": teacher.env_id, "preset": preset, "rho": rho, "obs_type": obs_type,
                "n_obs": n_obs, "teacher": stored_path(expert), "seed": int(seed), "settings": s,
                "samples": int(len(agg["labels"])), "history": history,
