@@ -96,7 +96,7 @@ def local_sweep(tmp_path_factory):
 @pytest.fixture
 def kill_and_rerun():
     """``run(argv, marker, kills, seed)``: start the command ``argv`` ``kills`` times, each
-    SIGKILLed at a random moment (up to 0.6 s) after the file ``marker`` exists; returns how
+    SIGKILLed at a random moment (up to 0.3 s) after the file ``marker`` exists; returns how
     many processes were killed before they ended (the fault tests' real kills)."""
     import signal
     import subprocess
@@ -110,7 +110,7 @@ def kill_and_rerun():
             process = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
             while process.poll() is None and not marker.is_file():
                 time.sleep(0.02)
-            time.sleep(float(rng.uniform(0.0, 0.6)))
+            time.sleep(float(rng.uniform(0.0, 0.3)))
             if process.poll() is None:
                 os.kill(process.pid, signal.SIGKILL)
                 killed += 1

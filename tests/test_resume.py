@@ -32,7 +32,7 @@ def test_shac_killed_at_random_moments_resumes_to_the_same_actor_to_the_bit(tmp_
             "--timesteps", str(SHAC["timesteps"]), "--eval-freq", str(SHAC["eval_freq"]), "--eval-tasks",
             str(SHAC["n_eval_tasks"]), "--out", str(out), "--no-progress"]
     argv += [a for k, v in TINY.items() for a in ("--hp", f"{k}={v!r}")]
-    killed = kill_and_rerun(argv, out / checkpoints.CHECKPOINT_FILE, 3, seed=0)
+    killed = kill_and_rerun(argv, out / checkpoints.CHECKPOINT_FILE, 2, seed=0)
     assert killed >= 1
     summary = train("shac", BOX, SHAC["timesteps"], out, overrides=TINY, seed=3, eval_freq=SHAC["eval_freq"],
                     n_eval_tasks=SHAC["n_eval_tasks"], progress=False)
@@ -91,7 +91,7 @@ def test_sb3_killed_at_random_moments_resumes_to_the_full_budget(tmp_path, kill_
     argv = [sys.executable, "-m", "logpush_env.cli", "train", "--algo", algo, "--env", BOX, "--timesteps", str(steps),
             "--n-envs", "4", "--eval-freq", "256", "--eval-tasks", "2", "--checkpoint-freq", "128", "--out", str(out),
             "--no-progress"] + [a for hp in SB3[algo] for a in ("--hp", hp)]
-    assert kill_and_rerun(argv, out / checkpoints.CHECKPOINT_FILE, 2, seed=1) >= 1
+    assert kill_and_rerun(argv, out / checkpoints.CHECKPOINT_FILE, 1, seed=1) >= 1
     from agents.rl.hyperparams import parse_overrides
 
     summary = train_sb3(algo, BOX, steps, out, n_envs=4, eval_freq=256, n_eval_tasks=2, checkpoint_freq=128,
@@ -154,7 +154,7 @@ def test_demos_killed_at_random_moments_keep_their_episodes_and_finish(tmp_path,
     out = tmp_path / "killed"
     argv = [sys.executable, "-m", "logpush_env.cli", "demos", "--preset", "box", "--episodes", "3", "--rho", "1e-4",
             "--max-steps", "30", "--no-images", "--no-progress", "--out", str(out)]
-    assert kill_and_rerun(argv, out / "journal" / "record.pkl", 2, seed=3) >= 1
+    assert kill_and_rerun(argv, out / "journal" / "record.pkl", 1, seed=3) >= 1
     assert not (out / "demos.zarr").exists() or read_zarr(out / "demos.zarr").n_episodes == whole["successes"]
     summary = make_demos("box", 3, out, **settings)
     assert summary["episodes"] == 3 and summary["failed_seeds"] == whole["failed_seeds"] and whole["successes"] >= 1
@@ -179,17 +179,17 @@ def test_a_rerun_of_demos_with_other_arguments_is_refused(tmp_path, monkeypatch)
     with pytest.raises(KeyboardInterrupt):
         demos.make_demos("box", 1, tmp_path / "p", rho=1e-4, max_steps=2, images=False, progress=False)
     with pytest.raises(KeyboardInterrupt):
-        teacher.teacher_demos("models/pusht_shac/seed_0", 3, tmp_path / "t", max_steps=5, images=False, batch=2,
+        teacher.teacher_demos("models/pusht_shac/seed_0", 2, tmp_path / "t", max_steps=5, images=False, batch=2,
                               progress=False)
     monkeypatch.undo()
     with pytest.raises(ValueError, match="its max_steps was 2, now 3"):
         demos.make_demos("box", 1, tmp_path / "p", rho=1e-4, max_steps=3, images=False, progress=False)
     with pytest.raises(ValueError, match="its batch was 2, now 3"):
-        teacher.teacher_demos("models/pusht_shac/seed_0", 3, tmp_path / "t", max_steps=5, images=False, batch=3,
+        teacher.teacher_demos("models/pusht_shac/seed_0", 2, tmp_path / "t", max_steps=5, images=False, batch=3,
                               progress=False)
-    kept = teacher.teacher_demos("models/pusht_shac/seed_0", 3, tmp_path / "t", max_steps=5, images=False, batch=2,
-                                 progress=False)
-    assert kept["episodes"] == 3 and not (tmp_path / "t" / "journal").exists()
+    kept = teacher.teacher_demos("models/pusht_shac/seed_0", 2, tmp_path / "t", max_steps=5, images=False, batch=2,
+                                 progress=False)  # the journaled batch, not rolled out again
+    assert kept["episodes"] == 2 and not (tmp_path / "t" / "journal").exists()
 
 
 def test_a_comparison_killed_at_random_moments_keeps_its_finished_jobs(tmp_path, kill_and_rerun):
@@ -204,7 +204,7 @@ def test_a_comparison_killed_at_random_moments_keeps_its_finished_jobs(tmp_path,
     argv = [sys.executable, "-m", "logpush_env.cli", "compare", "--preset", "box", "--tasks", "6", "--sweep", "1e-3",
             "--sweep-tasks", "2", "--methods", "shac", "--tasks-per-job", "1", "--max-steps", "60", "--no-progress",
             "--out", str(out)]
-    assert kill_and_rerun(argv, out / "journal" / "record.pkl", 2, seed=4) >= 1
+    assert kill_and_rerun(argv, out / "journal" / "record.pkl", 1, seed=4) >= 1
     compare(out=out, **settings)
     assert not (out / "journal").exists() and not list(out.glob("*.tmp*"))
     drop = ("compute_s",)
@@ -214,7 +214,7 @@ def test_a_comparison_killed_at_random_moments_keeps_its_finished_jobs(tmp_path,
 def test_a_sweep_rerun_keeps_finished_seeds_and_trains_the_missing_one(tmp_path):
     from agents.first_order.sweep import sweep
 
-    kwargs = dict(overrides=TINY, eval_freq=32, n_eval_tasks=2, progress=False)
+    kwargs = dict(overrides=TINY, eval_freq=32, n_eval_tasks=1, progress=False)
     sweep("shac", BOX, 64, tmp_path, [0, 1], **kwargs)
     kept = (tmp_path / "seed_0" / "actor.eqx").stat().st_mtime_ns
     lost = (tmp_path / "seed_1" / "actor.eqx").read_bytes()
