@@ -13,7 +13,7 @@ def _train(args) -> dict:
     if (args.expert is None) == (args.algo == "dagger"):
         raise ValueError("--expert (a stored teacher) goes with --algo dagger, and --algo dagger needs it")
     if args.algo == "dagger":
-        from .imitation.student import train_student
+        from .students import train_student
 
         summary = train_student(args.expert, args.out, obs_type=args.obs_type, seed=args.seed,
                                 progress=not args.no_progress, **parse_overrides(args.hp))

@@ -16,7 +16,6 @@ import inspect
 
 from stable_baselines3 import PPO, SAC
 
-from logpush_env.compiled import OBS_TYPES
 from logpush_env.registration import ENV_IDS
 
 from .pixel_encoder import PixelFeatures
@@ -165,8 +164,8 @@ def parse_overrides(items) -> dict:
 
 def check_obs_type(obs_type: str) -> str:
     """``obs_type`` if it is one of the env's observation types, else a ValueError naming it."""
-    if obs_type not in OBS_TYPES:
-        raise ValueError(f"unknown obs_type {obs_type!r}; choose one of {OBS_TYPES}")
+    if obs_type not in OBSERVATION_PRESETS:  # the env's gym_pixels: no SB3 preset (its pusher reader is LogPush's)
+        raise ValueError(f"unknown obs_type {obs_type!r} for SB3; choose one of {tuple(OBSERVATION_PRESETS)}")
     return obs_type
 
 
@@ -179,7 +178,7 @@ def hyperparams(algo: str, env_id: str, overrides: dict | None = None, obs_type:
     by_algo = OBSERVATION_PRESETS[check_obs_type(obs_type)]
     if algo not in by_algo:
         raise ValueError(f"{algo} has no policy for obs_type {obs_type!r}; choose one of "
-                         f"{[t for t in OBS_TYPES if algo in OBSERVATION_PRESETS[t]]}")
+                         f"{[t for t in OBSERVATION_PRESETS if algo in OBSERVATION_PRESETS[t]]}")
     params = copy.deepcopy({**PRESETS[algo][env_id], **by_algo[algo]})
     allowed = set(inspect.signature(algorithm_class(algo)).parameters) - {"env", "self"} | set(OWN_KEYS)
     for key in overrides or {}:
