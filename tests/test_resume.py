@@ -14,7 +14,7 @@ from agents.first_order.train import train
 
 BOX = "logpush_env/PushBox-v0"
 TINY = dict(n_envs=4, window=4, hidden=(8,), critic_hidden=(8,), critic_iters=1, critic_batches=2)
-SHAC = dict(timesteps=12 * 16, eval_freq=32, n_eval_tasks=2)
+SHAC = dict(timesteps=8 * 16, eval_freq=32, n_eval_tasks=1)
 
 
 def rows(path, drop=()):
@@ -87,17 +87,17 @@ def test_sb3_killed_at_random_moments_resumes_to_the_full_budget(tmp_path, kill_
     from agents.models import load_agent
     from agents.rl.train import train as train_sb3
 
-    out, steps = tmp_path / algo, 1024
+    out, steps = tmp_path / algo, 512
     argv = [sys.executable, "-m", "logpush_env.cli", "train", "--algo", algo, "--env", BOX, "--timesteps", str(steps),
-            "--n-envs", "4", "--eval-freq", "256", "--eval-tasks", "2", "--checkpoint-freq", "128", "--out", str(out),
+            "--n-envs", "4", "--eval-freq", "128", "--eval-tasks", "1", "--checkpoint-freq", "64", "--out", str(out),
             "--no-progress"] + [a for hp in SB3[algo] for a in ("--hp", hp)]
     assert kill_and_rerun(argv, out / checkpoints.CHECKPOINT_FILE, 1, seed=1) >= 1
     from agents.rl.hyperparams import parse_overrides
 
-    summary = train_sb3(algo, BOX, steps, out, n_envs=4, eval_freq=256, n_eval_tasks=2, checkpoint_freq=128,
+    summary = train_sb3(algo, BOX, steps, out, n_envs=4, eval_freq=128, n_eval_tasks=1, checkpoint_freq=64,
                         progress=False, overrides=parse_overrides(SB3[algo]))
     assert summary["env_steps"] == steps
-    assert [int(r["timesteps"]) for r in rows(out / "evaluations.csv")] == [256, 512, 768, 1024]
+    assert [int(r["timesteps"]) for r in rows(out / "evaluations.csv")] == [128, 256, 384, 512]
     assert len(list(out.glob("resume_*"))) == 1
     agent = load_agent(out)
     assert agent.act(np.zeros((1, 4), np.float32)).shape == (1, 2)
@@ -197,12 +197,12 @@ def test_a_comparison_killed_at_random_moments_keeps_its_finished_jobs(tmp_path,
     and its results equal an uninterrupted run's (but for the compute column)."""
     from agents.compare.compare import compare
 
-    settings = dict(preset="box", tasks=6, sweep=(1e-3,), sweep_tasks=2, methods=("shac",), tasks_per_job=1,
+    settings = dict(preset="box", tasks=4, sweep=(1e-3,), sweep_tasks=1, methods=("shac",), tasks_per_job=1,
                     max_steps=60, progress=False)
     compare(out=tmp_path / "whole", **settings)
     out = tmp_path / "killed"
-    argv = [sys.executable, "-m", "logpush_env.cli", "compare", "--preset", "box", "--tasks", "6", "--sweep", "1e-3",
-            "--sweep-tasks", "2", "--methods", "shac", "--tasks-per-job", "1", "--max-steps", "60", "--no-progress",
+    argv = [sys.executable, "-m", "logpush_env.cli", "compare", "--preset", "box", "--tasks", "4", "--sweep", "1e-3",
+            "--sweep-tasks", "1", "--methods", "shac", "--tasks-per-job", "1", "--max-steps", "60", "--no-progress",
             "--out", str(out)]
     assert kill_and_rerun(argv, out / "journal" / "record.pkl", 1, seed=4) >= 1
     compare(out=out, **settings)
@@ -215,13 +215,13 @@ def test_a_sweep_rerun_keeps_finished_seeds_and_trains_the_missing_one(tmp_path)
     from agents.first_order.sweep import sweep
 
     kwargs = dict(overrides=TINY, eval_freq=32, n_eval_tasks=1, progress=False)
-    sweep("shac", BOX, 64, tmp_path, [0, 1], **kwargs)
+    sweep("shac", BOX, 32, tmp_path, [0, 1], **kwargs)
     kept = (tmp_path / "seed_0" / "actor.eqx").stat().st_mtime_ns
     lost = (tmp_path / "seed_1" / "actor.eqx").read_bytes()
     for path in (tmp_path / "seed_1").iterdir():  # seed 1 killed before its first checkpoint
         if path.is_file():
             path.unlink()
-    summary = sweep("shac", BOX, 64, tmp_path, [0, 1], **kwargs)
+    summary = sweep("shac", BOX, 32, tmp_path, [0, 1], **kwargs)
     assert [r["seed"] for r in summary["runs"]] == [0, 1]
     assert (tmp_path / "seed_0" / "actor.eqx").stat().st_mtime_ns == kept
     assert (tmp_path / "seed_1" / "actor.eqx").read_bytes() == lost

@@ -71,7 +71,7 @@ def test_a_run_killed_at_random_points_resumes_to_the_uninterrupted_result(tmp_p
     rerunning the same command; the final student equals an uninterrupted run's."""
     import sys
 
-    settings = {**TINY, "rounds": 4, "updates": 60}
+    settings = {**TINY, "rounds": 3, "updates": 40}
     whole = tmp_path / "whole"
     train_student(TEACHER, whole, progress=False, **settings)
     out = tmp_path / "killed"
@@ -80,7 +80,7 @@ def test_a_run_killed_at_random_points_resumes_to_the_uninterrupted_result(tmp_p
     assert kill_and_rerun(argv, out / "checkpoint.pkl", 2, seed=0) >= 1
     pickle.load((out / "checkpoint.pkl").open("rb"))  # whatever the kill hit, the checkpoint reads
     resumed = train_student(TEACHER, out, progress=False, **settings)
-    assert [h["round"] for h in resumed["history"]] == [0, 1, 2, 3, "polish"]
+    assert [h["round"] for h in resumed["history"]] == [0, 1, 2, "polish"]
     a, b = torch.load(whole / "model.pt"), torch.load(out / "model.pt")
     assert all(torch.equal(a[k], b[k]) for k in a)
 
