@@ -22,6 +22,7 @@ import numpy as np
 
 from .functional import block_pose
 from .gym_frame import CENTRE_PX, SCALE
+from .raster import _to_block_frame
 
 SCREEN = 512  # gym-pusht's screen, px
 WALLS = (5.0, 506.0)  # the wall segments' lines, px (both axes)
@@ -50,12 +51,6 @@ def _box_distance(lx, ly, box):
     dx, dy = jnp.abs(lx - cx) - hx, jnp.abs(ly - cy) - hy
     outside = jnp.sqrt(jnp.maximum(dx, 0.0) ** 2 + jnp.maximum(dy, 0.0) ** 2)
     return outside + jnp.minimum(jnp.maximum(dx, dy), 0.0)
-
-
-def _in_frame(x, y, pose):
-    c, s = jnp.cos(pose[2]), jnp.sin(pose[2])
-    dx, dy = x - pose[0], y - pose[1]
-    return c * dx + s * dy, c * dy - s * dx
 
 
 def _screen_samples(size: int):
@@ -118,7 +113,7 @@ def gym_style_frame(boxes, pusher_radius, block, pusher, goal, size: int = 96) -
         return jnp.asarray(CENTRE_PX, jnp.float32) - SCALE * point[:2]
 
     def goal_paint(patch, x, y):
-        gx, gy = _in_frame(x, y, goal)
+        gx, gy = _to_block_frame(x, y, goal)
         return _fill(patch, jnp.any(jnp.stack([_box_distance(gx, gy, b) <= 0 for b in boxes]), 0), COLORS["goal"])
 
     def agent_paint(patch, x, y):
@@ -127,7 +122,7 @@ def gym_style_frame(boxes, pusher_radius, block, pusher, goal, size: int = 96) -
         return _fill(patch, r <= (radius - 4.0) * px, COLORS["agent_inner"])
 
     def block_paint(patch, x, y):
-        bx, by = _in_frame(x, y, block)
+        bx, by = _to_block_frame(x, y, block)
         for b in boxes:
             d = _box_distance(bx, by, b)
             patch = _fill(patch, d <= 0, COLORS["block_fill"])
