@@ -101,7 +101,7 @@ class BatchedEnv:
         """Observations of ``obs_type`` from the kernel's state rows, extra output and states."""
         self.state_obs = state_obs.astype(np.float32)
         if self.obs_type == "state":
-            return state_obs.astype(np.float32)
+            return self.state_obs  # one conversion serves both
         if self.obs_type in FRAME_TYPES:
             return np.array(extra)  # a writable copy of the device buffer
         q = self.layout.unpack_state(np.asarray(states))[0]
