@@ -15,7 +15,7 @@ def _train(args) -> dict:
     if args.algo == "dagger":
         from .students import train_student
 
-        summary = train_student(args.expert, args.out, obs_type=args.obs_type, seed=args.seed,
+        summary = train_student(args.expert, args.out, obs_type=args.obs_type, seed=args.seed, iterate=args.iterate,
                                 progress=not args.no_progress, **parse_overrides(args.hp))
         return {k: v for k, v in summary.items() if k != "history"}
     if args.algo == "bc":
@@ -50,9 +50,9 @@ def _train(args) -> dict:
 def _evaluate(args) -> dict:
     if args.world is not None:
         from .evaluation.episodes import evaluate_in_world
-        from .models import load_agent
+        from .models import agent_loader
 
-        return evaluate_in_world(args.model, load_agent, args.world, args.episodes, args.first_seed, out=args.out,
+        return evaluate_in_world(args.model, agent_loader(args.iterate), args.world, args.episodes, args.first_seed, out=args.out,
                                  progress=not args.no_progress, executor=args.executor, workers=args.workers,
                                  address=args.address)
     from .imitation.bc import is_bc_model
@@ -71,9 +71,17 @@ def _evaluate(args) -> dict:
         return {k: v for k, v in result.items() if k != "rows"}
     from .models import evaluate_model
 
-    return evaluate_model(args.model, suite=args.suite, n_tasks=args.n_tasks, rho=args.rho, out=args.out,
+    return evaluate_model(args.model, iterate=args.iterate, suite=args.suite, n_tasks=args.n_tasks, rho=args.rho, out=args.out,
                           progress=not args.no_progress, executor=args.executor, workers=args.workers,
                           address=args.address)
+
+
+def add_iterate_option(parser, what: str) -> None:
+    """``--last-iterate``: ``what`` acts with its run's last actor instead of the ``best/`` one
+    chosen on the validation suite (sets ``iterate``)."""
+    parser.add_argument("--last-iterate", dest="iterate", action="store_const", const="last", default="chosen",
+                        help=f"{what} acts with its run's last actor, not the best/ one chosen on the validation "
+                             "suite (where the run keeps one)")
 
 
 def add_subcommands(subparsers) -> None:
@@ -89,6 +97,7 @@ def add_subcommands(subparsers) -> None:
     tr.add_argument("--dataset", default=None, help="bc, diffusion: a `logpush demos` output directory or its demos.zarr")
     tr.add_argument("--expert", default=None,
                     help="dagger: the teacher, a stored agent on batched states (e.g. models/pusht_shac/seed_0)")
+    add_iterate_option(tr, "dagger: the teacher")
     tr.add_argument("--env", default="logpush_env/PushT-v0", help=f"env id, one of {sorted(ENV_IDS)}")
     tr.add_argument("--rho", type=float, default=None, help="barrier weight to train and evaluate at, N m (preset's)")
     tr.add_argument("--rho-start", type=float, default=None,
@@ -124,6 +133,7 @@ def add_subcommands(subparsers) -> None:
                     help="run in an independent world instead of the suite: gym-pusht (pymunk, through the bridge)")
     ev.add_argument("--episodes", type=int, default=100, help="--world: episodes (seeds from --first-seed)")
     ev.add_argument("--first-seed", type=int, default=0, help="--world: the first episode's seed")
+    add_iterate_option(ev, "the model (every seed of a sweep)")
     ev.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_executor_arguments(ev, "a sweep's seeds")
     ev.set_defaults(func=_evaluate)

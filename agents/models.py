@@ -8,7 +8,7 @@ import json
 from pathlib import Path
 
 from .evaluation import evaluate
-from .evaluation.runs import RUN_FILE, seed_dirs
+from .evaluation.runs import RUN_FILE, chosen_dir, seed_dirs
 
 SB3_ALGOS = ("ppo", "sac", "tqc", "crossq")  # agents.rl.hyperparams.ALGORITHMS (not imported here: it imports SB3)
 FIRST_ORDER_ALGOS = ("shac", "apg")
@@ -24,33 +24,50 @@ def run_algo(model_dir) -> str:
     return json.loads(run_path.read_text())["algo"]
 
 
-def load_agent(model_dir):
-    """The agent stored in ``model_dir`` by the learner named in its run.json."""
+def load_agent(model_dir, iterate: str = "chosen"):
+    """The agent stored in ``model_dir`` by the learner named in its run.json: its ``best/``
+    actor (chosen on the validation suite) where the run keeps one, unless ``iterate`` is
+    ``last``.  The agent's ``iterate`` says which it is (``best`` or ``last``)."""
     algo = run_algo(model_dir)
+    path = chosen_dir(model_dir, iterate)
+    agent = _load(algo, path, model_dir)
+    agent.iterate = "best" if path != Path(model_dir) else "last"
+    return agent
+
+
+def _load(algo: str, path: Path, model_dir):
     if algo in SB3_ALGOS:
         from .rl.policy import SB3Agent
 
-        return SB3Agent.load(model_dir)
+        return SB3Agent.load(path)
     if algo == "bc":  # behaviour cloning and DAgger
         from .imitation.bc import BCAgent
 
-        return BCAgent.load(model_dir)
+        return BCAgent.load(path)
     if algo in FIRST_ORDER_ALGOS:
         from .first_order.agent import FirstOrderAgent
 
-        return FirstOrderAgent.load(model_dir)
+        return FirstOrderAgent.load(path)
     if algo == "dagger":  # a student of a stored teacher
         from .imitation.student import StudentAgent
 
-        return StudentAgent.load(model_dir)
+        return StudentAgent.load(path)
     if algo == "diffusion":
         from .imitation.diffusion import DiffusionAgent
 
-        return DiffusionAgent.load(model_dir)
+        return DiffusionAgent.load(path)
     raise ValueError(f"model directory {str(model_dir)!r} holds a run of unknown algo {algo!r}")
 
 
-def evaluate_model(model_dir, **kwargs) -> dict:
+def agent_loader(iterate: str = "chosen"):
+    """``load_agent`` with ``iterate`` fixed (a picklable module-level callable for executors)."""
+    from functools import partial
+
+    return load_agent if iterate == "chosen" else partial(load_agent, iterate=iterate)
+
+
+def evaluate_model(model_dir, iterate: str = "chosen", **kwargs) -> dict:
     """``agents.evaluation.evaluate.evaluate_model`` with the agent of ``model_dir``'s learner
-    (keywords: suite, n_tasks, rho, out, progress, executor, workers, address)."""
-    return evaluate.evaluate_model(model_dir, load_agent, **kwargs)
+    (``iterate``: as ``load_agent``; keywords: suite, n_tasks, rho, out, progress, executor,
+    workers, address)."""
+    return evaluate.evaluate_model(model_dir, agent_loader(iterate), **kwargs)

@@ -140,20 +140,21 @@ def train_round(policy: StudentPolicy, optimizer, obs, labels, updates: int, bat
     return float(np.mean(losses[-max(1, updates // 10):])), time.perf_counter() - start
 
 
-def train_student(expert, out, obs_type: str = "state", seed: int = 0, progress: bool = True, **settings) -> dict:
-    """DAgger from the stored teacher ``expert`` into ``out`` (module docstring); settings:
-    DEFAULTS.  Returns run.json's dict."""
+def train_student(expert, out, obs_type: str = "state", seed: int = 0, progress: bool = True, iterate: str = "chosen",
+                  **settings) -> dict:
+    """DAgger from the stored teacher ``expert`` (its ``best/`` actor unless ``iterate`` is
+    ``last``) into ``out`` (module docstring); settings: DEFAULTS.  Returns run.json's dict."""
     from .imitation.bc import evaluate_loaded
     from .models import load_agent
 
     s, obs_type = check_settings(**settings), check_obs_type(obs_type)
-    teacher = load_agent(expert)
+    teacher = load_agent(expert, iterate)
     if not getattr(teacher, "batched", False) or getattr(teacher, "obs_type", "state") != "state":
         raise ValueError(f"the teacher in {str(expert)!r} must act on batches of state observations")
     preset, rho = preset_of(teacher.env_id), float(teacher.rho)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    record = {"expert": stored_path(expert), "obs_type": obs_type, "seed": int(seed),
+    record = {"expert": stored_path(expert), "teacher_iterate": teacher.iterate, "obs_type": obs_type, "seed": int(seed),
               **{k: v for k, v in s.items() if k not in ("eval_tasks", "polish")}}
     probe = make_batched(preset, 1, rho=rho)
     probe.seed(0)
@@ -221,7 +222,7 @@ def train_student(expert, out, obs_type: str = "state", seed: int = 0, progress:
                           "generator": generator.get_state(), "rng": rng.bit_generator.state, "aggregate": agg,
                           "history": history, "polished": s["polish"]})
     summary = {"algo": "dagger", "env_id": teacher.env_id, "preset": preset, "rho": rho, "obs_type": obs_type,
-               "n_obs": n_obs, "teacher": stored_path(expert), "seed": int(seed), "settings": s,
+               "n_obs": n_obs, "teacher": stored_path(expert), "teacher_iterate": teacher.iterate, "seed": int(seed), "settings": s,
                "samples": int(len(agg["labels"])), "history": history,
                "wall_time_s": float(sum(h["rollout_s"] + h["training_s"] for h in history)),
                "versions": {"torch": torch.__version__}}

@@ -61,15 +61,16 @@ def rollout_batch(agent, preset: str, seeds, rho: float, max_steps: int) -> tupl
 
 
 def teacher_demos(expert, episodes: int, out, rho=None, max_steps: int = 300, images: bool = True,
-                  batch: int = 256, progress: bool = True) -> dict:
-    """Write ``episodes`` demonstrations of the stored agent ``expert`` (a run folder) into ``out``."""
+                  batch: int = 256, progress: bool = True, iterate: str = "chosen") -> dict:
+    """Write ``episodes`` demonstrations of the stored agent ``expert`` (a run folder; its
+    ``best/`` actor unless ``iterate`` is ``last``, as ``load_agent``) into ``out``."""
     from .models import load_agent
 
     if isinstance(episodes, bool) or not isinstance(episodes, (int, np.integer)) or episodes < 1:
         raise ValueError(f"episodes must be an integer >= 1, got {episodes!r}")
     if isinstance(batch, bool) or not isinstance(batch, (int, np.integer)) or batch < 1:
         raise ValueError(f"batch must be an integer >= 1, got {batch!r}")
-    agent = load_agent(expert)
+    agent = load_agent(expert, iterate)
     if not getattr(agent, "batched", False) or getattr(agent, "obs_type", "state") != "state":
         raise ValueError(f"the teacher in {str(expert)!r} must act on batches of state observations")
     preset = preset_of(agent.env_id)
@@ -79,7 +80,7 @@ def teacher_demos(expert, episodes: int, out, rho=None, max_steps: int = 300, im
     out.mkdir(parents=True, exist_ok=True)
     params = preset_params(preset, rho=rho)
     attrs = {"env_id": suite.env_id, "preset": preset, "rho": rho, "planner": "teacher", "teacher": stored_path(expert),
-             "max_steps": int(max_steps), "split": suite.name, "units": "SI: m, rad; actions in [-1, 1] (x u_max m)"}
+             "teacher_iterate": agent.iterate, "max_steps": int(max_steps), "split": suite.name, "units": "SI: m, rad; actions in [-1, 1] (x u_max m)"}
     journal = checkpoints.Journal(out / JOURNAL, {**attrs, "images": images, "batch": int(batch)})
     done = journal.done()
     start = time.perf_counter()
@@ -125,6 +126,9 @@ def add_expert_option(demos) -> None:
     demos.add_argument("--expert", default=None,
                        help="a stored agent (e.g. models/pusht_shac/seed_0) as the teacher, on batched rollouts")
     demos.add_argument("--batch", type=int, default=256, help="--expert: episodes rolled out at once")
+    from .cli import add_iterate_option
+
+    add_iterate_option(demos, "--expert: the teacher")
 
     def run(args) -> dict:
         if args.expert is None:
@@ -132,6 +136,7 @@ def add_expert_option(demos) -> None:
         if args.preset is not None or args.option or args.planner != "ipopt":
             raise ValueError("--expert demonstrations take the teacher's preset, and no --preset, --planner or --option")
         return teacher_demos(args.expert, args.episodes, args.out, rho=args.rho, max_steps=args.max_steps,
-                             images=not args.no_images, batch=args.batch, progress=not args.no_progress)
+                             images=not args.no_images, batch=args.batch, progress=not args.no_progress,
+                             iterate=args.iterate)
 
     demos.set_defaults(func=run)

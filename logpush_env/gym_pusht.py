@@ -13,7 +13,10 @@ Its agent is a kinematic disk that a PD law (kp 100, kv 20, ten 10 ms substeps p
 0.1 s step) drives toward an absolute target.  The action adapter (``land``, default)
 inverts that linear map: it picks the target that puts the agent exactly on the position
 LogPush commands, ``clip(p + u_max * a, +-pusher_bound)``; ``target`` passes the
-commanded position as the target (the plain user's adapter, which lags).
+commanded position as the target (the plain user's adapter, which lags).  The adapter
+reads only what a gym-pusht policy sees: the agent's position from gym-pusht's observation
+(``state`` or ``pixels_agent_pos``) and its velocity carried forward through the PD law
+from the targets already sent (the agent starts at rest), never ``info["vel_agent"]``.
 
 ``GymPushTEnv`` has LogPush push-T's spaces, steps gym-pusht underneath and takes its
 success, coverage and reward from gym-pusht's own ``info``; its ``q``, ``goal``,
@@ -55,14 +58,20 @@ def wall_clearance(q, boxes) -> float:
     return float(min((corners - low).min(), (high - corners).min())) / SCALE
 
 
+def pd_substeps(x, v, target, kp: float, kv: float, dt: float, substeps: int) -> tuple:
+    """gym-pusht's agent over one step, per axis (px, px/s): each substep
+    v += (kp (target - x) + kv (0 - v)) dt, then x += v dt (pymunk's kinematic body);
+    returns (x, v) at the end."""
+    for _ in range(substeps):
+        v = v + (kp * (target - x) + kv * (0.0 - v)) * dt
+        x = x + v * dt
+    return x, v
+
+
 def pd_coefficients(kp: float, kv: float, dt: float, substeps: int) -> tuple:
-    """(a, b, c) with x_end = a x + b v + c target, per axis, for gym-pusht's agent: each
-    substep v += (kp (target - x) - kv v) dt, then x += v dt (semi-implicit Euler)."""
+    """(a, b, c) with x_end = a x + b v + c target, per axis, for gym-pusht's agent (``pd_substeps``)."""
     def end(x, v, target):
-        for _ in range(substeps):
-            v = v + (kp * (target - x) - kv * v) * dt
-            x = x + v * dt
-        return x
+        return pd_substeps(x, v, target, kp, kv, dt, substeps)[0]
 
     c = end(0.0, 0.0, 1.0)
     return end(1.0, 0.0, 0.0), end(0.0, 1.0, 0.0), c
@@ -82,7 +91,8 @@ class GymPushTEnv(gym.Env):
     Observations (``obs_type``): ``state`` (LogPush's: pusher x, y, block x, y, cos, sin;
     float32, m), ``environment_state_agent_pos`` (LogPush's block outline and pusher, m),
     ``pixels`` (LogPush's 96 x 96 frame of the mapped state) or ``gym_pixels``
-    (gym-pusht's own 96 x 96 frame).  Reward, ``coverage`` and ``is_success`` are
+    (gym-pusht's own 96 x 96 frame, of its ``pixels_agent_pos`` observation).  Each is made
+    from gym-pusht's own observation only (``state``, or ``pixels_agent_pos``).  Reward, ``coverage`` and ``is_success`` are
     gym-pusht's (coverage > 0.95); ``pos_error`` (m) and ``angle_error`` (rad) are
     LogPush's, of the mapped pose; ``gym_state`` is gym-pusht's own state (agent x, y,
     block X, Y, theta; px, rad).  ``model``: the LogPush preset (or a ModelParams) the
@@ -109,14 +119,14 @@ class GymPushTEnv(gym.Env):
         self.config = Config("coverage", False, 0.95)
         self.obs_type, self.adapter, self.render_mode = obs_type, adapter, render_mode
         self.world = _make_world(obs_type)
-        self.coefficients = pd_coefficients(self.world.k_p, self.world.k_v, self.world.dt,
-                                            int(round(1 / (self.world.dt * self.world.control_hz))))
+        self.substeps = int(round(1 / (self.world.dt * self.world.control_hz)))
+        self.coefficients = pd_coefficients(self.world.k_p, self.world.k_v, self.world.dt, self.substeps)
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
-        self.observation_space = (self.world.observation_space if obs_type == "gym_pixels"
+        self.observation_space = (self.world.observation_space["pixels"] if obs_type == "gym_pixels"
                                   else observation_space(self.params, self.config, obs_type))
         self.goal = np.array([0.0, 0.0, GOAL_ANGLE])
         self.q = np.zeros(5)
-        self._velocity_px = np.zeros(2)
+        self.agent_px, self.velocity_px = np.zeros(2), np.zeros(2)  # as the adapter knows them
 
     @property
     def rho(self) -> float:
@@ -142,7 +152,8 @@ class GymPushTEnv(gym.Env):
             if q.shape != (5,) or not np.all(np.isfinite(q)):
                 raise ValueError(f"reset_to_state must be a finite q of shape (5,), got {options['reset_to_state']!r}")
             obs, info = self._place(state_to_gym(q))
-        self._read(info)
+        self.velocity_px = np.zeros(2)  # gym-pusht's agent is made anew at rest
+        self._read(obs, info)
         info = self._info(info, coverage=float(self.world._get_coverage()), success=False)
         return self._observation(obs), info
 
@@ -164,17 +175,21 @@ class GymPushTEnv(gym.Env):
         desired = np.clip(self.q[:2] + np.clip(action, -1.0, 1.0) * self.params.u_max, -bound, bound)
         target = points_to_gym(desired)
         if self.adapter == "land":
-            target = adapter_target(target, points_to_gym(self.q[:2]), self._velocity_px, self.coefficients)
+            target = adapter_target(target, self.agent_px, self.velocity_px, self.coefficients)
+        world = self.world
+        self.velocity_px = pd_substeps(self.agent_px, self.velocity_px, np.asarray(target, float), world.k_p, world.k_v,
+                                       world.dt, self.substeps)[1]
         obs, reward, terminated, truncated, info = self.world.step(target)
-        self._read(info)
+        self._read(obs, info)
         info = self._info(info, coverage=float(info["coverage"]), success=bool(info["is_success"]))
         return self._observation(obs), float(reward), bool(terminated), bool(truncated), info
 
-    def _read(self, info) -> None:
-        """The mapped state from gym-pusht's info (agent position and velocity, block pose)."""
-        agent = info["pos_agent"]
-        self.q = np.concatenate([(CENTRE_PX - agent) / SCALE, pose_to_logpush(info["block_pose"])])
-        self._velocity_px = info["vel_agent"]
+    def _read(self, world_obs, info) -> None:
+        """The agent's position (px) from gym-pusht's observation, for the adapter and the
+        policy's observation; the mapped state ``q`` from its info (the planners' and the
+        metrics' state)."""
+        self.agent_px = np.array(world_obs["agent_pos"] if isinstance(world_obs, dict) else world_obs[:2], float)
+        self.q = np.concatenate([(CENTRE_PX - info["pos_agent"]) / SCALE, pose_to_logpush(info["block_pose"])])
 
     def _info(self, world_info, coverage: float, success: bool) -> dict:
         q, goal = self.q, self.goal
@@ -189,9 +204,9 @@ class GymPushTEnv(gym.Env):
         }
 
     def _observation(self, world_obs):
-        q = self.q
         if self.obs_type == "gym_pixels":
-            return world_obs
+            return world_obs["pixels"]
+        q = np.concatenate([(CENTRE_PX - world_obs[:2]) / SCALE, pose_to_logpush(world_obs[2:5])])
         if self.obs_type == "state":
             return np.array([q[0], q[1], q[2], q[3], math.cos(q[4]), math.sin(q[4])], np.float32)
         if self.obs_type == "pixels":
@@ -220,4 +235,4 @@ def _make_world(obs_type: str):
     except ImportError as error:
         raise ImportError("the gym-pusht bridge needs gym-pusht: pip install 'logpush[gym]' "
                           "(gym-pusht with pymunk < 7)") from error
-    return PushTEnv(obs_type="pixels" if obs_type == "gym_pixels" else "state", render_mode="rgb_array")
+    return PushTEnv(obs_type="pixels_agent_pos" if obs_type == "gym_pixels" else "state", render_mode="rgb_array")

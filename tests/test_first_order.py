@@ -2,6 +2,8 @@
 finite differences, reproducibility of one compiled iteration, a real decrease of the loss
 on a fixed start, a saved model acting through the controller interface, and argument
 checks.  One tiny shape (4 box copies, windows of 4 steps, 8-unit networks) is shared."""
+import csv
+import json
 import math
 
 import equinox as eqx
@@ -12,7 +14,7 @@ import pytest
 
 import logpush_env  # noqa: F401  (float64)
 from agents.evaluation.evaluate import run_suite, summarize
-from agents.evaluation.runs import EVAL_FILE, EVAL_KEYS, RUN_FILE
+from agents.evaluation.runs import CHOICE_FILE, EVAL_FILE, EVAL_KEYS, RUN_FILE, choose
 from agents.evaluation.suites import standard_suite
 from agents.first_order.agent import FirstOrderAgent
 from agents.first_order.hyperparams import hyperparams
@@ -109,7 +111,9 @@ def test_a_saved_model_loads_and_acts_through_the_controller_interface(spec, tmp
     lines = (out / EVAL_FILE).read_text().splitlines()
     assert lines[0].split(",") == list(EVAL_KEYS) and len(lines) == 3
     agent = load_agent(out)
-    assert isinstance(agent, FirstOrderAgent) and agent.batched and agent.env_id == BOX
+    assert isinstance(agent, FirstOrderAgent) and agent.batched and agent.env_id == BOX and agent.iterate == "best"
+    choice = json.loads((out / "best" / CHOICE_FILE).read_text())
+    assert choice["suite"] == "box/validation" and choice["index"] == choose(list(csv.DictReader((out / EVAL_FILE).open())))
     obs = np.random.default_rng(0).uniform(-0.3, 0.3, (3, 4)).astype(np.float32)
     actions = agent.act(obs)
     assert actions.shape == (3, 2) and np.all(np.abs(actions) <= 1)

@@ -194,3 +194,35 @@ def test_evaluate_and_compare_in_gym_pusht(tmp_path, capsys, cli_error):
     assert len(rows) == 5 * 2 and {float(r["exec_rho"]) for r in rows} == {1e-4}  # learners run once, not per rho
     assert "gym-pusht episodes" in (tmp_path / "cmp" / "summary.md").read_text()
     assert "box" in cli_error(["compare", "--world", "gym-pusht", "--preset", "box", "--out", str(tmp_path / "x")])
+
+
+def test_adapter_tracks_the_agent_velocity_without_info():
+    """The velocity the adapter carries forward through the PD law equals pymunk's over whole
+    episodes in which the pusher pushes the block (to 1e-9 px/s), and the adapter is built
+    from gym-pusht's observation alone."""
+    env = bridge.GymPushTEnv(model="pusht_gym")
+    rng = np.random.default_rng(6)
+    worst, contact_steps = 0.0, 0
+    for seed in range(3):
+        obs, _ = env.reset(seed=seed)
+        for _ in range(200):
+            towards = env.q[2:4] - env.q[:2]
+            action = np.clip(towards / np.linalg.norm(towards) + 0.5 * rng.normal(size=2), -1, 1)
+            obs, _, terminated, _, _ = env.step(action)
+            contact_steps += env.world.n_contact_points > 0
+            worst = max(worst, float(np.abs(env.velocity_px - np.array(env.world.agent.velocity)).max()))
+            np.testing.assert_array_equal(env.agent_px, np.array(env.world.agent.position))
+            if terminated:
+                break
+    env.close()
+    assert contact_steps > 100 and worst < 1e-9
+
+
+def test_gym_pixels_come_from_gym_pushts_pixels_agent_pos():
+    env = bridge.GymPushTEnv(obs_type="gym_pixels", model="pusht_gym")
+    obs, _ = env.reset(seed=7)
+    assert env.world.obs_type == "pixels_agent_pos" and obs.shape == (96, 96, 3) and obs.dtype == np.uint8
+    assert env.observation_space.contains(obs)
+    obs, *_ = env.step(np.array([0.5, -0.5]))
+    np.testing.assert_array_equal(obs, env.world.get_obs()["pixels"])
+    env.close()

@@ -55,7 +55,7 @@ def test_stored_model_replays_its_first_test_task(run_dir):
     test-suite CSV to the same outcome (success, steps; coverage to rounding, as the stored
     numbers came from a batch of 100 tasks)."""
     stored = stored_rows(run_dir)
-    agent = load_agent(run_dir)
+    agent = load_agent(run_dir, "last")  # the training's own test CSV is of its last actor
     row = run_suite(agent, get_suite(stored[0], 1), rho=agent.rho)[0]
     first = stored[1][0]
     assert row["seed"] == int(first["seed"])

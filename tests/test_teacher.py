@@ -16,6 +16,7 @@ def test_teacher_labels_are_the_teachers_own_actions(tmp_path, capsys, cli_error
           "--out", str(tmp_path), "--no-progress"])
     summary = json.loads(capsys.readouterr().out)
     assert summary["episodes"] == 5 and summary["planner"] == "teacher" and summary["preset"] == "pusht"
+    assert summary["teacher_iterate"] == "best"  # the actor chosen on the validation suite
     agent = load_agent(TEACHER)
     kept = 0
     for name in ("demos.zarr", "failed.zarr"):

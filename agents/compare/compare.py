@@ -55,7 +55,6 @@ from ..checkpoints import Journal, write_text
 from ..executor import add_executor_arguments, check_executor, chunks, run_jobs
 from .style import display_name
 from ..rl.hyperparams import parse_overrides
-from ..rl.policy import SB3Agent
 
 PRESET_ENV = {p: env_id for env_id, p in ENV_IDS.items()}
 RL_METHODS = (("ppo", False), ("ppo", True), ("sac", False), ("sac", True))
@@ -119,7 +118,8 @@ def select_methods(names) -> tuple:
     return tuple(n for n in METHOD_NAMES if n in chosen)
 
 
-def rl_methods(preset: str, quick: bool, models: Path, out: Path, timesteps: int, progress: bool, names):
+def rl_methods(preset: str, quick: bool, models: Path, out: Path, timesteps: int, progress: bool, names,
+               iterate: str = "chosen"):
     """The RL agents among ``names``: trained on the spot (quick) or loaded from
     ``models/<preset>_<algo>_{none,curriculum}`` (a sweep there: one Method per seed)."""
     from ..evaluation.runs import seed_dirs
@@ -141,7 +141,7 @@ def rl_methods(preset: str, quick: bool, models: Path, out: Path, timesteps: int
         elif seed_dirs(folder):
             for run_dir in seed_dirs(folder):
                 run = json.loads((run_dir / "run.json").read_text())
-                methods.append(Method(name, partial(stored_agent, cls=SB3Agent, path=str(run_dir.resolve())), False,
+                methods.append(Method(name, partial(stored_agent, path=str(run_dir.resolve()), iterate=iterate), False,
                                       run["wall_time_s"], run["env_steps"], f"stored sweep {folder.name} (training per seed)",
                                       run["seed"], str(run_dir)))
             continue
@@ -151,7 +151,7 @@ def rl_methods(preset: str, quick: bool, models: Path, out: Path, timesteps: int
         else:
             print(f"skipping {name}: no trained model in {folder} (train it with `logpush train`)")
             continue
-        methods.append(Method(name, partial(stored_agent, cls=SB3Agent, path=str(folder.resolve())), False, run["wall_time_s"],
+        methods.append(Method(name, partial(stored_agent, path=str(folder.resolve()), iterate=iterate), False, run["wall_time_s"],
                               run["env_steps"], note, run_dir=str(folder)))
     return methods
 
@@ -201,7 +201,7 @@ def dagger_methods(preset: str, quick: bool, models: Path, names):
     return [bc_method("dagger", folder, run, f"stored model {folder.name}", data)]
 
 
-def stored_methods(preset: str, quick: bool, models: Path, names):
+def stored_methods(preset: str, quick: bool, models: Path, names, iterate: str = "chosen"):
     """The 10M-step PPO sweep, SHAC and Diffusion Policy (those among ``names``; full mode
     only), loaded from ``models/<preset>_ppo_none_10M``, ``models/<preset>_shac`` (a sweep: one
     Method per seed) and ``models/diffusion_<preset>`` by ``agents.models.load_agent``.
@@ -217,12 +217,12 @@ def stored_methods(preset: str, quick: bool, models: Path, names):
             print(f"skipping {name}: no trained model in {folder} (train it with `logpush train --algo {name.split()[0]}`)")
         for run_dir in runs:
             run = json.loads((run_dir / "run.json").read_text())
-            make = partial(stored_agent, cls=None, path=str(run_dir.resolve()))
+            make = partial(stored_agent, path=str(run_dir.resolve()), iterate=iterate)
             obs_type = run.get("obs_type", "state")
             if name.startswith("diffusion"):
                 method = bc_method(name, run_dir, run, f"stored model {folder.name}", f"{run['episodes']} demos", make)
             elif run["algo"] == "dagger":  # a student: its rounds plus its teacher's training
-                teacher = json.loads((models / run["teacher"] / "run.json").read_text())
+                teacher = json.loads((models / teacher_folder(run) / "run.json").read_text())
                 method = Method(name, make, False, run["wall_time_s"] + teacher["wall_time_s"], run["samples"],
                                 f"stored model {folder.name}; DAgger from {run['teacher']} ({teacher['wall_time_s']:.0f} s "
                                 f"training), {run['samples']} labelled states, {run['wall_time_s']:.0f} s")
@@ -267,14 +267,21 @@ def planner_methods(plan_rho: float, horizon: Optional[int], names, options: Opt
     return [Method(name, makers[name], True) for name in PLANNER_NAMES + SHOOTING_NAMES if name in names]
 
 
-def stored_agent(env, cls, path: str):
-    """``cls.load(path)`` (``cls`` None: ``agents.models.load_agent(path)``): a stored agent as a
-    controller factory (``env`` unused)."""
+def stored_agent(env, path: str, cls=None, iterate: str = "chosen"):
+    """``cls.load(path)`` (``cls`` None: ``agents.models.load_agent(path, iterate)``): a stored
+    agent as a controller factory (``env`` unused)."""
     if cls is None:
         from ..models import load_agent
 
-        return load_agent(path)
+        return load_agent(path, iterate)
     return cls.load(path)
+
+
+def teacher_folder(student_run: dict) -> str:
+    """The run folder (under the models folder) of a student's teacher: its ``teacher``
+    without a trailing ``best`` (the chosen iterate's folder, whose run.json is the run's)."""
+    parts = student_run["teacher"].split("/")
+    return "/".join(parts[:-1] if parts[-1] == "best" else parts)
 
 
 def summarize(method: Method, rows, inference_steps: int) -> dict:
@@ -414,7 +421,7 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
             horizon: Optional[int] = None, methods=("all",), append: bool = False, progress: bool = True,
             executor: str = "local", workers: Optional[int] = None, address: Optional[str] = None,
             tasks_per_job: Optional[int] = None, sweep_tasks: Optional[int] = None, world: str = "logpush",
-            beside=None, planner_options: Optional[dict] = None) -> dict:
+            beside=None, planner_options: Optional[dict] = None, iterate: str = "chosen") -> dict:
     """Run the comparison and write its files into ``out``; returns the summary rows and paths.
 
     ``methods``: method and group names (see ``select_methods``).  ``append``: keep the
@@ -425,7 +432,9 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
     same whichever executor and chunking (but for wall times).  The table is on ``tasks``
     test tasks at the preset's rho, the rho sweep on the first ``sweep_tasks`` of them (full
     mode: 100 and 20).  Quick mode trains its models in this process first.  ``planner_options``:
-    cost-weight changes for every planner (``planner_methods``).
+    cost-weight changes for every planner (``planner_methods``).  ``iterate``: the stored
+    learners act with the ``best/`` actor chosen on their validation suite (``chosen``), or with
+    their last (``last``).
 
     ``world="gym-pusht"`` runs every episode in gym-pusht through the bridge (episodes:
     gym-pusht's seeds 0, 1, ...), the planners planning on ``preset``'s model (``pusht``, or
@@ -462,6 +471,7 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
     rhos = (base_rho,) + tuple(r for r in sweep if not np.isclose(r, base_rho))
     settings = {"preset": preset, "quick": quick, "tasks": tasks, "sweep_tasks": sweep_tasks, "rhos": list(rhos),
                 "max_steps": max_steps, **({"world": world} if in_world else {}),
+                **({"iterate": iterate} if iterate != "chosen" else {}),
                 **({"planner_options": planner_options} if planner_options else {})}
     kept = tuple(n for n in METHOD_NAMES if n not in names) if append else ()
     if append and not (out / "run.json").is_file():
@@ -471,9 +481,9 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
     if results and json.loads((out / "run.json").read_text())["settings"] != settings:
         raise ValueError(f"append: the earlier run in {str(out)!r} has other settings than {settings}")
     methods = planner_methods(None if in_world else base_rho, horizon, names, planner_options) + rl_methods(
-        preset, quick, Path(models), out, int(timesteps or mode["timesteps"] or 0), progress, names
+        preset, quick, Path(models), out, int(timesteps or mode["timesteps"] or 0), progress, names, iterate
     ) + imitation_methods(preset, quick, Path(models), out, progress, names) + dagger_methods(
-        preset, quick, Path(models), names) + stored_methods(preset, quick, Path(models), names)
+        preset, quick, Path(models), names) + stored_methods(preset, quick, Path(models), names, iterate)
     cells = [(method, rho) for method in methods for rho in (rhos if method.planner or not in_world else rhos[:1])]
     jobs, owners = [], []
     for k, (method, rho) in enumerate(cells):
@@ -576,11 +586,13 @@ def _run(args) -> dict:
                    args.max_steps, args.horizon, args.methods, args.append, progress=not args.no_progress,
                    executor=args.executor, workers=args.workers, address=args.address, tasks_per_job=args.tasks_per_job,
                    sweep_tasks=args.sweep_tasks, world=args.world, beside=args.beside,
-                   planner_options=parse_overrides(args.planner_option))
+                   planner_options=parse_overrides(args.planner_option), iterate=args.iterate)
 
 
 def add_subcommands(subparsers) -> None:
     """Add ``compare`` to an argparse subparsers object."""
+    from ..cli import add_iterate_option
+
     cmd = subparsers.add_parser("compare", help="planner vs RL on the same seeded tasks: table, plots, rho sweep")
     cmd.add_argument("--preset", choices=sorted(PRESET_ENV), default="pusht")
     cmd.add_argument("--quick", action="store_true", help="few tasks, tiny RL models trained on the spot")
@@ -601,6 +613,7 @@ def add_subcommands(subparsers) -> None:
                      help="--world gym-pusht: the LogPush comparison's summary.csv beside it (docs/compare/pusht)")
     cmd.add_argument("--planner-option", action="append", default=[], metavar="KEY=VALUE",
                      help="a cost weight for every planner (e.g. w_position=30), repeatable")
+    add_iterate_option(cmd, "every stored learner")
     cmd.add_argument("--redraw", action="store_true", help="only draw the figures of the comparison in --out again")
     cmd.add_argument("--no-progress", action="store_true")
     add_executor_arguments(cmd, "the episodes (one job per method and rho, or per --tasks-per-job tasks)",

@@ -12,11 +12,13 @@ MISSION_METHODS = tuple(n for n in METHOD_NAMES if n not in ("planner open-loop"
                                                              "dagger student gym pixels"))  # that one: for gym-pusht
 
 
-def mission(tasks: int = MISSION_TASKS, out="logpush_out/mission", models="models", progress: bool = True) -> dict:
+def mission(tasks: int = MISSION_TASKS, out="logpush_out/mission", models="models", progress: bool = True,
+            iterate: str = "chosen") -> dict:
     """``compare`` on push-T with ``MISSION_METHODS`` on ``tasks`` test tasks at the preset's
-    rho only; prints its summary table and returns the files written."""
+    rho only (the stored learners: their chosen iterate, or ``iterate`` ``last``); prints its
+    summary table and returns the files written."""
     result = compare("pusht", out=out, models=models, tasks=tasks, sweep=(), methods=MISSION_METHODS,
-                     progress=progress)
+                     progress=progress, iterate=iterate)
     files = result["files"]
     with open(files["summary_md"]) as f:
         print(f.read())
@@ -31,4 +33,7 @@ def add_subcommands(subparsers) -> None:
     cmd.add_argument("--out", default="logpush_out/mission")
     cmd.add_argument("--models", default="models", help="stored `logpush train` outputs")
     cmd.add_argument("--no-progress", action="store_true")
-    cmd.set_defaults(func=lambda args: mission(args.tasks, args.out, args.models, not args.no_progress))
+    from ..cli import add_iterate_option
+
+    add_iterate_option(cmd, "every stored learner")
+    cmd.set_defaults(func=lambda args: mission(args.tasks, args.out, args.models, not args.no_progress, args.iterate))

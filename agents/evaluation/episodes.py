@@ -127,6 +127,7 @@ def evaluate_in_world(model_dir, load, world: str = "gym-pusht", episodes: int =
     finally:
         env.close()
     path = write_csv(rows, out / "episodes.csv", EPISODE_KEYS)
-    return {"model": str(model_dir), "world": world, "first_seed": int(first_seed), **world_summary(rows),
+    return {"model": str(model_dir), "iterate": getattr(agent, "iterate", "last"), "world": world,
+            "first_seed": int(first_seed), **world_summary(rows),
             "wall_time_s": time.perf_counter() - start, "csv": str(path)}
 

@@ -128,9 +128,11 @@ def evaluate_model(model_dir, load, suite: str | None = None, n_tasks: int | Non
     runs = seed_dirs(model_dir)
     if runs:
         return evaluate_sweep(model_dir, load, runs, suite, n_tasks, rho, out, progress, executor, workers, address)
-    chosen, rho, rows, wall = evaluate_agent(load(model_dir), suite, n_tasks, rho, progress)
+    agent = load(model_dir)
+    chosen, rho, rows, wall = evaluate_agent(agent, suite, n_tasks, rho, progress)
     path = write_csv(rows, out / f"eval_{chosen.name.replace('/', '_')}.csv")
-    return {"model": str(model_dir), "suite": chosen.name, "env_id": chosen.env_id, "rho": rho,
+    return {"model": str(model_dir), "iterate": getattr(agent, "iterate", "last"), "suite": chosen.name,
+            "env_id": chosen.env_id, "rho": rho,
             **summarize(rows), "wall_time_s": wall, "csv": str(path)}
 
 

@@ -35,3 +35,44 @@ def saved_algo(model_dir) -> str | None:
     """The ``algo`` in ``model_dir/run.json``, or None where there is no run.json."""
     path = Path(model_dir) / RUN_FILE
     return json.loads(path.read_text()).get("algo") if path.is_file() else None
+
+
+BEST_DIR = "best"
+CHOICE_FILE = "choice.json"
+ITERATES = ("chosen", "last")  # the actor a stored run acts with: the one chosen on validation, or the last
+
+
+def choose(history) -> int:
+    """The index of the evaluation whose actor a run keeps in ``best/``: the first with the
+    largest (success rate, mean final coverage) on the validation suite (dicts with those keys)."""
+    scores = [(float(h["success_rate"]), float(h["final_coverage_mean"])) for h in history]
+    if not scores:
+        raise ValueError("no evaluations to choose from")
+    return max(range(len(scores)), key=lambda i: (scores[i], -i))
+
+
+def write_choice(run_dir, history, suite: str) -> dict:
+    """``run_dir/best/choice.json``: the rule, the validation suite it read, the chosen
+    evaluation and the whole validation curve (timesteps, success rate, mean final coverage)."""
+    if not suite.endswith("/validation"):
+        raise ValueError(f"the iterate is chosen on a validation suite, got {suite!r}")
+    index = choose(history)
+    def point(h) -> dict:
+        return {"timesteps": int(h["timesteps"]), "success_rate": float(h["success_rate"]),
+                "final_coverage_mean": float(h["final_coverage_mean"])}
+
+    choice = {"rule": "first evaluation with the largest (success_rate, final_coverage_mean)", "suite": suite,
+              "index": index, "chosen": point(history[index]), "curve": [point(h) for h in history]}
+    path = Path(run_dir) / BEST_DIR / CHOICE_FILE
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(choice, indent=2))
+    return choice
+
+
+def chosen_dir(model_dir, iterate: str = "chosen") -> Path:
+    """The folder of the actor that ``model_dir``'s run acts with: ``best/`` (chosen on the
+    validation suite) where the run keeps one and ``iterate`` is ``chosen``, else the run's own."""
+    if iterate not in ITERATES:
+        raise ValueError(f"unknown iterate {iterate!r}; choose one of {list(ITERATES)}")
+    best = Path(model_dir) / BEST_DIR
+    return best if iterate == "chosen" and (best / RUN_FILE).is_file() else Path(model_dir)

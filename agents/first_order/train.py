@@ -36,7 +36,7 @@ from logpush_env.registration import MAX_EPISODE_STEPS
 
 from .. import checkpoints
 from ..evaluation.evaluate import run_suite, summarize
-from ..evaluation.runs import EVAL_FILE, EVAL_KEYS, RUN_FILE
+from ..evaluation.runs import BEST_DIR, EVAL_FILE, EVAL_KEYS, RUN_FILE, write_choice
 from ..evaluation.suites import preset_of, standard_suite
 from ..seed_sweep import positive_int
 from .agent import FirstOrderAgent, save_model
@@ -138,7 +138,7 @@ def train(algo: str, env_id: str, timesteps: int, out, n_envs: int | None = None
             score = (record_eval["success_rate"], record_eval["final_coverage_mean"])
             if best is None or score > best:
                 best = score
-                save_model(out / "best", state.actor, state.norm)
+                save_model(out / BEST_DIR, state.actor, state.norm)
             last_eval = steps
             eval_time += time.perf_counter() - tick
             bar.set_postfix(success=f"{record_eval['success_rate']:.2f}", loss=f"{float(metrics['actor_loss']):.3g}",
@@ -182,7 +182,8 @@ def train(algo: str, env_id: str, timesteps: int, out, n_envs: int | None = None
         },
     }
     (out / RUN_FILE).write_text(json.dumps(summary, indent=2))
-    shutil.copy(out / RUN_FILE, out / "best" / RUN_FILE)
+    shutil.copy(out / RUN_FILE, out / BEST_DIR / RUN_FILE)
+    write_choice(out, history, suite.name)
     return summary
 
 

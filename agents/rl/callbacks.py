@@ -9,7 +9,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from tqdm import tqdm
 
 from ..evaluation.evaluate import run_suite, summarize
-from ..evaluation.runs import EVAL_FILE, EVAL_KEYS
+from ..evaluation.runs import BEST_DIR, EVAL_FILE, EVAL_KEYS
 from ..evaluation.suites import Suite
 from .policy import MODEL_FILE, NORMALIZER_FILE, SB3Agent
 
@@ -86,7 +86,7 @@ class SuiteEvalCallback(BaseCallback):
         score = (summary["success_rate"], summary["final_coverage_mean"])
         if self.best is None or score > self.best:
             self.best = score
-            best = self.out / "best"
+            best = self.out / BEST_DIR
             best.mkdir(parents=True, exist_ok=True)
             self.model.save(best / MODEL_FILE)
             if normalizer is not None:

@@ -27,7 +27,7 @@ from stable_baselines3.common.vec_env import VecNormalize
 
 from logpush_env.env import check_rho
 
-from ..evaluation.runs import RUN_FILE
+from ..evaluation.runs import BEST_DIR, RUN_FILE, write_choice
 from ..evaluation.suites import preset_of, standard_suite
 from ..seed_sweep import positive_int
 from .callbacks import ProgressBar, SuiteEvalCallback
@@ -141,6 +141,7 @@ def train(algo: str, env_id: str, timesteps: int, out, n_envs: int | None = None
     }
     text = json.dumps(summary, indent=2, default=str)
     (out / RUN_FILE).write_text(text)
-    if (out / "best").is_dir():
-        shutil.copy(out / RUN_FILE, out / "best" / RUN_FILE)
+    if (out / BEST_DIR).is_dir():
+        shutil.copy(out / RUN_FILE, out / BEST_DIR / RUN_FILE)
+        write_choice(out, evaluator.history, suite.name)
     return summary
