@@ -15,8 +15,16 @@ def _train(args) -> dict:
     if args.algo == "dagger":
         from .students import train_student
 
+        from .evaluation.suites import preset_of
+        from .teacher import PLANNER_EXPERTS
+
+        planner = args.expert in PLANNER_EXPERTS
+        if args.planner_option and not planner:
+            raise ValueError("--planner-option goes with a planner --expert (ilqr)")
         summary = train_student(args.expert, args.out, obs_type=args.obs_type, seed=args.seed, iterate=args.iterate,
-                                progress=not args.no_progress, **parse_overrides(args.hp))
+                                preset=preset_of(args.env) if planner else None,
+                                planner_options=parse_overrides(args.planner_option), progress=not args.no_progress,
+                                **parse_overrides(args.hp))
         return {k: v for k, v in summary.items() if k != "history"}
     if args.algo == "bc":
         from .imitation.bc import train_bc
@@ -96,7 +104,10 @@ def add_subcommands(subparsers) -> None:
                          "of a stored --expert, on the state or on frames)")
     tr.add_argument("--dataset", default=None, help="bc, diffusion: a `logpush demos` output directory or its demos.zarr")
     tr.add_argument("--expert", default=None,
-                    help="dagger: the teacher, a stored agent on batched states (e.g. models/pusht_shac/seed_0)")
+                    help="dagger: the teacher, a stored agent on batched states (e.g. models/pusht_shac/seed_0), or "
+                         "ilqr (the batched iLQR MPC on --env's preset)")
+    tr.add_argument("--planner-option", action="append", default=[], metavar="KEY=VALUE",
+                    help="dagger --expert ilqr: an iLQR option (e.g. w_position=30, replan_every=10), repeatable")
     add_iterate_option(tr, "dagger: the teacher")
     tr.add_argument("--env", default="logpush_env/PushT-v0", help=f"env id, one of {sorted(ENV_IDS)}")
     tr.add_argument("--rho", type=float, default=None, help="barrier weight to train and evaluate at, N m (preset's)")

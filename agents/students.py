@@ -41,8 +41,9 @@ from logpush_env.compiled import FRAME_TYPES
 from logpush_env.vector_env import make_batched
 
 from . import checkpoints
-from .evaluation.runs import RUN_FILE, stored_path
+from .evaluation.runs import RUN_FILE
 from .evaluation.suites import get_suite, preset_of
+from .teacher import load_teacher, teacher_actions, teacher_name
 from .imitation.student import MODEL_FILE, StudentAgent, StudentPolicy, check_obs_type
 
 DEFAULTS = dict(rounds=6, episodes=128, max_steps=300, beta=1.0, decay=0.5, updates=2000, batch_size=256, lr=1e-3,
@@ -100,7 +101,7 @@ def collect(teacher, student: StudentAgent | None, preset: str, obs_type: str, s
     teacher_steps = steps = 0
     while live.any():
         q, _, goal = env.layout.unpack_state(np.asarray(env.states))
-        label = np.asarray(teacher.act(env.state_obs), np.float64).reshape(len(seeds), 2)
+        label = teacher_actions(teacher, env)
         for key, value in (("configs", q), ("goals", goal), ("obs", obs), ("labels", label)):
             parts[key].append(np.asarray(value)[live])
         use_teacher = rng.random(len(seeds)) < beta
@@ -141,20 +142,18 @@ def train_round(policy: StudentPolicy, optimizer, obs, labels, updates: int, bat
 
 
 def train_student(expert, out, obs_type: str = "state", seed: int = 0, progress: bool = True, iterate: str = "chosen",
-                  **settings) -> dict:
-    """DAgger from the stored teacher ``expert`` (its ``best/`` actor unless ``iterate`` is
-    ``last``) into ``out`` (module docstring); settings: DEFAULTS.  Returns run.json's dict."""
+                  preset: str | None = None, planner_options=None, **settings) -> dict:
+    """DAgger from the teacher ``expert`` (``agents.teacher.load_teacher``: a stored agent, its
+    ``best/`` actor unless ``iterate`` is ``last``; or ``ilqr`` on ``preset``) into ``out``
+    (module docstring); settings: DEFAULTS.  Returns run.json's dict."""
     from .imitation.bc import evaluate_loaded
-    from .models import load_agent
-
     s, obs_type = check_settings(**settings), check_obs_type(obs_type)
-    teacher = load_agent(expert, iterate)
-    if not getattr(teacher, "batched", False) or getattr(teacher, "obs_type", "state") != "state":
-        raise ValueError(f"the teacher in {str(expert)!r} must act on batches of state observations")
+    teacher = load_teacher(expert, iterate, preset, planner_options)
     preset, rho = preset_of(teacher.env_id), float(teacher.rho)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    record = {"expert": stored_path(expert), "teacher_iterate": teacher.iterate, "obs_type": obs_type, "seed": int(seed),
+    record = {"expert": teacher_name(expert), **({"planner_options": dict(planner_options)} if planner_options else {}),
+              "teacher_iterate": teacher.iterate, "obs_type": obs_type, "seed": int(seed),
               **{k: v for k, v in s.items() if k not in ("eval_tasks", "polish")}}
     probe = make_batched(preset, 1, rho=rho)
     probe.seed(0)
@@ -222,7 +221,7 @@ def train_student(expert, out, obs_type: str = "state", seed: int = 0, progress:
                           "generator": generator.get_state(), "rng": rng.bit_generator.state, "aggregate": agg,
                           "history": history, "polished": s["polish"]})
     summary = {"algo": "dagger", "env_id": teacher.env_id, "preset": preset, "rho": rho, "obs_type": obs_type,
-               "n_obs": n_obs, "teacher": stored_path(expert), "teacher_iterate": teacher.iterate, "seed": int(seed), "settings": s,
+               "n_obs": n_obs, "teacher": teacher_name(expert), "teacher_iterate": teacher.iterate, "seed": int(seed), "settings": s,
                "samples": int(len(agg["labels"])), "history": history,
                "wall_time_s": float(sum(h["rollout_s"] + h["training_s"] for h in history)),
                "versions": {"torch": torch.__version__}}

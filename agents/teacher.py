@@ -1,6 +1,7 @@
 """Teacher demonstrations: a stored agent labels batched rollouts at vector-env speed.
 
-``logpush demos --expert models/pusht_shac/seed_0 --episodes 1000 --out data/teacher``: episode k
+``logpush demos --expert models/pusht_shac/seed_0 --episodes 1000 --out data/teacher`` (or
+``--expert ilqr --preset pusht_gym``: the batched iLQR MPC, ``planners.expert``): episode k
 is task k of the teacher's preset's ``demos`` split (seeds 3,000,000 + k), ``batch`` of them at
 a time in the batched env at the teacher's rho, every action the teacher's deterministic
 ``act`` on the batch.  The files are the planner demonstrations' (``agents.imitation.demos``):
@@ -31,12 +32,47 @@ from .imitation.demos import JOURNAL, SUMMARY_FILE, write_demo_files
 
 
 
+PLANNER_EXPERTS = ("ilqr",)  # an --expert that is a planner, not a stored agent
+
+
+def load_teacher(expert, iterate: str = "chosen", preset: str | None = None, planner_options=None):
+    """The teacher named by ``expert``: ``ilqr`` (``planners.expert.ILQRExpert`` on ``preset``,
+    default ``pusht_gym``, with ``planner_options``) or a stored agent's run folder
+    (``load_agent(expert, iterate)``) that acts on batches of state observations."""
+    from .models import load_agent
+
+    if str(expert) in PLANNER_EXPERTS:
+        from planners.expert import ILQRExpert
+
+        return ILQRExpert(preset or "pusht_gym", **(planner_options or {}))
+    if preset is not None or planner_options:
+        raise ValueError("a stored --expert takes its own preset, and no --preset or planner options")
+    agent = load_agent(expert, iterate)
+    if not getattr(agent, "batched", False) or getattr(agent, "obs_type", "state") != "state":
+        raise ValueError(f"the teacher in {str(expert)!r} must act on batches of state observations")
+    return agent
+
+
+def teacher_name(expert) -> str:
+    """How result files name the teacher: the planner's name, or the run folder's last two parts."""
+    return str(expert) if str(expert) in PLANNER_EXPERTS else stored_path(expert)
+
+
+def teacher_actions(teacher, env) -> np.ndarray:
+    """The teacher's actions (N, 2) on the batched ``env``'s current states: a planner expert
+    plans from the full states and goals, a stored agent reads the state observations."""
+    if hasattr(teacher, "act_on_states"):
+        q, _, goal = env.layout.unpack_state(np.asarray(env.states))
+        return np.asarray(teacher.act_on_states(q, goal), np.float64)
+    return np.asarray(teacher.act(env.state_obs), np.float64).reshape(env.num_envs, 2)
+
+
 def rollout_batch(agent, preset: str, seeds, rho: float, max_steps: int) -> tuple:
     """The teacher on consecutive ``seeds`` in lockstep: per episode (configurations (T+1, nq),
     actions (T, 2), goal (3,), success), and the teacher's total act time (s)."""
     env = make_batched(preset, len(seeds), rho=rho, max_episode_steps=max_steps)
     env.seed(int(seeds[0]))
-    obs, _ = env.reset()
+    env.reset()
     agent.reset()
     unpack = env.layout.unpack_state
     q, _, goals = unpack(np.asarray(env.states))
@@ -45,7 +81,7 @@ def rollout_batch(agent, preset: str, seeds, rho: float, max_steps: int) -> tupl
     done = np.zeros(len(seeds), bool)
     while not done.all():
         start = time.perf_counter()
-        action = np.asarray(agent.act(obs), np.float64).reshape(len(seeds), 2)
+        action = teacher_actions(agent, env)
         labelling += time.perf_counter() - start
         out = env.step(action)
         actions.append(action)
@@ -53,7 +89,6 @@ def rollout_batch(agent, preset: str, seeds, rho: float, max_steps: int) -> tupl
         ended = ~done & (out["terminated"] | out["truncated"])
         length[ended], success[ended] = env.elapsed[ended], out["is_success"][ended]
         done |= ended
-        obs = out["obs"]
     qs, actions = np.stack(qs, 1), np.stack(actions, 1)
     episodes = [(qs[i, : length[i] + 1], actions[i, : length[i]], goals[i].copy(), bool(success[i]))
                 for i in range(len(seeds))]
@@ -61,26 +96,23 @@ def rollout_batch(agent, preset: str, seeds, rho: float, max_steps: int) -> tupl
 
 
 def teacher_demos(expert, episodes: int, out, rho=None, max_steps: int = 300, images: bool = True,
-                  batch: int = 256, progress: bool = True, iterate: str = "chosen") -> dict:
-    """Write ``episodes`` demonstrations of the stored agent ``expert`` (a run folder; its
-    ``best/`` actor unless ``iterate`` is ``last``, as ``load_agent``) into ``out``."""
-    from .models import load_agent
-
+                  batch: int = 256, progress: bool = True, iterate: str = "chosen", preset: str | None = None,
+                  planner_options=None) -> dict:
+    """Write ``episodes`` demonstrations of the teacher ``expert`` (``load_teacher``: a run
+    folder, its ``best/`` actor unless ``iterate`` is ``last``; or ``ilqr`` on ``preset``) into ``out``."""
     if isinstance(episodes, bool) or not isinstance(episodes, (int, np.integer)) or episodes < 1:
         raise ValueError(f"episodes must be an integer >= 1, got {episodes!r}")
     if isinstance(batch, bool) or not isinstance(batch, (int, np.integer)) or batch < 1:
         raise ValueError(f"batch must be an integer >= 1, got {batch!r}")
-    agent = load_agent(expert, iterate)
-    if not getattr(agent, "batched", False) or getattr(agent, "obs_type", "state") != "state":
-        raise ValueError(f"the teacher in {str(expert)!r} must act on batches of state observations")
+    agent = load_teacher(expert, iterate, preset, planner_options)
     preset = preset_of(agent.env_id)
     rho = check_rho(agent.rho if rho is None else rho)
     suite = get_suite(f"{preset}/demos", int(episodes))
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     params = preset_params(preset, rho=rho)
-    attrs = {"env_id": suite.env_id, "preset": preset, "rho": rho, "planner": "teacher", "teacher": stored_path(expert),
-             "teacher_iterate": agent.iterate, "max_steps": int(max_steps), "split": suite.name, "units": "SI: m, rad; actions in [-1, 1] (x u_max m)"}
+    attrs = {"env_id": suite.env_id, "preset": preset, "rho": rho, "planner": "teacher", "teacher": teacher_name(expert),
+             **({"planner_options": dict(planner_options)} if planner_options else {}), "teacher_iterate": agent.iterate, "max_steps": int(max_steps), "split": suite.name, "units": "SI: m, rad; actions in [-1, 1] (x u_max m)"}
     journal = checkpoints.Journal(out / JOURNAL, {**attrs, "images": images, "batch": int(batch)})
     done = journal.done()
     start = time.perf_counter()
@@ -124,7 +156,8 @@ def add_expert_option(demos) -> None:
     teacher demonstrations, else planner ones as before."""
     planner_demos = demos.get_default("func")
     demos.add_argument("--expert", default=None,
-                       help="a stored agent (e.g. models/pusht_shac/seed_0) as the teacher, on batched rollouts")
+                       help="the teacher of batched rollouts: a stored agent (e.g. models/pusht_shac/seed_0) or "
+                            "ilqr (the iLQR MPC on --preset, default pusht_gym, with --option cost weights)")
     demos.add_argument("--batch", type=int, default=256, help="--expert: episodes rolled out at once")
     from .cli import add_iterate_option
 
@@ -133,10 +166,12 @@ def add_expert_option(demos) -> None:
     def run(args) -> dict:
         if args.expert is None:
             return planner_demos(args)
-        if args.preset is not None or args.option or args.planner != "ipopt":
-            raise ValueError("--expert demonstrations take the teacher's preset, and no --preset, --planner or --option")
+        from .rl.hyperparams import parse_overrides
+
+        if args.planner != "ipopt":
+            raise ValueError("--expert demonstrations take no --planner (--expert ilqr is the iLQR MPC)")
         return teacher_demos(args.expert, args.episodes, args.out, rho=args.rho, max_steps=args.max_steps,
                              images=not args.no_images, batch=args.batch, progress=not args.no_progress,
-                             iterate=args.iterate)
+                             iterate=args.iterate, preset=args.preset, planner_options=parse_overrides(args.option))
 
     demos.set_defaults(func=run)

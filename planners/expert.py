@@ -1,0 +1,79 @@
+"""iLQR MPC as a batched expert: one receding-horizon iLQR per env copy, all planned in one
+vmapped call (``planners.ilqr.solve``), so that it labels the states of a whole batch of
+rollouts (the teacher of ``logpush demos --expert ilqr`` and of the DAgger students).
+
+Each copy's MPC does what ``ILQRController`` does in a single env: every ``replan_every``
+steps it plans ``horizon`` steps from the copy's current state from two starts (the first
+plan: the heuristic push and zero controls; then its own last plan shifted by the steps
+taken, and the heuristic) and keeps the plan of lower cost; between plans its action is
+the plan's next one.  It shadows whatever trajectory the copy follows (the student's
+actions included): a plan always starts from the state the copy is in.  With
+``replan_every=1`` every label is a fresh plan's first action at that very state.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from logpush_env.params import preset as preset_params
+
+from .ilqr import ILQROptions, solve
+from .initial_guess import heuristic_controls
+from .options import updated
+from .plan import target_goal
+
+
+class ILQRExpert:
+    """iLQR MPC on ``n`` copies of ``preset`` at ``rho`` (N m; the preset's by default).
+    ``act_on_states(q (n, nq), goals (n, 3))`` -> actions (n, 2) in [-1, 1]; ``reset()``
+    forgets the plans (call it when every copy starts a new episode).  ``planning_s``: the
+    wall time of all plans so far; ``plans``: how many batched plans."""
+
+    batched = True
+    obs_type = "state"
+    iterate = "planner"
+
+    def __init__(self, preset: str, rho: float | None = None, replan_every: int = 10, options=None, **changes):
+        if isinstance(replan_every, bool) or not isinstance(replan_every, (int, np.integer)) or replan_every < 1:
+            raise ValueError(f"replan_every must be an integer >= 1, got {replan_every!r}")
+        from logpush_env.registration import ENV_IDS
+
+        self.params = preset_params(preset) if rho is None else preset_params(preset, rho=rho)
+        self.env_id = next(env_id for env_id, name in ENV_IDS.items() if name == preset)
+        self.rho, self.replan_every = float(self.params.rho), int(replan_every)
+        self.options = updated(ILQROptions, options, "iLQR", **changes)
+        self.planning_s, self.plans = 0.0, 0
+        self.reset()
+
+    def reset(self) -> None:
+        self._controls, self._index = None, 0
+
+    def act(self, obs) -> np.ndarray:
+        raise TypeError("the iLQR expert plans from the env's full state: call act_on_states(q, goals)")
+
+    def act_on_states(self, q, goals) -> np.ndarray:
+        q, goals = np.asarray(q, float), np.asarray(goals, float)
+        n, horizon = len(q), self.options.horizon
+        if self._controls is None or self._index >= self.replan_every:
+            self._replan(q, goals, n, horizon)
+        action = self._controls[:, self._index] / self.params.u_max
+        self._index += 1
+        return np.clip(action, -1.0, 1.0)
+
+    def _replan(self, q, goals, n: int, horizon: int) -> None:
+        start = time.perf_counter()
+        goals = np.array([target_goal(self.params, q[i], goals[i]) for i in range(n)])
+        fresh = np.array([heuristic_controls(self.params, q[i], goals[i], horizon) for i in range(n)])
+        if self._controls is None:  # as ILQRController: (heuristic, zeros), then (shifted plan, heuristic)
+            starts = (fresh, np.zeros_like(fresh))
+        else:  # the last plan shifted by the steps taken, zero controls appended
+            tail = self._controls[:, self._index :]
+            starts = (np.concatenate([tail, np.zeros((n, horizon - tail.shape[1], 2))], axis=1), fresh)
+        result = solve(self.params, np.concatenate([q, q]), np.concatenate([goals, goals]), np.concatenate(starts),
+                       self.options, final_rho=self.options.final_rho or self.rho)
+        cost = result.cost.reshape(2, n)  # ties keep the first start, as argmin does
+        self._controls = np.where((cost[1] < cost[0])[:, None, None], result.controls[n:], result.controls[:n])
+        self._index = 0
+        self.planning_s += time.perf_counter() - start
+        self.plans += 1
