@@ -107,6 +107,41 @@ def calibrate(out="logpush_out/calibrate", random_episodes: int = 200, agents=()
                for k in steps[0]["held_out"]}}
 
 
+def bootstrap(recording_path, out, resamples: int = 8, iterations: int = 100, length: int = 10,
+              learning_rate: float = 0.02, seed: int = 0, progress: bool = True) -> dict:
+    """The spread of the fit: the last step of PARAMETER_STEPS refitted on ``resamples``
+    bootstrap resamples of the recording's fit episodes (whole episodes drawn with
+    replacement; the same held-out split as ``calibrate``), each from the ``pusht_gym``
+    preset's values for ``iterations`` Adam steps.  Writes ``out/bootstrap.json``: each
+    resample's values and, per parameter, the min, max, and 5th and 95th percentiles (the
+    ranges that domain randomisation draws from)."""
+    from logpush_env.gym_pusht import wall_clearance
+
+    start = time.perf_counter()
+    fit_set, _ = C.Recording.load(recording_path).split(0.25, seed)
+    names = tuple(n for n in PARAMETER_STEPS[-1] if n != "mu")  # the pusht_gym preset is frictionless
+    base = preset("pusht_gym")
+    keep = lambda q: wall_clearance(q, base.boxes) > WALL_MARGIN  # noqa: E731
+    rng = np.random.default_rng(seed)
+    values = []
+    for k in range(int(resamples)):
+        pick = rng.integers(0, len(fit_set.qs), len(fit_set.qs))
+        sample = C.Recording([fit_set.qs[i] for i in pick], [fit_set.actions[i] for i in pick])
+        fitted, _ = C.fit(base, names, sample, length, iterations, learning_rate, seed=seed + k, keep=keep,
+                          progress=progress)
+        values.append({n: float(getattr(fitted, n)) for n in names})
+    spread = {n: {"min": min(v[n] for v in values), "max": max(v[n] for v in values),
+                  "p5": float(np.percentile([v[n] for v in values], 5)),
+                  "p95": float(np.percentile([v[n] for v in values], 95)), "preset": float(getattr(base, n))}
+              for n in names}
+    summary = {"recording": Path(recording_path).name, "resamples": int(resamples), "iterations": iterations,
+               "learning_rate": learning_rate, "episodes": len(fit_set.qs), "values": values, "spread": spread,
+               "wall_time_s": time.perf_counter() - start}
+    Path(out).mkdir(parents=True, exist_ok=True)
+    (Path(out) / "bootstrap.json").write_text(json.dumps(summary, indent=2))
+    return summary
+
+
 def plot_trajectories(before, after, recording: C.Recording, path, keep, episodes: int = 4, steps: int = 40):
     """Block paths of the first ``episodes`` episodes of ``recording`` in which the block moves
     2 cm or more and which ``keep`` keeps throughout their first ``steps`` steps, in gym-pusht
@@ -154,6 +189,9 @@ def plot_losses(histories: dict, path):
 
 
 def _run(args) -> dict:
+    if args.bootstrap:
+        return bootstrap(args.recording or Path(args.out) / "recording.npz", args.out, args.bootstrap,
+                         args.iterations, args.window, seed=args.seed, progress=not args.no_progress)
     return calibrate(args.out, args.random_episodes, args.agents, args.agent_episodes, args.planner,
                      args.planner_episodes, args.iterations, args.window, args.learning_rate, args.seed,
                      progress=not args.no_progress)
@@ -173,5 +211,9 @@ def add_subcommands(subparsers) -> None:
     cmd.add_argument("--window", type=int, default=10, help="steps predicted per window of the loss")
     cmd.add_argument("--learning-rate", type=float, default=0.05)
     cmd.add_argument("--seed", type=int, default=0)
+    cmd.add_argument("--bootstrap", type=int, default=0, metavar="N",
+                     help="instead of a fit from scratch: the fit's spread over N bootstrap resamples of a stored "
+                          "recording's episodes (bootstrap.json)")
+    cmd.add_argument("--recording", default=None, help="--bootstrap: the recording.npz (default OUT/recording.npz)")
     cmd.add_argument("--no-progress", action="store_true")
     cmd.set_defaults(func=_run)

@@ -21,10 +21,15 @@ def _train(args) -> dict:
         planner = args.expert in PLANNER_EXPERTS
         if args.planner_option and not planner:
             raise ValueError("--planner-option goes with a planner --expert (ilqr)")
+        from logpush_env.randomisation import parse_ranges
+
+        settings = parse_overrides(args.hp)
+        if args.randomise:
+            settings["randomise"] = parse_ranges(args.randomise)
         summary = train_student(args.expert, args.out, obs_type=args.obs_type, seed=args.seed, iterate=args.iterate,
                                 preset=preset_of(args.env) if planner else None,
                                 planner_options=parse_overrides(args.planner_option), progress=not args.no_progress,
-                                **parse_overrides(args.hp))
+                                **settings)
         return {k: v for k, v in summary.items() if k != "history"}
     if args.algo == "bc":
         from .imitation.bc import train_bc
@@ -106,6 +111,10 @@ def add_subcommands(subparsers) -> None:
     tr.add_argument("--expert", default=None,
                     help="dagger: the teacher, a stored agent on batched states (e.g. models/pusht_shac/seed_0), or "
                          "ilqr (the batched iLQR MPC on --env's preset)")
+    tr.add_argument("--randomise", action="append", default=[], metavar="NAME=LOW:HIGH",
+                    help="dagger: domain randomisation, each copy's parameter NAME (k_a, inertia, com_x, com_y, rho, "
+                         "mu) drawn uniformly in [LOW, HIGH] at every reset (docs/calibration.md gives the fitted "
+                         "spread), repeatable")
     tr.add_argument("--planner-option", action="append", default=[], metavar="KEY=VALUE",
                     help="dagger --expert ilqr: an iLQR option (e.g. w_position=30, replan_every=10), repeatable")
     add_iterate_option(tr, "dagger: the teacher")

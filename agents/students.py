@@ -47,7 +47,8 @@ from .teacher import load_teacher, teacher_actions, teacher_name
 from .imitation.student import MODEL_FILE, StudentAgent, StudentPolicy, check_obs_type
 
 DEFAULTS = dict(rounds=6, episodes=128, max_steps=300, beta=1.0, decay=0.5, updates=2000, batch_size=256, lr=1e-3,
-                hidden=(256, 256), channels=32, shift=2, polish=2000, eval_tasks=100)
+                hidden=(256, 256), channels=32, shift=2, polish=2000, eval_tasks=100, randomise=None,
+                action_noise=0.0, obs_noise=0.0)
 
 
 def mixture_beta(round_: int, beta: float, decay: float) -> float:
@@ -65,7 +66,7 @@ def check_settings(**settings) -> dict:
         least = 0 if name in ("shift", "polish", "eval_tasks") else 1
         if isinstance(s[name], bool) or not isinstance(s[name], (int, np.integer)) or s[name] < least:
             raise ValueError(f"{name} must be an integer >= {least}, got {s[name]!r}")
-    for name, low, high in (("beta", 0.0, 1.0), ("decay", 0.0, 1.0)):
+    for name, low, high in (("beta", 0.0, 1.0), ("decay", 0.0, 1.0), ("action_noise", 0.0, 1.0), ("obs_noise", 0.0, 1.0)):
         if isinstance(s[name], bool) or not isinstance(s[name], (int, float)) or not low <= s[name] <= high:
             raise ValueError(f"{name} must be a number in [{low}, {high}], got {s[name]!r}")
     if not (isinstance(s["lr"], (int, float)) and s["lr"] > 0):
@@ -73,6 +74,7 @@ def check_settings(**settings) -> dict:
     if not all(isinstance(h, (int, np.integer)) and h >= 1 for h in s["hidden"]):
         raise ValueError(f"hidden must be a sequence of integers >= 1, got {s['hidden']!r}")
     s["hidden"] = [int(h) for h in s["hidden"]]
+    s["randomise"] = {k: list(v) for k, v in (s["randomise"] or {}).items()} or None
     return s
 
 
@@ -87,12 +89,15 @@ def render(env_params, obs_type: str, configs, goals) -> np.ndarray:
 
 
 def collect(teacher, student: StudentAgent | None, preset: str, obs_type: str, seeds, rho: float, beta: float,
-            max_steps: int, rng) -> dict:
-    """One round's rollouts of the mixture (see the module docstring) on consecutive ``seeds``:
+            max_steps: int, rng, randomise=None, action_noise: float = 0.0) -> dict:
+    """One round's rollouts of the mixture (see the module docstring) on consecutive ``seeds``
+    (``randomise``: per-copy parameter ranges, drawn from ``rng``; ``action_noise``: the std of
+    Gaussian noise added to every executed action, then clipped to [-1, 1]):
     per visited state its configuration (n, nq), goal (n, 3), observation (n, ...) and the
     teacher's label (n, 2); ``teacher_steps``: how many executed actions were the teacher's
     (of ``steps``); ``success`` (E,)."""
-    env = make_batched(preset, len(seeds), rho=rho, max_episode_steps=max_steps, obs_type=obs_type)
+    env = make_batched(preset, len(seeds), rho=rho, max_episode_steps=max_steps, obs_type=obs_type,
+                       randomise=randomise, randomise_seed=int(rng.integers(2**31)))
     env.seed(int(seeds[0]))
     obs, _ = env.reset()
     teacher.reset()
@@ -110,6 +115,8 @@ def collect(teacher, student: StudentAgent | None, preset: str, obs_type: str, s
         else:
             action, use_teacher = label, np.ones(len(seeds), bool)
         teacher_steps, steps = teacher_steps + int((use_teacher & live).sum()), steps + int(live.sum())
+        if action_noise:
+            action = np.clip(action + rng.normal(0.0, action_noise, action.shape), -1.0, 1.0)
         out = env.step(action)
         ended = live & (out["terminated"] | out["truncated"])
         success |= ended & out["is_success"]
@@ -121,15 +128,18 @@ def collect(teacher, student: StudentAgent | None, preset: str, obs_type: str, s
 
 
 def train_round(policy: StudentPolicy, optimizer, obs, labels, updates: int, batch_size: int, generator,
-                progress: bool, desc: str, schedule=None) -> tuple:
+                progress: bool, desc: str, schedule=None, obs_noise: float = 0.0) -> tuple:
     """``updates`` Adam minibatches on (obs, labels) (``schedule``: a learning-rate scheduler
-    stepped after each); returns (mean loss of the last tenth, wall s)."""
+    stepped after each; ``obs_noise``: the std of Gaussian noise added to state observations,
+    in units of each feature's std); returns (mean loss of the last tenth, wall s)."""
     policy.train()
     start, losses = time.perf_counter(), []
     labels = torch.from_numpy(labels)
     for _ in tqdm(range(updates), desc=desc, unit="update", disable=not progress, mininterval=2.0):
         batch = torch.randint(0, len(labels), (batch_size,), generator=generator)
         x = torch.from_numpy(obs[batch.numpy()])
+        if obs_noise:
+            x = x + obs_noise * policy.std * torch.randn(x.shape, generator=generator)
         loss = torch.mean((policy(x, generator) - labels[batch]) ** 2)
         optimizer.zero_grad()
         loss.backward()
@@ -155,7 +165,9 @@ def train_student(expert, out, obs_type: str = "state", seed: int = 0, progress:
     record = {"expert": teacher_name(expert), **({"planner_options": dict(planner_options)} if planner_options else {}),
               "teacher_iterate": teacher.iterate, "obs_type": obs_type, "seed": int(seed),
               **{k: v for k, v in s.items() if k not in ("eval_tasks", "polish")}}
-    probe = make_batched(preset, 1, rho=rho)
+    if obs_type in FRAME_TYPES and s["obs_noise"]:
+        raise ValueError(f"obs_noise is for state students; frames are random-shifted (shift), got obs_type {obs_type!r}")
+    probe = make_batched(preset, 1, rho=rho, randomise=s["randomise"])  # checks the ranges
     probe.seed(0)
     n_obs = int(probe.reset()[0].shape[1])
     torch.manual_seed(int(seed))
@@ -183,7 +195,8 @@ def train_student(expert, out, obs_type: str = "state", seed: int = 0, progress:
         start = time.perf_counter()
         beta = mixture_beta(r, s["beta"], s["decay"])
         chunk = seeds[r * s["episodes"] : (r + 1) * s["episodes"]]
-        data = collect(teacher, student if r else None, preset, obs_type, chunk, rho, beta, s["max_steps"], rng)
+        data = collect(teacher, student if r else None, preset, obs_type, chunk, rho, beta, s["max_steps"], rng,
+                       s["randomise"], s["action_noise"])
         rollout_s = time.perf_counter() - start
         for key in agg:
             agg[key] = np.concatenate([agg[key], data[key]])
@@ -192,7 +205,7 @@ def train_student(expert, out, obs_type: str = "state", seed: int = 0, progress:
             policy.mean.copy_(torch.from_numpy(obs_all.mean(0)))
             policy.std.copy_(torch.from_numpy(obs_all.std(0) + 1e-6))
         loss, train_s = train_round(policy, optimizer, obs_all, agg["labels"], s["updates"], s["batch_size"],
-                                    generator, progress, f"dagger round {r}")
+                                    generator, progress, f"dagger round {r}", obs_noise=s["obs_noise"])
         history.append({"round": r, "beta": beta, "tasks": [int(chunk[0]), int(chunk[-1])],
                         "rollout_success": float(data["success"].mean()),
                         "teacher_share": data["teacher_steps"] / max(data["steps"], 1),
@@ -212,7 +225,7 @@ def train_student(expert, out, obs_type: str = "state", seed: int = 0, progress:
             group["lr"] = s["lr"]
         decay = torch.optim.lr_scheduler.LambdaLR(optimizer, lambda k: max(0.0, 1.0 - k / s["polish"]))
         loss, train_s = train_round(policy, optimizer, obs_all, agg["labels"], s["polish"], s["batch_size"],
-                                    generator, progress, "dagger polish", decay)
+                                    generator, progress, "dagger polish", decay, obs_noise=s["obs_noise"])
         history.append({"round": "polish", "updates": s["polish"], "samples": int(len(agg["labels"])),
                         "rollout_s": 0.0, "training_s": train_s, "loss": loss})
         torch.save(policy.state_dict(), out / MODEL_FILE)

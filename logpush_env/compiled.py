@@ -135,8 +135,9 @@ class Kernel:
         return self._step(packed[:n], packed[n : n + m], packed[n + m :])
 
     def _step_batch(self, vector, states, actions):
-        """Step all copies: (next flat states (N, n_state), output rows (N, ...), extras)."""
-        rows, extra = jax.vmap(self._step, in_axes=(None, 0, 0))(vector, states, actions)
+        """Step all copies: (next flat states (N, n_state), output rows (N, ...), extras);
+        ``vector``: one parameter vector for all, or one per copy (N, n_params)."""
+        rows, extra = jax.vmap(self._step, in_axes=(0 if vector.ndim == 2 else None, 0, 0))(vector, states, actions)
         return rows[:, : self.layout.n_state], rows, extra
 
     def _reset_batch(self, vector, keys, states, mask):
@@ -144,7 +145,7 @@ class Kernel:
         Each copy's key is split as the single env's is: (keys, states, reset rows, extras);
         rows and extras of the unmasked copies are meaningless."""
         split = jax.vmap(jax.random.split)(keys)
-        fresh, rows, extra = jax.vmap(self._reset, in_axes=(None, 0))(vector, split[:, 1])
+        fresh, rows, extra = jax.vmap(self._reset, in_axes=(0 if vector.ndim == 2 else None, 0))(vector, split[:, 1])
         keys = jnp.where(mask[:, None], split[:, 0], keys)
         return keys, jnp.where(mask[:, None], fresh, states), rows, extra
 

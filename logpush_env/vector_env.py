@@ -15,10 +15,11 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import functional as F
-from .compiled import FRAME_TYPES, kernel, param_vector
+from .compiled import FRAME_TYPES, PARAM_FIELDS, kernel, param_vector
 from .env import LogPushEnv, check_rho
 from .params import preset
 from .processes import check_not_forked
+from .randomisation import check_ranges, draw
 
 TASK_KEYS = ("coverage", "pos_error", "angle_error", "is_success")
 
@@ -65,11 +66,13 @@ class BatchedEnv:
     float32, frames (N, 96, 96, 3) uint8, or the dict of ``environment_state``
     (N, 2 n_vertices) and ``agent_pos`` (N, 2), float64, m.  ``state_obs`` holds the
     state rows of the last reset or step whatever ``obs_type`` is (what a privileged
-    teacher reads beside a pixel student).
+    teacher reads beside a pixel student).  ``randomise``: domain randomisation, {parameter:
+    (low, high)} (``randomisation``): every reset draws the reset copies' parameters anew
+    (generator seeded with ``randomise_seed``); ``copy_vectors`` holds each copy's (N, n_params).
     """
 
     def __init__(self, params, config: F.Config, num_envs: int, max_episode_steps: int | None = 300,
-                 obs_type: str = "state"):
+                 obs_type: str = "state", randomise=None, randomise_seed: int | None = None):
         check_not_forked()
         if int(num_envs) < 1:
             raise ValueError(f"num_envs must be >= 1, got {num_envs!r}")
@@ -78,6 +81,9 @@ class BatchedEnv:
         self.max_episode_steps = max_episode_steps
         self.kernel = kernel(params, config, obs_type)
         self.vector = param_vector(params)
+        self.ranges = check_ranges(params, randomise)
+        self.randomiser = np.random.default_rng(randomise_seed)
+        self.copy_vectors = np.repeat(self.vector[None], self.num_envs, axis=0)
         self.layout = self.kernel.layout
         self.keys = None
         self.states = None
@@ -107,10 +113,16 @@ class BatchedEnv:
         q = self.layout.unpack_state(np.asarray(states))[0]
         return {"environment_state": np.array(extra), "agent_pos": q[:, :2].copy()}
 
+    def _vectors(self):
+        """The kernel's parameter argument: one vector, or one per copy when randomised."""
+        return self.copy_vectors if self.ranges else self.vector
+
     def set_rho(self, rho) -> None:
-        """Set the log-barrier weight (N m) of every copy."""
+        """Set the log-barrier weight (N m) of every copy (a randomised rho keeps its draws)."""
         self.params = self.params.replace(rho=check_rho(rho))
         self.vector = param_vector(self.params)
+        if "rho" not in self.ranges:
+            self.copy_vectors[:, PARAM_FIELDS.index("rho")] = float(self.params.rho)
 
     def seed(self, seed=None) -> None:
         """Copy i gets the key of a single env reset with ``seed + i`` (a random seed if None),
@@ -124,7 +136,9 @@ class BatchedEnv:
         if self.keys is None:
             self.seed(None)
         mask = np.ones(self.num_envs, bool) if mask is None else np.asarray(mask, bool)
-        self.keys, self.states, rows, extra = self.kernel.reset_batch(self.vector, self.keys, self.states, mask)
+        if self.ranges:
+            self.copy_vectors[mask] = draw(self.vector, self.ranges, self.randomiser, int(mask.sum()))
+        self.keys, self.states, rows, extra = self.kernel.reset_batch(self._vectors(), self.keys, self.states, mask)
         self.elapsed[mask] = 0
         rows = np.asarray(rows)
         n_obs = self.layout.n_obs
@@ -139,7 +153,7 @@ class BatchedEnv:
         if not np.all(np.isfinite(actions)):
             bad = np.argwhere(~np.isfinite(actions))[0][0]
             raise ValueError(f"actions must be finite, got {actions[bad]!r} for copy {bad}")
-        self.states, rows, extra = self.kernel.step_batch(self.vector, self.states, actions)
+        self.states, rows, extra = self.kernel.step_batch(self._vectors(), self.states, actions)
         rows = np.asarray(rows)
         self.elapsed += 1
         out = {name: rows[:, sl] for name, sl in self.layout.out_slices.items() if name != "state"}
@@ -233,9 +247,10 @@ def make_vector_env(num_envs: int, preset_name: str = "pusht", **kwargs) -> LogP
 
 
 def make_batched(preset_name: str = "pusht", num_envs: int = 1, rho=None, max_episode_steps: int = 300,
-                 obs_type: str = "state", **config):
-    """A ``BatchedEnv`` for a preset; ``config`` as ``functional.Config``."""
+                 obs_type: str = "state", randomise=None, randomise_seed: int | None = None, **config):
+    """A ``BatchedEnv`` for a preset (``randomise``: per-copy parameter ranges, as
+    ``BatchedEnv``); ``config`` as ``functional.Config``."""
     params = preset(preset_name) if rho is None else preset(preset_name, rho=check_rho(rho))
-    return BatchedEnv(params, F.Config(**config), num_envs, max_episode_steps, obs_type)
+    return BatchedEnv(params, F.Config(**config), num_envs, max_episode_steps, obs_type, randomise, randomise_seed)
 
 
