@@ -146,14 +146,18 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    """Run a subcommand and print its JSON summary; bad input (a ValueError) ends it with one
-    line, ``logpush <command>: error: ...``, and exit status 2, as argparse does for its own."""
+    """Run a subcommand and print its JSON summary; bad input (a ValueError, or a path the
+    system refuses: an OSError) ends it with one line, ``logpush <command>: error: ...``,
+    and exit status 2, as argparse does for its own."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         result = args.func(args)
     except ValueError as error:
         parser.exit(2, f"{parser.prog} {args.command}: error: {error}\n")
+    except OSError as error:  # a path that cannot be made, read or written
+        where = f" {error.filename!r}" if error.filename else ""
+        parser.exit(2, f"{parser.prog} {args.command}: error: cannot use{where}: {error.strerror or error}\n")
     print(json.dumps(result, indent=2))
     return 0
 

@@ -226,3 +226,12 @@ def test_gym_pixels_come_from_gym_pushts_pixels_agent_pos():
     obs, *_ = env.step(np.array([0.5, -0.5]))
     np.testing.assert_array_equal(obs, env.world.get_obs()["pixels"])
     env.close()
+
+
+def test_bad_world_input_is_one_line(cli_error, tmp_path):
+    assert "'box' preset" in cli_error(["evaluate", "--model", "models/box_shac", "--world", "gym-pusht"])
+    assert "first_seed must be >= 0" in cli_error(["evaluate", "--model", "models/pusht_gym_shac/seed_0", "--world",
+                                                   "gym-pusht", "--first-seed", "-5"])
+    blocked = tmp_path / "file"
+    blocked.write_text("")
+    assert "cannot use" in cli_error(["calibrate", "--out", str(blocked / "sub"), "--random-episodes", "1"])

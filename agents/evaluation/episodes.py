@@ -3,9 +3,10 @@ and the evaluation of a stored model in a chosen world.
 
 A world is an env id: ``logpush`` (the model's own env) or ``gym-pusht`` (gym-pusht,
 pymunk, stepped by ``logpush_env.gym_pusht``).  In gym-pusht an episode is gym-pusht's own
-seeded start, and its metrics are LeRobot's: ``pc_success`` (coverage > 0.95 at some
-step; the episode ends there) and the average over episodes of the maximum reward
-clip(coverage / 0.95, 0, 1).
+seeded start, and its metrics are LeRobot's: ``pc_success`` (the percentage of episodes
+with coverage > 0.95 at some step; the episode ends there) and ``avg_max_reward``, the
+average over episodes of the maximum reward clip(coverage / 0.95, 0, 1).  A learned
+policy there reads only gym-pusht's own observation (``logpush_env.gym_pusht``).
 """
 from __future__ import annotations
 
@@ -79,8 +80,27 @@ def world_summary(rows) -> dict:
     success = [[float(r["success"])] for r in rows]
     reward = [[max_reward(r["max_coverage"])] for r in rows]
     est = interval_estimates({"success": success, "reward": reward})
-    return {"episodes": len(rows), "success_rate": est["success"]["mean"], "success_ci": est["success"]["mean_ci"],
-            "max_reward_mean": est["reward"]["mean"], "max_reward_ci": est["reward"]["mean_ci"]}
+    return {"episodes": len(rows), "pc_success": 100.0 * est["success"]["mean"],
+            "avg_max_reward": est["reward"]["mean"], "success_rate": est["success"]["mean"],
+            "success_ci": est["success"]["mean_ci"], "max_reward_mean": est["reward"]["mean"],
+            "max_reward_ci": est["reward"]["mean_ci"]}
+
+
+def check_acts_in_push_t(model_dir, world: str) -> None:
+    """A ValueError where the model in ``model_dir`` (or a sweep's first seed) was trained on
+    a preset that is not push-T with rotation, which is what ``world`` is."""
+    from logpush_env.params import preset
+
+    from .runs import RUN_FILE
+    from .suites import preset_of
+
+    run_path = (seed_dirs(model_dir) or [Path(model_dir)])[0] / RUN_FILE
+    if not run_path.is_file():
+        raise ValueError(f"no {RUN_FILE} in model directory {str(model_dir)!r}: not a `logpush train` output")
+    name = preset_of(json.loads(run_path.read_text())["env_id"])
+    if not preset(name).rotation:
+        raise ValueError(f"the model in {str(model_dir)!r} was trained on the {name!r} preset, which cannot act in "
+                         f"{world} (push-T with rotation): use a pusht or pusht_gym model")
 
 
 def evaluate_in_world(model_dir, load, world: str = "gym-pusht", episodes: int = 100, first_seed: int = 0,
@@ -94,7 +114,10 @@ def evaluate_in_world(model_dir, load, world: str = "gym-pusht", episodes: int =
     seeds of success and max reward with 95% stratified bootstrap intervals."""
     if int(episodes) < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes!r}")
+    if int(first_seed) < 0:
+        raise ValueError(f"first_seed must be >= 0 (gym-pusht's seeds), got {first_seed!r}")
     env_id = world_id(world)
+    check_acts_in_push_t(model_dir, world)
     out = Path(out) if out is not None else Path("logpush_out/eval") / Path(model_dir).resolve().name / world
     runs = seed_dirs(model_dir)
     if runs:
