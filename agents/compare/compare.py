@@ -52,6 +52,7 @@ from ..evaluation.statistics import (
 from ..evaluation.episodes import EPISODE_KEYS, max_reward, run_episode, world_id
 from ..evaluation.suites import standard_suite
 from ..checkpoints import Journal, write_text
+from ..teacher import PLANNER_EXPERTS
 from ..executor import add_executor_arguments, check_executor, chunks, run_jobs
 from .style import display_name
 from ..rl.hyperparams import parse_overrides
@@ -62,10 +63,12 @@ PLANNER_NAMES = ("planner open-loop", "planner MPC")  # IPOPT (the transcription
 SHOOTING_NAMES = ("iLQR MPC", "MPPI")  # on the differentiable step
 RL_NAMES = tuple(f"{algo}{'+curriculum' if curriculum else ''}" for algo, curriculum in RL_METHODS)
 LONG_RL_NAMES = ("ppo 10M",)  # PPO's full-budget sweep, where one is stored (push-T)
-FIRST_ORDER_NAMES = ("shac",)  # learning through the smoothed step
+FIRST_ORDER_NAMES = ("shac", "shac lr decay")  # learning through the smoothed step
 IMITATION_NAMES = ("bc", "dagger", "diffusion")
 TEACHER_NAMES = ("dagger student", "dagger student pixels", "dagger student gym pixels", "diffusion teacher",
-                 "diffusion teacher pixels")  # imitation of a stored SHAC teacher (agents.imitation.student, teacher)
+                 "diffusion teacher pixels", "student of shac best", "student of shac best, randomised",
+                 "student of shac best, noise", "student of ilqr", "pixel student of shac best",
+                 "pixel student of ilqr")  # imitation of a teacher (agents.students, agents.teacher)
 METHOD_NAMES = (PLANNER_NAMES + SHOOTING_NAMES + RL_NAMES + LONG_RL_NAMES + FIRST_ORDER_NAMES + IMITATION_NAMES
                 + TEACHER_NAMES)
 METHOD_GROUPS = {"all": METHOD_NAMES, "planner": PLANNER_NAMES, "shooting": SHOOTING_NAMES,
@@ -75,7 +78,14 @@ STORED_FOLDERS = {"ppo 10M": "{preset}_ppo_none_10M", "shac": "{preset}_shac",  
                   "diffusion": "diffusion_{preset}", "dagger student": "student_{preset}_state",
                   "dagger student pixels": "student_{preset}_pixels",
                   "dagger student gym pixels": "student_pusht_gymstyle_pixels",  # trained on pusht_gym's frames
-                  "diffusion teacher": "diffusion_{preset}_teacher", "diffusion teacher pixels": "diffusion_{preset}_teacher_pixels"}
+                  "diffusion teacher": "diffusion_{preset}_teacher", "diffusion teacher pixels": "diffusion_{preset}_teacher_pixels",
+                  "shac lr decay": "{preset}_shac_lrdecay",  # SHAC with the linear step-size schedule
+                  "student of shac best": "student_{preset}_shacbest_state",  # students of the chosen SHAC actor
+                  "student of shac best, randomised": "student_{preset}_shacbest_random_state",
+                  "student of shac best, noise": "student_{preset}_shacbest_noise_state",
+                  "pixel student of shac best": "student_{preset}_shacbest_gym_pixels",
+                  "student of ilqr": "student_{preset}_ilqr_state",  # students of the batched iLQR MPC
+                  "pixel student of ilqr": "student_{preset}_ilqr_gym_pixels"}
 RESULT_KEYS = ("method", "train_seed", "exec_rho") + EPISODE_KEYS  # exec_rho: in gym-pusht, the planners' model rho
 TABLE_KEYS = ("method", "success_rate", "success_ci", "runs", "max_reward_mean", "final_coverage_mean", "pos_error_mean_mm",
               "angle_error_mean_deg", "steps_to_success_mean", "planning_s_per_task", "training_s", "training_env_steps",
@@ -222,9 +232,10 @@ def stored_methods(preset: str, quick: bool, models: Path, names, iterate: str =
             if name.startswith("diffusion"):
                 method = bc_method(name, run_dir, run, f"stored model {folder.name}", f"{run['episodes']} demos", make)
             elif run["algo"] == "dagger":  # a student: its rounds plus its teacher's training
-                teacher = json.loads((models / teacher_folder(run) / "run.json").read_text())
-                method = Method(name, make, False, run["wall_time_s"] + teacher["wall_time_s"], run["samples"],
-                                f"stored model {folder.name}; DAgger from {run['teacher']} ({teacher['wall_time_s']:.0f} s "
+                taught = run["teacher"] in PLANNER_EXPERTS  # a planner teacher has no training
+                teacher_s = 0.0 if taught else json.loads((models / teacher_folder(run) / "run.json").read_text())["wall_time_s"]
+                method = Method(name, make, False, run["wall_time_s"] + teacher_s, run["samples"],
+                                f"stored model {folder.name}; DAgger from {run['teacher']} ({teacher_s:.0f} s "
                                 f"training), {run['samples']} labelled states, {run['wall_time_s']:.0f} s")
             else:
                 method = Method(name, make, False, run["wall_time_s"], run["env_steps"],
