@@ -56,6 +56,11 @@ def test_quick_compare_writes_every_file_with_the_right_columns(tmp_path, capsys
             assert image.format == "PNG"
     with Image.open(tmp_path / "side_by_side.gif") as gif:
         assert gif.format == "GIF" and gif.n_frames > 1
+    failed = [r for r in read_csv(tmp_path / "results.csv")[1] if r["success"] == "False" and float(r["exec_rho"]) == 1e-4]
+    if failed:  # the last run's failures, drawn (a 25-step episode of a tiny learner fails)
+        assert "failure_coverage" in summary["files"] and "failures" in summary["files"]
+        with Image.open(tmp_path / "failures.png") as image:
+            assert image.format == "PNG"
 
 
 @pytest.mark.parametrize("kwargs, match", [({"preset": "hex"}, "unknown preset"), ({"tasks": -1}, "tasks"),

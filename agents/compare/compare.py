@@ -432,7 +432,7 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
             horizon: Optional[int] = None, methods=("all",), append: bool = False, progress: bool = True,
             executor: str = "local", workers: Optional[int] = None, address: Optional[str] = None,
             tasks_per_job: Optional[int] = None, sweep_tasks: Optional[int] = None, world: str = "logpush",
-            beside=None, planner_options: Optional[dict] = None, iterate: str = "chosen") -> dict:
+            beside=None, planner_options: Optional[dict] = None, iterate: str = "chosen", first_seed: int = 0) -> dict:
     """Run the comparison and write its files into ``out``; returns the summary rows and paths.
 
     ``methods``: method and group names (see ``select_methods``).  ``append``: keep the
@@ -448,7 +448,7 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
     their last (``last``).
 
     ``world="gym-pusht"`` runs every episode in gym-pusht through the bridge (episodes:
-    gym-pusht's seeds 0, 1, ...), the planners planning on ``preset``'s model (``pusht``, or
+    gym-pusht's seeds ``first_seed``, ``first_seed`` + 1, ...), the planners planning on ``preset``'s model (``pusht``, or
     ``pusht_gym``, the model calibrated to gym-pusht) and the learners loaded as for that
     preset; the rho sweep is then the planners' model rho (the learners run once), and each
     summary row gets ``logpush_success``, the method's success in the LogPush comparison
@@ -478,11 +478,14 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
     out.mkdir(parents=True, exist_ok=True)
     env_id = world_id(world) if in_world else PRESET_ENV[preset]
     base_rho = float(preset_params(preset).rho)
-    seeds = list(range(tasks)) if in_world else standard_suite(env_id, "test", tasks).seeds
+    if in_world and (isinstance(first_seed, bool) or not isinstance(first_seed, int) or first_seed < 0):
+        raise ValueError(f"first_seed must be an integer >= 0 (gym-pusht's seeds), got {first_seed!r}")
+    seeds = list(range(first_seed, first_seed + tasks)) if in_world else standard_suite(env_id, "test", tasks).seeds
     rhos = (base_rho,) + tuple(r for r in sweep if not np.isclose(r, base_rho))
     settings = {"preset": preset, "quick": quick, "tasks": tasks, "sweep_tasks": sweep_tasks, "rhos": list(rhos),
                 "max_steps": max_steps, **({"world": world} if in_world else {}),
                 **({"iterate": iterate} if iterate != "chosen" else {}),
+                **({"first_seed": first_seed} if in_world and first_seed else {}),
                 **({"planner_options": planner_options} if planner_options else {})}
     kept = tuple(n for n in METHOD_NAMES if n not in names) if append else ()
     if append and not (out / "run.json").is_file():
@@ -512,13 +515,15 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
              progress=progress, desc=f"compare {preset}", on_result=lambda i, result: journal.add(f"job_{todo[i]}", result))
     finished = journal.done()
     done = [finished[f"job_{i}"] for i in range(len(jobs))]
-    computed = []
+    computed, failed = [], {}
     for k, (method, rho) in enumerate(cells):
         episodes = [episode for owner, chunk in zip(owners, done) if owner == k for episode in chunk]
         rows = [row for row, _ in episodes]
         results += [{"method": method.name, "train_seed": method.run, "exec_rho": rho, **r} for r in rows]
         if rho == base_rho:
             trajectories[method.name] = episodes[0][1]  # the first task's states
+            failed.setdefault(method.name, []).extend((row["seed"], states) for row, states in episodes
+                                                      if not row["success"])
             computed.append(summarize(method, rows, sum(r["steps"] for r in rows)))
     summary += pool_runs(computed, results, base_rho)
     if in_world:
@@ -536,7 +541,8 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
         "results": write_csv(out / "results.csv", results, RESULT_KEYS),
         "summary_csv": write_csv(out / "summary.csv", summary, SUMMARY_KEYS),
     }
-    title = (f"{preset}: {tasks} gym-pusht episodes (seeds 0-{tasks - 1}), planners planning at rho = {base_rho:g} N m"
+    title = (f"{preset}: {tasks} gym-pusht episodes (seeds {seeds[0]}-{seeds[-1]}), planners planning at rho = "
+             f"{base_rho:g} N m"
              if in_world else f"{preset}: {tasks} tasks of the test suite, executed at rho = {base_rho:g} N m")
     title += " (quick)" if quick else ""
     improvement = curriculum_improvement(results, base_rho)
@@ -553,9 +559,10 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
         if any(r["method"] == name and r["exec_rho"] == rho for r in results)
     ]
     files["rho_sweep_csv"] = write_csv(out / "rho_sweep.csv", sweep_rows, ("method", "exec_rho", "success_rate"))
-    from .plots import plot_all
+    from .plots import failures, plot_all
 
     files.update(plot_all(out, preset, summary, results, sweep_rows, trajectories, base_rho, curves))
+    files.update(failures(out, preset_params(preset), results, base_rho, failed))
     journal.close()
     return {"preset": preset, "quick": quick, "tasks": tasks, "summary": summary,
             "probability_of_improvement": improvement, "files": {k: str(v) for k, v in files.items()}}
@@ -597,7 +604,8 @@ def _run(args) -> dict:
                    args.max_steps, args.horizon, args.methods, args.append, progress=not args.no_progress,
                    executor=args.executor, workers=args.workers, address=args.address, tasks_per_job=args.tasks_per_job,
                    sweep_tasks=args.sweep_tasks, world=args.world, beside=args.beside,
-                   planner_options=parse_overrides(args.planner_option), iterate=args.iterate)
+                   planner_options=parse_overrides(args.planner_option), iterate=args.iterate,
+                   first_seed=args.first_seed)
 
 
 def add_subcommands(subparsers) -> None:
@@ -620,6 +628,7 @@ def add_subcommands(subparsers) -> None:
     cmd.add_argument("--append", action="store_true", help="keep the other methods' results of an earlier run in --out")
     cmd.add_argument("--world", default="logpush", choices=["logpush", "gym-pusht"],
                      help="where the episodes run: LogPush's env, or gym-pusht (pymunk) through the bridge")
+    cmd.add_argument("--first-seed", type=int, default=0, help="--world gym-pusht: the first episode's seed (0)")
     cmd.add_argument("--beside", default=None,
                      help="--world gym-pusht: the LogPush comparison's summary.csv beside it (docs/compare/pusht)")
     cmd.add_argument("--planner-option", action="append", default=[], metavar="KEY=VALUE",

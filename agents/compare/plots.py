@@ -97,6 +97,44 @@ def plot_all(out: Path, preset: str, summary, results, sweep_rows, trajectories,
     return files
 
 
+def failures(out: Path, params, results, base_rho: float, examples: dict) -> dict:
+    """What each method's failures have in common: ``failure_coverage.png``, per method the
+    histogram of its failed episodes' best coverage (at ``base_rho``), and ``failures.png``,
+    the trajectories of up to three failed episodes per method (``examples``: method ->
+    [(seed, states (T+1, nq))]); methods without failures are left out."""
+    names = [n for n in dict.fromkeys(r["method"] for r in results)
+             if any(not r["success"] for r in results if r["method"] == n and r["exec_rho"] == base_rho)]
+    files = {}
+    if not names:
+        return files
+    cols = min(GRID_COLUMNS, len(names))
+    rows = -(-len(names) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.6 * rows), squeeze=False)
+    for ax in axes.flat[len(names):]:
+        ax.set_axis_off()
+    for ax, name in zip(axes.flat, names):
+        failed = [r["max_coverage"] for r in results if r["method"] == name and r["exec_rho"] == base_rho
+                  and not r["success"]]
+        total = sum(1 for r in results if r["method"] == name and r["exec_rho"] == base_rho)
+        ax.hist(failed, bins=np.linspace(0.0, 0.95, 20), color=style(name)["color"])
+        ax.set_title(f"{display_name(name)}: {len(failed)} of {total} failed", fontsize=8)
+        ax.set_xlabel("best coverage of a failed episode", fontsize=7)
+    files["failure_coverage"] = _save(fig, out / "failure_coverage.png")
+    shown = [(f"{display_name(n)}: episode {seed} failed", states) for n in names for seed, states in examples.get(n, [])[:3]]
+    if shown:
+        goal = np.asarray(default_goal(params))
+        cols = 3
+        rows = -(-len(shown) // cols)
+        fig, axes = plt.subplots(rows, cols, figsize=(3.4 * cols, 3.6 * rows), squeeze=False)
+        for ax in axes.flat[len(shown):]:
+            ax.set_axis_off()
+        for ax, (title, states) in zip(axes.flat, shown):
+            draw_trajectory(ax, params, states, goal=goal, title=title)
+            ax.title.set_fontsize(8)
+        files["failures"] = _save(fig, out / "failures.png")
+    return files
+
+
 def side_by_side(out: Path, params, runs) -> dict:
     """The same task by several controllers, one panel each in a grid of GRID_COLUMNS:
     trajectories (PNG) and an animation that plays them in step (GIF);
