@@ -165,6 +165,9 @@ def add_subcommands(subparsers) -> None:
 
     add_expert_option(add_demos(subparsers))
     add_export_lerobot(subparsers)
+    from .imitation.gym_demos import add_subcommands as add_export_pusht
+
+    add_export_pusht(subparsers)
     from .imitation.dagger import add_subcommands as add_dagger
 
     add_dagger(subparsers)

@@ -159,6 +159,10 @@ def add_expert_option(demos) -> None:
                        help="the teacher of batched rollouts: a stored agent (e.g. models/pusht_shac/seed_0) or "
                             "ilqr (the iLQR MPC on --preset, default pusht_gym, with --option cost weights)")
     demos.add_argument("--batch", type=int, default=256, help="--expert: episodes rolled out at once")
+    demos.add_argument("--world", default="logpush", choices=["logpush", "gym-pusht"],
+                       help="--expert ilqr: where the episodes run; gym-pusht writes Diffusion Policy's push-T zarr "
+                            "(gym-pusht's seeds from --first-seed)")
+    demos.add_argument("--first-seed", type=int, default=0, help="--world gym-pusht: the first episode's seed")
     from .cli import add_iterate_option
 
     add_iterate_option(demos, "--expert: the teacher")
@@ -168,6 +172,14 @@ def add_expert_option(demos) -> None:
             return planner_demos(args)
         from .rl.hyperparams import parse_overrides
 
+        if args.world == "gym-pusht":
+            from .imitation.gym_demos import record_in_gym
+
+            if args.expert not in PLANNER_EXPERTS or args.preset not in (None, "pusht_gym"):
+                raise ValueError("--world gym-pusht records the iLQR MPC planning on pusht_gym: --expert ilqr")
+            return record_in_gym(args.episodes, args.out, batch=args.batch, first_seed=args.first_seed,
+                                 max_steps=args.max_steps, images=not args.no_images,
+                                 planner_options=parse_overrides(args.option), progress=not args.no_progress)
         if args.planner != "ipopt":
             raise ValueError("--expert demonstrations take no --planner (--expert ilqr is the iLQR MPC)")
         return teacher_demos(args.expert, args.episodes, args.out, rho=args.rho, max_steps=args.max_steps,

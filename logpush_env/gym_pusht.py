@@ -179,6 +179,7 @@ class GymPushTEnv(gym.Env):
         world = self.world
         self.velocity_px = pd_substeps(self.agent_px, self.velocity_px, np.asarray(target, float), world.k_p, world.k_v,
                                        world.dt, self.substeps)[1]
+        self.last_target = np.asarray(target, float)  # what gym-pusht was sent (px)
         obs, reward, terminated, truncated, info = self.world.step(target)
         self._read(obs, info)
         info = self._info(info, coverage=float(info["coverage"]), success=bool(info["is_success"]))
