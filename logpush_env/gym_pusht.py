@@ -58,6 +58,32 @@ def wall_clearance(q, boxes) -> float:
     return float(min((corners - low).min(), (high - corners).min())) / SCALE
 
 
+def place(world, state_px) -> None:
+    """Put gym-pusht's agent (at rest) and block exactly at ``state_px`` (px, rad): the angle
+    first, since pymunk turns a body about its centre of gravity (gym-pusht's own
+    ``reset_to_state`` sets the position first, which moves the T), then one 10 ms substep,
+    as its reset does."""
+    world.agent.position = tuple(float(v) for v in state_px[:2])
+    world.agent.velocity = (0.0, 0.0)
+    world.block.angle = float(state_px[4])
+    world.block.position = tuple(float(v) for v in state_px[2:4])
+    world.space.step(world.dt)
+
+
+def world_frames(qs, size: int = 96) -> np.ndarray:
+    """gym-pusht's own frames (T, size, size, 3) uint8 of LogPush configurations ``qs`` (T, 5),
+    each drawn by gym-pusht with its agent and block placed there."""
+    world = _make_world("state")
+    world.reset(seed=0)
+    world.observation_width = world.observation_height = int(size)
+    frames = []
+    for q in np.atleast_2d(qs):
+        place(world, state_to_gym(q))
+        frames.append(world._render())
+    world.close()
+    return np.array(frames, np.uint8)
+
+
 def pd_substeps(x, v, target, kp: float, kv: float, dt: float, substeps: int) -> tuple:
     """gym-pusht's agent over one step, per axis (px, px/s): each substep
     v += (kp (target - x) + kv (0 - v)) dt, then x += v dt (pymunk's kinematic body);
@@ -158,16 +184,8 @@ class GymPushTEnv(gym.Env):
         return self._observation(obs), info
 
     def _place(self, state_px):
-        """Put gym-pusht's agent and block at ``state_px`` exactly: the angle first, since
-        pymunk turns a body about its centre of gravity (gym-pusht's own ``reset_to_state``
-        sets the position first, which moves the T), then one 10 ms substep, as gym-pusht does."""
-        world = self.world
-        world.agent.position = tuple(state_px[:2])
-        world.agent.velocity = (0.0, 0.0)
-        world.block.angle = float(state_px[4])
-        world.block.position = tuple(state_px[2:4])
-        world.space.step(world.dt)
-        return world.get_obs(), world._get_info()
+        place(self.world, state_px)
+        return self.world.get_obs(), self.world._get_info()
 
     def step(self, action):
         action = check_action(action)

@@ -521,7 +521,7 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
         rows = [row for row, _ in episodes]
         results += [{"method": method.name, "train_seed": method.run, "exec_rho": rho, **r} for r in rows]
         if rho == base_rho:
-            trajectories[method.name] = episodes[0][1]  # the first task's states
+            trajectories.setdefault(method.name, episodes[0][1])  # the first task's (a sweep: its first seed's, as the title)
             failed.setdefault(method.name, []).extend((row["seed"], states) for row, states in episodes
                                                       if not row["success"])
             computed.append(summarize(method, rows, sum(r["steps"] for r in rows)))
@@ -547,6 +547,11 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
     title += " (quick)" if quick else ""
     improvement = curriculum_improvement(results, base_rho)
     keys = TABLE_KEYS + (("logpush_success",) if in_world else ())
+    if in_world:  # LeRobot's names for gym-pusht's two metrics
+        for row in summary:
+            row["pc_success"], row["avg_max_reward"] = 100.0 * row["success_rate"], row["max_reward_mean"]
+        keys = ("method", "pc_success", "avg_max_reward") + tuple(k for k in keys if k not in (
+            "method", "success_rate", "max_reward_mean"))
     write_text(out / "summary.md", f"# {title}\n\n" + markdown_table(summary, keys) + "".join(
         f"\nProbability of improvement, {pair}: {format_interval(p['probability'], p['ci'])}\n"
         for pair, p in improvement.items()))
@@ -561,7 +566,7 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
     files["rho_sweep_csv"] = write_csv(out / "rho_sweep.csv", sweep_rows, ("method", "exec_rho", "success_rate"))
     from .plots import failures, plot_all
 
-    files.update(plot_all(out, preset, summary, results, sweep_rows, trajectories, base_rho, curves))
+    files.update(plot_all(out, preset, summary, results, sweep_rows, trajectories, base_rho, curves, world))
     files.update(failures(out, preset_params(preset), results, base_rho, failed))
     journal.close()
     return {"preset": preset, "quick": quick, "tasks": tasks, "summary": summary,
@@ -581,7 +586,8 @@ def redraw(out) -> dict:
     with (out / "rho_sweep.csv").open(newline="") as f:
         sweep_rows = [dict(method=r["method"], exec_rho=float(r["exec_rho"]), success_rate=float(r["success_rate"]))
                       for r in csv.DictReader(f)]
-    files = plot_all(out, settings["preset"], summary, results, sweep_rows, trajectories, settings["rhos"][0], curves)
+    files = plot_all(out, settings["preset"], summary, results, sweep_rows, trajectories, settings["rhos"][0], curves,
+                     settings.get("world", "logpush"))
     return {"out": str(out), "files": {k: str(v) for k, v in files.items()}}
 
 

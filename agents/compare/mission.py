@@ -2,7 +2,13 @@
 (IPOPT MPC, iLQR MPC, MPPI) and the stored learners (``models/``) push the T on the first
 few tasks of the push-T test suite at the env's rho, in this process; the table is printed
 and the side-by-side picture and GIF are written (``logpush compare`` with a short task
-list and no rho sweep: its other options give the full comparison)."""
+list and no rho sweep: its other options give the full comparison).
+
+``logpush mission --world gym-pusht``: the same in gym-pusht, through the bridge, on its
+first seeded episodes: the planners planning on the calibrated ``pusht_gym`` model with the
+precision cost (they read the mapped state), the learners trained on ``pusht_gym`` reading
+only gym-pusht's observation; the table has LeRobot's metrics, and the picture and GIF are
+gym-pusht's own frames."""
 from __future__ import annotations
 
 from .compare import METHOD_NAMES, compare
@@ -10,30 +16,46 @@ from .compare import METHOD_NAMES, compare
 MISSION_TASKS = 3
 MISSION_METHODS = tuple(n for n in METHOD_NAMES if n not in ("planner open-loop", "ppo+curriculum", "sac+curriculum",
                                                              "dagger student gym pixels"))  # that one: for gym-pusht
+WORLD_MISSION_METHODS = ("planner MPC", "iLQR MPC", "MPPI", "shac", "student of shac best", "pixel student of shac best",
+                         "student of ilqr")  # what is stored for pusht_gym
+PRECISION_COST = {"w_position": 30, "w_angle": 30}  # the planners' cost in gym-pusht (docs/gym_pusht.md)
+WORLDS = ("logpush", "gym-pusht")
 
 
-def mission(tasks: int = MISSION_TASKS, out="logpush_out/mission", models="models", progress: bool = True,
-            iterate: str = "chosen") -> dict:
-    """``compare`` on push-T with ``MISSION_METHODS`` on ``tasks`` test tasks at the preset's
-    rho only (the stored learners: their chosen iterate, or ``iterate`` ``last``); prints its
-    summary table and returns the files written."""
-    result = compare("pusht", out=out, models=models, tasks=tasks, sweep=(), methods=MISSION_METHODS,
-                     progress=progress, iterate=iterate)
+def mission(tasks: int = MISSION_TASKS, out=None, models="models", progress: bool = True,
+            iterate: str = "chosen", world: str = "logpush", methods=None) -> dict:
+    """``compare`` on push-T with ``MISSION_METHODS`` (``world`` gym-pusht: on ``pusht_gym``
+    with ``WORLD_MISSION_METHODS``; ``methods``: others) on ``tasks`` test tasks (or
+    gym-pusht episodes) at the preset's rho only (the stored learners: their chosen
+    iterate, or ``iterate`` ``last``); prints its summary table and returns the files written."""
+    if world not in WORLDS:
+        raise ValueError(f"unknown world {world!r}; choose one of {list(WORLDS)}")
+    in_world = world == "gym-pusht"
+    out = out or ("logpush_out/mission_gym_pusht" if in_world else "logpush_out/mission")
+    result = compare("pusht_gym" if in_world else "pusht", out=out, models=models, tasks=tasks, sweep=(),
+                     methods=methods or (WORLD_MISSION_METHODS if in_world else MISSION_METHODS), progress=progress,
+                     iterate=iterate, world=world, planner_options=PRECISION_COST if in_world else None)
     files = result["files"]
     with open(files["summary_md"]) as f:
         print(f.read())
-    return {"tasks": tasks, "files": {k: files[k] for k in ("summary_md", "side_by_side", "side_by_side_gif") if k in files}}
+    return {"tasks": tasks, "world": world,
+            "files": {k: files[k] for k in ("summary_md", "side_by_side", "side_by_side_gif") if k in files}}
 
 
 def add_subcommands(subparsers) -> None:
     """Add ``mission`` to an argparse subparsers object."""
     cmd = subparsers.add_parser("mission", help="planners and stored learners on a few push-T test tasks: "
                                                 "table, side-by-side picture and GIF")
-    cmd.add_argument("--tasks", type=int, default=MISSION_TASKS, help=f"first tasks of the test suite ({MISSION_TASKS})")
-    cmd.add_argument("--out", default="logpush_out/mission")
+    cmd.add_argument("--tasks", type=int, default=MISSION_TASKS,
+                     help=f"first tasks of the test suite, or gym-pusht episodes ({MISSION_TASKS})")
+    cmd.add_argument("--world", default="logpush", choices=WORLDS,
+                     help="logpush (push-T's test tasks) or gym-pusht (its seeded episodes, through the bridge)")
+    cmd.add_argument("--methods", nargs="+", default=None, help="a subset of the mission's methods (all)")
+    cmd.add_argument("--out", default=None, help="logpush_out/mission (gym-pusht: logpush_out/mission_gym_pusht)")
     cmd.add_argument("--models", default="models", help="stored `logpush train` outputs")
     cmd.add_argument("--no-progress", action="store_true")
     from ..cli import add_iterate_option
 
     add_iterate_option(cmd, "every stored learner")
-    cmd.set_defaults(func=lambda args: mission(args.tasks, args.out, args.models, not args.no_progress, args.iterate))
+    cmd.set_defaults(func=lambda args: mission(args.tasks, args.out, args.models, not args.no_progress, args.iterate,
+                                               args.world, args.methods))

@@ -54,7 +54,9 @@ def plot_success_vs_compute(ax, preset: str, summary, curves) -> None:
                  "lines: validation success during training against its wall time", fontsize=9)
 
 
-def plot_all(out: Path, preset: str, summary, results, sweep_rows, trajectories, base_rho, curves=None) -> dict:
+def plot_all(out: Path, preset: str, summary, results, sweep_rows, trajectories, base_rho, curves=None,
+             world: str = "logpush") -> dict:
+    """Every figure of a comparison (``world`` gym-pusht: the side-by-side from gym-pusht's own frames)."""
     params = preset_params(preset)
     files = {}
     fig, ax = plt.subplots(figsize=(8, 5))
@@ -93,7 +95,7 @@ def plot_all(out: Path, preset: str, summary, results, sweep_rows, trajectories,
     runs = [(f"{display_name(n)}: {'success' if first[n]['success'] else 'fail'} in {first[n]['steps']} steps",
              trajectories[n]) for n in names if n in trajectories and n in first]
     if runs:  # nothing to draw when no controller ran
-        files.update(side_by_side(out, params, runs))
+        files.update(side_by_side(out, params, runs) if world == "logpush" else side_by_side_in_world(out, runs))
     return files
 
 
@@ -153,6 +155,29 @@ def side_by_side(out: Path, params, runs) -> dict:
     # every method's frames at once from the JAX rasterizer, each held at its last state
     videos = [render_frames(params, np.vstack([s, np.repeat(s[-1:], length - len(s), 0)]), goal, GIF_TILE)
               for _, s in runs]
+    videos += [np.full_like(videos[0], 255)] * (rows * cols - len(videos))
+    frames = [np.concatenate([np.concatenate([v[t] for v in videos[r * cols:(r + 1) * cols]], axis=1)
+                              for r in range(rows)], axis=0) for t in range(length)]
+    files["side_by_side_gif"] = write_gif(frames, out / "side_by_side.gif")
+    return files
+
+
+def side_by_side_in_world(out: Path, runs) -> dict:
+    """``side_by_side`` drawn by gym-pusht itself: each panel its own frame of the episode's
+    last state (PNG), and the episodes played in step from its frames (GIF)."""
+    from logpush_env.gym_pusht import world_frames
+
+    cols = min(GRID_COLUMNS, len(runs))
+    rows = -(-len(runs) // cols)
+    length = max(len(states) for _, states in runs)
+    videos = [world_frames(np.vstack([s, np.repeat(s[-1:], length - len(s), 0)]), GIF_TILE) for _, s in runs]
+    fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 3.4 * rows), squeeze=False)
+    for ax in axes.flat:
+        ax.set_axis_off()
+    for ax, (title, _), video in zip(axes.flat, runs, videos):
+        ax.imshow(video[-1])
+        ax.set_title(title, fontsize=8)
+    files = {"side_by_side": _save(fig, out / "side_by_side.png")}
     videos += [np.full_like(videos[0], 255)] * (rows * cols - len(videos))
     frames = [np.concatenate([np.concatenate([v[t] for v in videos[r * cols:(r + 1) * cols]], axis=1)
                               for r in range(rows)], axis=0) for t in range(length)]

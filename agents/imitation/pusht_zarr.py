@@ -108,20 +108,10 @@ def episode_slices(episode_ends) -> list:
     return [slice(int(a), int(b)) for a, b in zip(starts, episode_ends)]
 
 
-def place(world, state_px) -> None:
-    """Put gym-pusht's agent (at rest) and block exactly at ``state_px`` (the angle first:
-    pymunk turns a body about its centre of gravity), then one 10 ms substep, as its reset does."""
-    world.agent.position = tuple(float(v) for v in state_px[:2])
-    world.agent.velocity = (0.0, 0.0)
-    world.block.angle = float(state_px[4])
-    world.block.position = tuple(float(v) for v in state_px[2:4])
-    world.space.step(world.dt)
-
-
 def replay_in_gym(states_px, actions_px, world=None) -> np.ndarray:
     """Replay one episode's actions in gym-pusht from its first state: the states (T, 5) it
     visits before each action (the first one placed), to set beside the stored ``states_px``."""
-    from logpush_env.gym_pusht import _make_world
+    from logpush_env.gym_pusht import _make_world, place
 
     world = world or _make_world("state")
     world.reset(seed=0)

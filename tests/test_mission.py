@@ -1,0 +1,38 @@
+"""Both missions, as a newcomer runs them (on one task and a few stored learners, to stay
+short): the table printed with every method, the side-by-side picture and GIF written, and
+in gym-pusht the table in LeRobot's metrics and the pictures from gym-pusht's own frames."""
+import json
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from logpush_env.cli import main
+
+
+def table_rows(printed: str) -> dict:
+    """method -> cells of the markdown table that the mission prints."""
+    lines = [line for line in printed.splitlines() if line.startswith("| ") and not line.startswith("| method")]
+    header = next(line for line in printed.splitlines() if line.startswith("| method"))
+    keys = [k.strip() for k in header.strip("|").split("|")]
+    return {cells[0]: dict(zip(keys, cells)) for cells in ([c.strip() for c in line.strip("|").split("|")] for line in lines)}
+
+
+@pytest.mark.parametrize("world, methods, metric", [
+    ("logpush", ["shac", "dagger student"], "success_rate"),
+    ("gym-pusht", ["shac", "student of shac best"], "pc_success"),
+])
+def test_mission_prints_every_method_and_draws_them(world, methods, metric, tmp_path, capsys):
+    pytest.importorskip("gym_pusht") if world == "gym-pusht" else None
+    main(["mission", "--world", world, "--tasks", "1", "--methods", *methods, "--out", str(tmp_path), "--no-progress"])
+    printed = capsys.readouterr().out
+    rows = table_rows(printed.split("\n{")[0])
+    assert sorted(rows) == sorted(methods) and all(metric in row for row in rows.values())
+    files = json.loads("{" + printed.split("\n{", 1)[1])["files"]
+    with Image.open(files["side_by_side"]) as picture:
+        assert picture.format == "PNG"
+    with Image.open(files["side_by_side_gif"]) as gif:
+        assert gif.format == "GIF" and gif.n_frames > 1
+        frame = np.array(gif.convert("RGB"))
+    if world == "gym-pusht":  # gym-pusht's own frame: its light-green goal T is in it
+        assert np.any(np.all(np.abs(frame.astype(int) - (144, 238, 144)) < 12, axis=-1))
