@@ -6,7 +6,7 @@ from logpush_env.registration import ENV_IDS
 from .executor import add_executor_arguments
 from .rl.hyperparams import ALGORITHMS, parse_overrides
 
-TRAIN_ALGOS = ALGORITHMS + ("shac", "apg", "bc", "diffusion", "dagger")
+TRAIN_ALGOS = ALGORITHMS + ("shac", "apg", "bc", "diffusion", "diffusion_pusht", "dagger")
 
 
 def _train(args) -> dict:
@@ -36,6 +36,11 @@ def _train(args) -> dict:
 
         return train_bc(args.dataset, args.out, seed=args.seed, progress=not args.no_progress,
                         obs_type=args.obs_type, **parse_overrides(args.hp))
+    if args.algo == "diffusion_pusht":
+        from .imitation.pusht_policy import train_pusht_diffusion
+
+        return train_pusht_diffusion(args.dataset, args.out, seed=args.seed, progress=not args.no_progress,
+                                     **parse_overrides(args.hp))
     if args.algo == "diffusion":
         from .imitation.diffusion import train_diffusion
 
@@ -61,6 +66,12 @@ def _train(args) -> dict:
 
 
 def _evaluate(args) -> dict:
+    from .evaluation.runs import saved_algo
+
+    if args.world is not None and saved_algo(args.model) == "diffusion_pusht":  # acts in plain gym-pusht
+        from .imitation.pusht_policy import evaluate_plain
+
+        return evaluate_plain(args.model, args.episodes, args.first_seed, out=args.out, progress=not args.no_progress)
     if args.world is not None:
         from .evaluation.episodes import evaluate_in_world
         from .models import agent_loader
@@ -105,7 +116,8 @@ def add_subcommands(subparsers) -> None:
     tr.add_argument("--algo", required=True, choices=TRAIN_ALGOS,
                     help="ppo, sac, tqc or crossq (SB3; the last two need sb3-contrib), shac or apg (first-order, "
                          "through the smoothed step), or bc (behaviour cloning "
-                         "of a --dataset), diffusion (diffusion policy of a --dataset), or dagger (a student "
+                         "of a --dataset), diffusion (diffusion policy of a --dataset), diffusion_pusht (diffusion "
+                         "policy of a push-T zarr in Diffusion Policy's layout, acting in plain gym-pusht), or dagger (a student "
                          "of a stored --expert, on the state or on frames)")
     tr.add_argument("--dataset", default=None, help="bc, diffusion: a `logpush demos` output directory or its demos.zarr")
     tr.add_argument("--expert", default=None,

@@ -23,11 +23,11 @@ def recorded(tmp_path_factory):
     out = tmp_path_factory.mktemp("gym")
     summary = record_in_gym(2, out, batch=2, first_seed=11, max_steps=30, planner_options=OPTIONS, progress=False,
                             failures=True)
-    return summary, read_pusht_zarr(out / "pusht.zarr", images=True)
+    return summary, read_pusht_zarr(out / "pusht.zarr", images=True), out
 
 
 def test_export_has_the_human_files_keys_shapes_and_dtypes(recorded):
-    summary, data = recorded
+    summary, data, _ = recorded
     steps, episodes = summary["steps_kept"], summary["kept"]
     assert sorted(data) == sorted(HUMAN_FILE) and episodes == 2
     for key, (shape, dtype) in HUMAN_FILE.items():
@@ -40,7 +40,7 @@ def test_export_has_the_human_files_keys_shapes_and_dtypes(recorded):
 def test_recorded_episodes_are_gym_pushts_own_steps(recorded):
     """States, frames and keypoints are gym-pusht's before each action; replaying the stored
     targets from the first state gives the states back to float32 rounding (< 1e-3 px)."""
-    _, data = recorded
+    _, data, _ = recorded
     for part in episode_slices(data["meta/episode_ends"]):
         states, actions = data["data/state"][part], data["data/action"][part]
         assert replay_error(states, replay_in_gym(states, actions)) < 1e-3
@@ -96,3 +96,28 @@ def test_logpush_demonstrations_convert_to_gym_pushts_units(tmp_path):
                                       data["data/action"][t].astype(float), world.k_p, world.k_v, world.dt, 10)
             np.testing.assert_allclose(x, points_to_gym(logpush.data["target"][t]), atol=2e-2)  # float32 px
     world.close()
+
+
+def test_diffusion_policy_on_the_export_acts_in_plain_gym_pusht(recorded, tmp_path):
+    """Trained on the export (one short epoch), the policy reads plain gym-pusht's own state
+    observation and answers with absolute targets in its pixels; evaluated there, it reports
+    LeRobot's two metrics."""
+    import gymnasium as gym
+
+    from agents.imitation.pusht_policy import PushTDiffusionPolicy, evaluate_plain, features, train_pusht_diffusion
+
+    _, data, out = recorded
+    run = train_pusht_diffusion(out, tmp_path / "dp", epochs=1, batch_size=16, progress=False)
+    assert run["samples"] == len(data["data/action"]) and run["episodes"] == 2
+    x = features(data["data/state"][:3])
+    np.testing.assert_allclose(x[:, :18], data["data/keypoint"][:3].reshape(3, -1), atol=1e-3)
+    np.testing.assert_allclose(x[:, 18:], data["data/state"][:3, :2])
+    env = gym.make("gym_pusht/PushT-v0", obs_type="state")
+    obs, _ = env.reset(seed=3)
+    policy = PushTDiffusionPolicy.load(tmp_path / "dp")
+    action = policy.act(obs)
+    assert action.shape == (2,) and env.action_space.contains(np.clip(action, 0, 512).astype(np.float32))
+    env.close()
+    summary = evaluate_plain(tmp_path / "dp", episodes=1, first_seed=9, max_steps=5, out=tmp_path / "eval",
+                             progress=False)
+    assert summary["episodes"] == 1 and 0 <= summary["pc_success"] <= 100 and 0 <= summary["avg_max_reward"] <= 1
