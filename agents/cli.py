@@ -3,6 +3,7 @@ from __future__ import annotations
 
 from logpush_env.registration import ENV_IDS
 
+from .evaluation.runs import add_iterate_option
 from .executor import add_executor_arguments
 from .rl.hyperparams import ALGORITHMS, parse_overrides
 
@@ -98,14 +99,6 @@ def _evaluate(args) -> dict:
     return evaluate_model(args.model, iterate=args.iterate, suite=args.suite, n_tasks=args.n_tasks, rho=args.rho, out=args.out,
                           progress=not args.no_progress, executor=args.executor, workers=args.workers,
                           address=args.address)
-
-
-def add_iterate_option(parser, what: str) -> None:
-    """``--last-iterate``: ``what`` acts with its run's last actor instead of the ``best/`` one
-    chosen on the validation suite (sets ``iterate``)."""
-    parser.add_argument("--last-iterate", dest="iterate", action="store_const", const="last", default="chosen",
-                        help=f"{what} acts with its run's last actor, not the best/ one chosen on the validation "
-                             "suite (where the run keeps one)")
 
 
 def add_subcommands(subparsers) -> None:

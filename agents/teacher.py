@@ -163,7 +163,7 @@ def add_expert_option(demos) -> None:
                        help="--expert ilqr: where the episodes run; gym-pusht writes Diffusion Policy's push-T zarr "
                             "(gym-pusht's seeds from --first-seed)")
     demos.add_argument("--first-seed", type=int, default=0, help="--world gym-pusht: the first episode's seed")
-    from .cli import add_iterate_option
+    from .evaluation.runs import add_iterate_option
 
     add_iterate_option(demos, "--expert: the teacher")
 

@@ -616,7 +616,7 @@ def _run(args) -> dict:
 
 def add_subcommands(subparsers) -> None:
     """Add ``compare`` to an argparse subparsers object."""
-    from ..cli import add_iterate_option
+    from ..evaluation.runs import add_iterate_option
 
     cmd = subparsers.add_parser("compare", help="planner vs RL on the same seeded tasks: table, plots, rho sweep")
     cmd.add_argument("--preset", choices=sorted(PRESET_ENV), default="pusht")

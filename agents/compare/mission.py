@@ -54,7 +54,7 @@ def add_subcommands(subparsers) -> None:
     cmd.add_argument("--out", default=None, help="logpush_out/mission (gym-pusht: logpush_out/mission_gym_pusht)")
     cmd.add_argument("--models", default="models", help="stored `logpush train` outputs")
     cmd.add_argument("--no-progress", action="store_true")
-    from ..cli import add_iterate_option
+    from ..evaluation.runs import add_iterate_option
 
     add_iterate_option(cmd, "every stored learner")
     cmd.set_defaults(func=lambda args: mission(args.tasks, args.out, args.models, not args.no_progress, args.iterate,

@@ -76,3 +76,11 @@ def chosen_dir(model_dir, iterate: str = "chosen") -> Path:
         raise ValueError(f"unknown iterate {iterate!r}; choose one of {list(ITERATES)}")
     best = Path(model_dir) / BEST_DIR
     return best if iterate == "chosen" and (best / RUN_FILE).is_file() else Path(model_dir)
+
+
+def add_iterate_option(parser, what: str) -> None:
+    """``--last-iterate``: ``what`` acts with its run's last actor instead of the ``best/`` one
+    chosen on the validation suite (sets ``iterate``)."""
+    parser.add_argument("--last-iterate", dest="iterate", action="store_const", const="last", default="chosen",
+                        help=f"{what} acts with its run's last actor, not the best/ one chosen on the validation "
+                             "suite (where the run keeps one)")
