@@ -541,20 +541,7 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
         "results": write_csv(out / "results.csv", results, RESULT_KEYS),
         "summary_csv": write_csv(out / "summary.csv", summary, SUMMARY_KEYS),
     }
-    title = (f"{preset}: {tasks} gym-pusht episodes (seeds {seeds[0]}-{seeds[-1]}), planners planning at rho = "
-             f"{base_rho:g} N m"
-             if in_world else f"{preset}: {tasks} tasks of the test suite, executed at rho = {base_rho:g} N m")
-    title += " (quick)" if quick else ""
-    improvement = curriculum_improvement(results, base_rho)
-    keys = TABLE_KEYS + (("logpush_success",) if in_world else ())
-    if in_world:  # LeRobot's names for gym-pusht's two metrics
-        for row in summary:
-            row["pc_success"], row["avg_max_reward"] = 100.0 * row["success_rate"], row["max_reward_mean"]
-        keys = ("method", "pc_success", "avg_max_reward") + tuple(k for k in keys if k not in (
-            "method", "success_rate", "max_reward_mean"))
-    write_text(out / "summary.md", f"# {title}\n\n" + markdown_table(summary, keys) + "".join(
-        f"\nProbability of improvement, {pair}: {format_interval(p['probability'], p['ci'])}\n"
-        for pair, p in improvement.items()))
+    write_text(out / "summary.md", summary_markdown(settings, summary, results, seeds))
     files["summary_md"] = out / "summary.md"
     sweep_rows = [  # the sweep's tasks at every rho, the base rho included
         {"method": name, "exec_rho": rho,
@@ -573,9 +560,31 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
             "probability_of_improvement": improvement, "files": {k: str(v) for k, v in files.items()}}
 
 
+def summary_markdown(settings: dict, summary, results, seeds) -> str:
+    """summary.md: the title (preset, tasks or gym-pusht episodes, rho), the table (in
+    gym-pusht with LeRobot's names for its metrics) and the curriculum's probabilities of
+    improvement."""
+    preset, tasks, base_rho, in_world = settings["preset"], settings["tasks"], settings["rhos"][0], "world" in settings
+    title = (f"{preset}: {tasks} gym-pusht episodes (seeds {seeds[0]}-{seeds[-1]}), planners planning at rho = "
+             f"{base_rho:g} N m"
+             if in_world else f"{preset}: {tasks} tasks of the test suite, executed at rho = {base_rho:g} N m")
+    title += " (quick)" if settings["quick"] else ""
+    improvement = curriculum_improvement(results, base_rho)
+    keys = TABLE_KEYS + (("logpush_success",) if in_world else ())
+    if in_world:  # LeRobot's names for gym-pusht's two metrics
+        for row in summary:
+            row["pc_success"], row["avg_max_reward"] = 100.0 * row["success_rate"], row["max_reward_mean"]
+        keys = ("method", "pc_success", "avg_max_reward") + tuple(k for k in keys if k not in (
+            "method", "success_rate", "max_reward_mean"))
+    return f"# {title}\n\n" + markdown_table(summary, keys) + "".join(
+        f"\nProbability of improvement, {pair}: {format_interval(p['probability'], p['ci'])}\n"
+        for pair, p in improvement.items())
+
+
 def redraw(out) -> dict:
-    """Draw the figures of the comparison stored in ``out`` again from its files (run.json,
-    results.csv, rho_sweep.csv, trajectories.npz), in the current style; returns their paths."""
+    """Draw the figures and write summary.md of the comparison stored in ``out`` again from its
+    files (run.json, results.csv, rho_sweep.csv, trajectories.npz), in the current style and
+    names; returns their paths."""
     from .plots import plot_all
 
     out = Path(out)
@@ -588,6 +597,9 @@ def redraw(out) -> dict:
                       for r in csv.DictReader(f)]
     files = plot_all(out, settings["preset"], summary, results, sweep_rows, trajectories, settings["rhos"][0], curves,
                      settings.get("world", "logpush"))
+    first = settings.get("first_seed", 0)
+    seeds = list(range(first, first + settings["tasks"])) if "world" in settings else [None]
+    files["summary_md"] = write_text(out / "summary.md", summary_markdown(settings, summary, results, seeds))
     return {"out": str(out), "files": {k: str(v) for k, v in files.items()}}
 
 
