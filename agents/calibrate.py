@@ -3,7 +3,7 @@
 Records transitions in gym-pusht through the bridge (scripted random pushes, stored
 learners' episodes, planner MPC episodes), mapped to LogPush's frame, splits them by
 episode into fit and held-out sets, and fits growing sets of parameters
-(``PARAMETER_STEPS``) by Adam through the step's gradients (``logpush_env.calibration``),
+(``PARAMETER_STEPS``) by Adam through the step's gradients (``logpush_env.model_fit``),
 each from the ``pusht`` preset.  Windows in which the T comes within ``WALL_MARGIN`` of
 gym-pusht's walls are left out: the walls stop the block in gym-pusht, and LogPush's model
 has none.  Writes ``calibration.json`` (the recording's make-up, every step's fitted values
@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from logpush_env import calibration as C
+from logpush_env import model_fit as C
 from logpush_env.params import preset
 
 PARAMETER_STEPS = (("k_a",), ("k_a", "mu"), ("k_a", "mu", "inertia"), ("k_a", "mu", "inertia", "rho"),

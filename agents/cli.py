@@ -14,7 +14,7 @@ def _train(args) -> dict:
     if (args.expert is None) == (args.algo == "dagger"):
         raise ValueError("--expert (a stored teacher) goes with --algo dagger, and --algo dagger needs it")
     if args.algo == "dagger":
-        from .students import train_student
+        from .student_training import train_student
 
         from .evaluation.suites import preset_of
         from .teacher import PLANNER_EXPERTS

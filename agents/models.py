@@ -49,7 +49,7 @@ def _load(algo: str, path: Path, model_dir):
 
         return FirstOrderAgent.load(path)
     if algo == "dagger":  # a student of a stored teacher
-        from .imitation.student import StudentAgent
+        from .imitation.student_policy import StudentAgent
 
         return StudentAgent.load(path)
     if algo == "diffusion":

@@ -4,7 +4,7 @@ import jax
 import numpy as np
 import pytest
 
-from logpush_env import calibration as C
+from logpush_env import model_fit as C
 from logpush_env.params import preset
 
 NAMES = ("k_a", "mu", "inertia", "rho", "com_y")

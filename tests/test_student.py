@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 import torch
 
-from agents.imitation.student import StudentAgent, StudentPolicy
+from agents.imitation.student_policy import StudentAgent, StudentPolicy
 from agents.models import load_agent
-from agents.students import collect, mixture_beta, train_student
+from agents.student_training import collect, mixture_beta, train_student
 from logpush_env.raster import render_frames
 
 TEACHER = "models/pusht_shac/seed_0"

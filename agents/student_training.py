@@ -44,7 +44,7 @@ from . import checkpoints
 from .evaluation.runs import RUN_FILE
 from .evaluation.suites import get_suite, preset_of
 from .teacher import load_teacher, teacher_actions, teacher_name
-from .imitation.student import MODEL_FILE, StudentAgent, StudentPolicy, check_obs_type
+from .imitation.student_policy import MODEL_FILE, StudentAgent, StudentPolicy, check_obs_type
 
 DEFAULTS = dict(rounds=6, episodes=128, max_steps=300, beta=1.0, decay=0.5, updates=2000, batch_size=256, lr=1e-3,
                 hidden=(256, 256), channels=32, shift=2, polish=2000, eval_tasks=100, randomise=None,
