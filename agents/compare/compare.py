@@ -557,7 +557,7 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
     files.update(failures(out, preset_params(preset), results, base_rho, failed))
     journal.close()
     return {"preset": preset, "quick": quick, "tasks": tasks, "summary": summary,
-            "probability_of_improvement": improvement, "files": {k: str(v) for k, v in files.items()}}
+            "probability_of_improvement": curriculum_improvement(results, base_rho), "files": {k: str(v) for k, v in files.items()}}
 
 
 def summary_markdown(settings: dict, summary, results, seeds) -> str:

@@ -116,7 +116,7 @@ def failures(out: Path, params, results, base_rho: float, examples: dict) -> dic
         ax.set_axis_off()
     for ax, name in zip(axes.flat, names):
         failed = [r["max_coverage"] for r in results if r["method"] == name and r["exec_rho"] == base_rho
-                  and not r["success"]]
+                  and not r["success"] and r["max_coverage"] is not None]  # older results kept no max coverage
         total = sum(1 for r in results if r["method"] == name and r["exec_rho"] == base_rho)
         ax.hist(failed, bins=np.linspace(0.0, 0.95, 20), color=style(name)["color"])
         ax.set_title(f"{display_name(name)}: {len(failed)} of {total} failed", fontsize=8)

@@ -22,9 +22,11 @@ TEACHER_BEGIN = "<!-- teacher imitation table: made by `logpush report` -->"
 TEACHER_END = "<!-- end of teacher imitation table -->"
 SOURCES = (  # (column title, summary.csv under docs/compare)
     ("LogPush push-T, 100 test tasks, rho 1e-4", "pusht"),
-    ("gym-pusht, 100 episodes: `pusht` model, `pusht` learners", "gym_pusht"),
-    ("gym-pusht, 100 episodes: calibrated `pusht_gym` model (planners: precision cost) and learners",
-     "gym_pusht_calibrated"),
+    ("gym-pusht, 100 episodes: `pusht` model, `pusht` learners (last iterate; adapter read `info`)", "gym_pusht"),
+    ("gym-pusht, 100 episodes: calibrated `pusht_gym` model (planners: precision cost) and learners (last iterate; "
+     "adapter read `info`)", "gym_pusht_calibrated"),
+    ("gym-pusht, 500 held-out episodes (seeds 1000-1499), fair protocol: `pusht_gym` learners, chosen iterate, "
+     "gym-pusht's own observation only", "gym_pusht_fair"),
 )
 
 
