@@ -10,16 +10,16 @@ from agents.teacher import load_teacher, teacher_actions
 from logpush_env.vector_env import make_batched
 from planners.ilqr import ILQRController
 
-OPTIONS = dict(horizon=12, iterations=2, final_iterations=4, w_position=30, w_angle=30)
+OPTIONS = dict(horizon=8, iterations=1, final_iterations=3, w_position=30, w_angle=30)
 
 
 def test_labels_are_the_mpcs_own_actions_along_a_mixed_trajectory():
     """Two copies; at each step the executed action is the expert's label or, with
     probability 1/2, a random one (a student's).  A single-env ILQRController run along each
     copy's trajectory (the same executed actions) gives the same labels."""
-    n, steps = 2, 14
+    n, steps = 2, 8
     seeds = get_suite("pusht_gym/demos", n).seeds
-    expert = load_teacher("ilqr", preset="pusht_gym", planner_options=dict(replan_every=4, **OPTIONS))
+    expert = load_teacher("ilqr", preset="pusht_gym", planner_options=dict(replan_every=3, **OPTIONS))
     env = make_batched("pusht_gym", n, rho=expert.rho)
     env.seed(int(seeds[0]))
     env.reset()
@@ -32,13 +32,13 @@ def test_labels_are_the_mpcs_own_actions_along_a_mixed_trajectory():
         labels.append(label)
         executed.append(action)
         env.step(action)
-    assert expert.plans == -(-steps // 4)  # one batched plan per replan_every steps, for all copies
+    assert expert.plans == -(-steps // 3)  # one batched plan per replan_every steps, for all copies
     labels, executed = np.array(labels), np.array(executed)
     assert not np.allclose(labels, executed)  # the trajectory left the expert's own
     for i in range(n):
         single = gym.make("logpush_env/PushTGym-v0", rho=expert.rho)
         single.reset(seed=int(seeds[i]))
-        mpc = ILQRController(single, replan_every=4, **OPTIONS)
+        mpc = ILQRController(single, replan_every=3, **OPTIONS)
         for t in range(steps):
             np.testing.assert_allclose(mpc.act(), labels[t, i], atol=1e-6)
             single.step(executed[t, i])

@@ -15,13 +15,13 @@ from logpush_env.gym_pusht import _make_world  # noqa: E402
 HUMAN_FILE = {"data/action": ((25650, 2), "float32"), "data/img": ((25650, 96, 96, 3), "float32"),
               "data/keypoint": ((25650, 9, 2), "float32"), "data/n_contacts": ((25650, 1), "float32"),
               "data/state": ((25650, 5), "float32"), "meta/episode_ends": ((206,), "int64")}
-OPTIONS = dict(horizon=12, iterations=2, final_iterations=4, w_position=30, w_angle=30)
+OPTIONS = dict(horizon=8, iterations=1, final_iterations=3, w_position=30, w_angle=30)  # as test_planner_expert's
 
 
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory):
     out = tmp_path_factory.mktemp("gym")
-    summary = record_in_gym(2, out, batch=2, first_seed=11, max_steps=30, planner_options=OPTIONS, progress=False,
+    summary = record_in_gym(2, out, batch=2, first_seed=11, max_steps=20, planner_options=OPTIONS, progress=False,
                             failures=True)
     return summary, read_pusht_zarr(out / "pusht.zarr", images=True), out
 

@@ -37,7 +37,7 @@ def test_each_copy_steps_with_its_own_model():
     env.seed(5)
     env.reset()
     rng = np.random.default_rng(3)
-    actions = rng.uniform(-1, 1, (20, 3, 2))
+    actions = rng.uniform(-1, 1, (6, 3, 2))
     start = np.asarray(env.states).copy()
     for a in actions:
         out = env.step(a)

@@ -3,7 +3,7 @@ from pathlib import Path
 
 import pytest
 
-from agents.compare.report import BEGIN, END, SOURCES, headline_table, replace_block, report
+from agents.compare.report import BEGIN, END, SOURCES, headline_table, replace_block, report, sweep_table
 
 ROOT = Path(__file__).resolve().parents[1]
 HEADER = "method,success_rate,success_ci,runs,max_reward_mean,planning_s_per_task,training_s\n"
@@ -11,7 +11,20 @@ HEADER = "method,success_rate,success_ci,runs,max_reward_mean,planning_s_per_tas
 
 def test_committed_headline_tables_match_the_stored_files():
     assert report(ROOT / "README.md", ROOT / "docs" / "compare", check=True,
-                  imitation=ROOT / "docs" / "imitation.md")["up_to_date"]
+                  imitation=ROOT / "docs" / "imitation.md", models=ROOT / "models")["up_to_date"]
+
+
+def test_sweep_table_is_made_from_each_sweeps_files():
+    """A row of models/README.md's table: its seeds' success from summary.json, its training
+    wall time from each run.json."""
+    import json
+
+    row = next(line for line in sweep_table(ROOT / "models").splitlines() if line.startswith("| box_sac_none |"))
+    summary = json.loads((ROOT / "models" / "box_sac_none" / "summary.json").read_text())
+    assert ", ".join(f"{r['success_rate']:.2f}" for r in summary["per_seed"]) in row
+    walls = [json.loads((ROOT / "models" / "box_sac_none" / f"seed_{k}" / "run.json").read_text())["wall_time_s"]
+             for k in summary["seeds"]]
+    assert f"{sum(walls) / len(walls):,.0f} ({min(walls):,.0f}-{max(walls):,.0f})" in row and "SAC, batch 256" in row
 
 
 def test_table_joins_the_comparisons_and_names_ipopt(tmp_path):

@@ -70,6 +70,48 @@ def headline_table(docs="docs/compare", only=None) -> str:
     return "\n".join(lines) + "\n"
 
 
+SWEEP_BEGIN, SWEEP_END = "<!-- sweep table: made by `logpush report` -->", "<!-- end of sweep table -->"
+SWEEP_ORDER = ("box_ppo_none", "box_ppo_curriculum", "box_sac_none", "pusht_ppo_none", "pusht_ppo_curriculum",
+               "pusht_sac_none", "pusht_norot_ppo_none", "pusht_norot_ppo_curriculum", "pusht_norot_sac_none",
+               "pusht_ppo_none_10M", "box_ppo_pixels_none")  # the SB3 sweeps of models/, in the table's order
+
+
+def setting(run: dict) -> str:
+    """A sweep's setting from its first run.json: the algorithm, batch, network, observation."""
+    hp = run["hyperparams"]
+    width = "x".join(str(w) for w in hp["policy_kwargs"]["net_arch"])
+    text = f"{run['algo'].upper()}, batch {hp['batch_size']}, {width}"
+    if hp.get("gradient_steps"):
+        text += f", {hp['gradient_steps']} updates per step"
+    return text + (", 96x96 pixels" if run.get("obs_type") == "pixels" else "")
+
+
+def sweep_table(models="models") -> str:
+    """The markdown table of models/README.md: per stored SB3 sweep (``SWEEP_ORDER``) its
+    seeds, env steps and training wall time per seed (run.json) and its test success per seed,
+    IQM and mean with their intervals (summary.json)."""
+    import json
+
+    lines = ["| run | setting | seeds | env steps per seed | training wall s per seed, mean (range) | "
+             "test success per seed | IQM [95% CI] | mean [95% CI] |", "|---|---|---|---|---|---|---|---|"]
+    for name in SWEEP_ORDER:
+        folder = Path(models) / name
+        if not (folder / "summary.json").is_file():
+            continue
+        summary = json.loads((folder / "summary.json").read_text())
+        runs = [json.loads((folder / f"seed_{k}" / "run.json").read_text()) for k in summary["seeds"]]
+        walls = [r["wall_time_s"] for r in runs]
+        steps = sorted({r["env_steps"] for r in runs})
+        rate = summary["success_rate"]
+        seeds = ", ".join(str(k) for k in summary["seeds"])
+        lines.append(f"| {name} | {setting(runs[0])} | {seeds} | {', '.join(f'{n:,}' for n in steps)} | "
+                     f"{sum(walls) / len(walls):,.0f} ({min(walls):,.0f}-{max(walls):,.0f}) | "
+                     + ", ".join(f"{r['success_rate']:.2f}" for r in summary["per_seed"])
+                     + f" | {rate['iqm']:.2f} [{rate['iqm_ci'][0]:.2f}, {rate['iqm_ci'][1]:.2f}] | "
+                     f"{rate['mean']:.2f} [{rate['mean_ci'][0]:.2f}, {rate['mean_ci'][1]:.2f}] |")
+    return "\n".join(lines) + "\n"
+
+
 def replace_block(text: str, table: str, begin: str = BEGIN, end: str = END) -> str:
     """``text`` with the block between ``begin`` and ``end`` replaced by ``table``."""
     if begin not in text or end not in text:
@@ -79,14 +121,17 @@ def replace_block(text: str, table: str, begin: str = BEGIN, end: str = END) -> 
     return f"{head}{begin}\n{table}{end}{tail}"
 
 
-def report(readme="README.md", docs="docs/compare", check: bool = False, imitation=None) -> dict:
+def report(readme="README.md", docs="docs/compare", check: bool = False, imitation=None, models=None) -> dict:
     """Rewrite (or with ``check`` only compare) the README's headline table and, when
-    ``imitation`` (a path) is given, its teacher imitation table, from the stored files."""
+    ``imitation`` (a path) is given, its teacher imitation table, and when ``models`` (a
+    folder) is given, its README's sweep table, from the stored files."""
     from .compare import TEACHER_NAMES
 
     blocks = [(Path(readme), headline_table(docs), BEGIN, END)]
     if imitation is not None:
         blocks.append((Path(imitation), headline_table(docs, TEACHER_NAMES), TEACHER_BEGIN, TEACHER_END))
+    if models is not None:
+        blocks.append((Path(models) / "README.md", sweep_table(models), SWEEP_BEGIN, SWEEP_END))
     rows = {}
     for path, table, begin, end in blocks:
         text = path.read_text()
@@ -101,7 +146,7 @@ def report(readme="README.md", docs="docs/compare", check: bool = False, imitati
 
 
 def _run(args) -> dict:
-    return report(args.readme, args.docs, args.check, args.imitation)
+    return report(args.readme, args.docs, args.check, args.imitation, args.models)
 
 
 def add_subcommands(subparsers) -> None:
@@ -110,5 +155,6 @@ def add_subcommands(subparsers) -> None:
     cmd.add_argument("--readme", default="README.md")
     cmd.add_argument("--imitation", default="docs/imitation.md", help="the page with the teacher imitation table")
     cmd.add_argument("--docs", default="docs/compare", help="the folder of the stored comparisons")
+    cmd.add_argument("--models", default="models", help="the stored models (their README's sweep table)")
     cmd.add_argument("--check", action="store_true", help="only check that the README's table matches the files")
     cmd.set_defaults(func=_run)
