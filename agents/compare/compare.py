@@ -63,7 +63,7 @@ PLANNER_NAMES = ("planner open-loop", "planner MPC")  # IPOPT (the transcription
 SHOOTING_NAMES = ("iLQR MPC", "MPPI")  # on the differentiable step
 RL_NAMES = tuple(f"{algo}{'+curriculum' if curriculum else ''}" for algo, curriculum in RL_METHODS)
 LONG_RL_NAMES = ("ppo 10M",)  # PPO's full-budget sweep, where one is stored (push-T)
-FIRST_ORDER_NAMES = ("shac", "shac lr decay")  # learning through the smoothed step
+FIRST_ORDER_NAMES = ("shac", "shac 128 copies")  # learning through the smoothed step
 IMITATION_NAMES = ("bc", "dagger", "diffusion")
 TEACHER_NAMES = ("dagger student", "dagger student pixels", "dagger student gym pixels", "diffusion teacher",
                  "diffusion teacher pixels", "student of shac best", "student of shac best, randomised",
@@ -79,7 +79,7 @@ STORED_FOLDERS = {"ppo 10M": "{preset}_ppo_none_10M", "shac": "{preset}_shac",  
                   "dagger student pixels": "student_{preset}_pixels",
                   "dagger student gym pixels": "student_pusht_gymstyle_pixels",  # trained on pusht_gym's frames
                   "diffusion teacher": "diffusion_{preset}_teacher", "diffusion teacher pixels": "diffusion_{preset}_teacher_pixels",
-                  "shac lr decay": "{preset}_shac_lrdecay",  # SHAC with the linear step-size schedule
+                  "shac 128 copies": "{preset}_shac_128",  # SHAC on twice the env copies
                   "student of shac best": "student_{preset}_shacbest_state",  # students of the chosen SHAC actor
                   "student of shac best, randomised": "student_{preset}_shacbest_random_state",
                   "student of shac best, noise": "student_{preset}_shacbest_noise_state",

@@ -27,7 +27,7 @@ STYLES = {  # display name -> (colour, marker): planners squares and diamonds, l
     "dagger student gym pixels": ("#393b79", "X"),
     "diffusion teacher": ("#dbdb8d", "*"),
     "diffusion teacher pixels": ("#637939", "*"),
-    "shac lr decay": ("#5254a3", "^"),
+    "shac 128 copies": ("#5254a3", "^"),
     "student of shac best": ("#6b6ecf", "P"),  # the fifth stage's students: tab20b's blues, greens, reds
     "student of shac best, randomised": ("#8ca252", "P"),
     "student of shac best, noise": ("#bd9e39", "P"),
