@@ -82,3 +82,21 @@ def test_fit_recovers_known_parameters(recording):
     assert fitted.com_y == pytest.approx(TRUTH.com_y, abs=1e-3)
     with pytest.raises(ValueError, match="cannot fit"):
         C.fit(preset("pusht"), ("boxes",), recording)
+
+
+def test_bootstrap_spread_brackets_resampled_fits(tmp_path):
+    """``calibrate --bootstrap``: each resample of the episodes is fitted from the preset toward
+    the parameters that made them, the resamples differ, and the spread brackets them."""
+    import json
+
+    from agents.calibrate import bootstrap
+
+    truth = preset("pusht_gym").replace(k_a=1800.0, com_y=-0.004)
+    simulated(truth, episodes=12, steps=8).save(tmp_path / "recording.npz")
+    summary = bootstrap(tmp_path / "recording.npz", tmp_path, resamples=3, iterations=30, length=5,
+                        learning_rate=0.05, progress=False)
+    assert json.loads((tmp_path / "bootstrap.json").read_text()) == summary
+    k_a = [v["k_a"] for v in summary["values"]]
+    assert all(k > 1500.0 for k in k_a) and len(set(k_a)) == 3  # each moved toward 1,800 from the preset's 1,500
+    for name, s in summary["spread"].items():
+        assert s["min"] <= s["p5"] <= s["p95"] <= s["max"], name

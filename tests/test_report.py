@@ -11,7 +11,8 @@ HEADER = "method,success_rate,success_ci,runs,max_reward_mean,planning_s_per_tas
 
 def test_committed_headline_tables_match_the_stored_files():
     assert report(ROOT / "README.md", ROOT / "docs" / "compare", check=True,
-                  imitation=ROOT / "docs" / "imitation.md", models=ROOT / "models")["up_to_date"]
+                  imitation=ROOT / "docs" / "imitation.md", models=ROOT / "models",
+                  calibration=ROOT / "docs" / "calibration.md")["up_to_date"]
 
 
 def test_sweep_table_is_made_from_each_sweeps_files():

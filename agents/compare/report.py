@@ -112,6 +112,22 @@ def sweep_table(models="models") -> str:
     return "\n".join(lines) + "\n"
 
 
+BOOTSTRAP_BEGIN, BOOTSTRAP_END = "<!-- bootstrap table: made by `logpush report` -->", "<!-- end of bootstrap table -->"
+
+
+def bootstrap_table(path) -> str:
+    """docs/calibration.md's table of the fit's spread, from ``bootstrap.json``
+    (``logpush calibrate --bootstrap``): per parameter the preset's value, the resamples'
+    min and max and their 5th and 95th percentiles."""
+    import json
+
+    spread = json.loads(Path(path).read_text())["spread"]
+    lines = ["| parameter | preset | min | max | 5th - 95th percentile |", "|---|---:|---:|---:|---|"]
+    lines += [f"| {name} | {v['preset']:.4g} | {v['min']:.4g} | {v['max']:.4g} | {v['p5']:.4g} - {v['p95']:.4g} |"
+              for name, v in spread.items()]
+    return "\n".join(lines) + "\n"
+
+
 def replace_block(text: str, table: str, begin: str = BEGIN, end: str = END) -> str:
     """``text`` with the block between ``begin`` and ``end`` replaced by ``table``."""
     if begin not in text or end not in text:
@@ -121,10 +137,12 @@ def replace_block(text: str, table: str, begin: str = BEGIN, end: str = END) -> 
     return f"{head}{begin}\n{table}{end}{tail}"
 
 
-def report(readme="README.md", docs="docs/compare", check: bool = False, imitation=None, models=None) -> dict:
+def report(readme="README.md", docs="docs/compare", check: bool = False, imitation=None, models=None,
+           calibration=None) -> dict:
     """Rewrite (or with ``check`` only compare) the README's headline table and, when
     ``imitation`` (a path) is given, its teacher imitation table, and when ``models`` (a
-    folder) is given, its README's sweep table, from the stored files."""
+    folder) is given, its README's sweep table, and when ``calibration`` (the page) is given,
+    its bootstrap table (from the page's ``calibration/bootstrap.json``), from the stored files."""
     from .compare import TEACHER_NAMES
 
     blocks = [(Path(readme), headline_table(docs), BEGIN, END)]
@@ -132,6 +150,10 @@ def report(readme="README.md", docs="docs/compare", check: bool = False, imitati
         blocks.append((Path(imitation), headline_table(docs, TEACHER_NAMES), TEACHER_BEGIN, TEACHER_END))
     if models is not None:
         blocks.append((Path(models) / "README.md", sweep_table(models), SWEEP_BEGIN, SWEEP_END))
+    if calibration is not None:
+        page = Path(calibration)
+        blocks.append((page, bootstrap_table(page.parent / "calibration" / "bootstrap.json"), BOOTSTRAP_BEGIN,
+                       BOOTSTRAP_END))
     rows = {}
     for path, table, begin, end in blocks:
         text = path.read_text()
@@ -146,7 +168,7 @@ def report(readme="README.md", docs="docs/compare", check: bool = False, imitati
 
 
 def _run(args) -> dict:
-    return report(args.readme, args.docs, args.check, args.imitation, args.models)
+    return report(args.readme, args.docs, args.check, args.imitation, args.models, args.calibration)
 
 
 def add_subcommands(subparsers) -> None:
@@ -156,5 +178,6 @@ def add_subcommands(subparsers) -> None:
     cmd.add_argument("--imitation", default="docs/imitation.md", help="the page with the teacher imitation table")
     cmd.add_argument("--docs", default="docs/compare", help="the folder of the stored comparisons")
     cmd.add_argument("--models", default="models", help="the stored models (their README's sweep table)")
+    cmd.add_argument("--calibration", default="docs/calibration.md", help="the page with the fit's bootstrap table")
     cmd.add_argument("--check", action="store_true", help="only check that the README's table matches the files")
     cmd.set_defaults(func=_run)
