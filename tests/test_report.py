@@ -34,11 +34,15 @@ def test_table_joins_the_comparisons_and_names_ipopt(tmp_path):
         HEADER + 'planner MPC,0.99,"0.99 [0.97, 1.00]",,,12.2,\nshac,1.0,"1.00 [0.82, 1.00]",5,,,583\n')
     (tmp_path / SOURCES[1][1]).mkdir()
     (tmp_path / SOURCES[1][1] / "summary.csv").write_text(HEADER + 'shac,0.05,"0.05 [0.00, 0.18]",5,0.932,,583\n')
+    (tmp_path / SOURCES[2][1]).mkdir()
+    (tmp_path / SOURCES[2][1] / "summary.csv").write_text(HEADER + 'shac,0.4,"0.41 [0.01, 0.85]",5,0.886,,583\n')
     lines = headline_table(tmp_path).splitlines()
     assert len(lines) == 4  # header, rule, two methods
+    assert SOURCES[3][0] not in lines[0]  # a comparison not stored has no column
     ipopt, shac = lines[2], lines[3]
     assert ipopt.startswith("| IPOPT MPC | 0.99 [0.97, 1.00] | - | - |") and "12.2 s per task" in ipopt
-    assert "| 1.00 [0.82, 1.00], 5 seeds | 0.05 [0.00, 0.18], 5 seeds, max reward 0.932 | - |" in shac
+    assert ("| 1.00 [0.82, 1.00], 5 seeds | 0.05 [0.00, 0.18], 5 seeds, max reward 0.932 | 0.41 [0.01, 0.85], 5 seeds, "
+            "max reward 0.886 |") in shac
     assert shac.endswith("| 583 s |")
 
 

@@ -57,12 +57,13 @@ def cell(row) -> str:
 
 def headline_table(docs="docs/compare", only=None) -> str:
     """The markdown table of every method in any of the SOURCES' summary.csv files (those in
-    ``only``, when given)."""
-    tables = [read_summary(Path(docs) / name / "summary.csv") for _, name in SOURCES]
+    ``only``, when given); a comparison not stored (yet) has no column."""
+    sources = [(title, name) for title, name in SOURCES if (Path(docs) / name / "summary.csv").is_file()]
+    tables = [read_summary(Path(docs) / name / "summary.csv") for _, name in sources]
     methods = [m for m in dict.fromkeys(m for table in tables for m in table) if only is None or m in only]
-    lines = ["| method | " + " | ".join(title for title, _ in SOURCES)
+    lines = ["| method | " + " | ".join(title for title, _ in sources)
              + " | compute: planning per task, or training (imitation: + its demonstrations' planning) |",
-             "|---|" + "---|" * (len(SOURCES) + 1)]
+             "|---|" + "---|" * (len(sources) + 1)]
     for method in methods:
         first = next(t[method] for t in tables if method in t)
         lines.append(f"| {display_name(method)} | " + " | ".join(cell(t.get(method)) for t in tables)
