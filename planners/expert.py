@@ -55,7 +55,7 @@ class ILQRExpert:
     def act_on_states(self, q, goals) -> np.ndarray:
         q, goals = np.asarray(q, float), np.asarray(goals, float)
         n, horizon = len(q), self.options.horizon
-        if self._controls is None or self._index >= self.replan_every:
+        if self._controls is None or self._index >= min(self.replan_every, horizon):  # a short plan ends first
             self._replan(q, goals, n, horizon)
         action = self._controls[:, self._index] / self.params.u_max
         self._index += 1
