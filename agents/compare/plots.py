@@ -155,10 +155,7 @@ def side_by_side(out: Path, params, runs) -> dict:
     # every method's frames at once from the JAX rasterizer, each held at its last state
     videos = [render_frames(params, np.vstack([s, np.repeat(s[-1:], length - len(s), 0)]), goal, GIF_TILE)
               for _, s in runs]
-    videos += [np.full_like(videos[0], 255)] * (rows * cols - len(videos))
-    frames = [np.concatenate([np.concatenate([v[t] for v in videos[r * cols:(r + 1) * cols]], axis=1)
-                              for r in range(rows)], axis=0) for t in range(length)]
-    files["side_by_side_gif"] = write_gif(frames, out / "side_by_side.gif")
+    files["side_by_side_gif"] = grid_gif(videos, rows, cols, out / "side_by_side.gif")
     return files
 
 
@@ -178,11 +175,16 @@ def side_by_side_in_world(out: Path, runs) -> dict:
         ax.imshow(video[-1])
         ax.set_title(title, fontsize=8)
     files = {"side_by_side": _save(fig, out / "side_by_side.png")}
-    videos += [np.full_like(videos[0], 255)] * (rows * cols - len(videos))
-    frames = [np.concatenate([np.concatenate([v[t] for v in videos[r * cols:(r + 1) * cols]], axis=1)
-                              for r in range(rows)], axis=0) for t in range(length)]
-    files["side_by_side_gif"] = write_gif(frames, out / "side_by_side.gif")
+    files["side_by_side_gif"] = grid_gif(videos, rows, cols, out / "side_by_side.gif")
     return files
+
+
+def grid_gif(videos, rows: int, cols: int, path: Path) -> Path:
+    """A GIF of equally long videos (T, h, w, 3) tiled in ``rows`` x ``cols`` (empty tiles white)."""
+    videos = list(videos) + [np.full_like(videos[0], 255)] * (rows * cols - len(videos))
+    frames = [np.concatenate([np.concatenate([v[t] for v in videos[r * cols:(r + 1) * cols]], axis=1)
+                              for r in range(rows)], axis=0) for t in range(len(videos[0]))]
+    return write_gif(frames, path)
 
 
 def _save(fig, path: Path) -> Path:

@@ -223,6 +223,25 @@ def sample(model, ddim, cond, horizon: int, generator) -> torch.Tensor:
     return x
 
 
+def train_epoch(model, ddpm, chunks, condition, valid, optimizer, schedule, ema, generator, batch_size: int,
+                steps: int) -> float:
+    """One epoch of ``steps`` AdamW minibatches of ``noise_loss`` in a random order (``condition(rows,
+    generator)``: the samples' condition), each followed by the schedule's and the EMA's step;
+    returns the mean loss."""
+    model.train()
+    order, total = torch.randperm(len(chunks), generator=generator), 0.0
+    for b in range(steps):
+        batch = order[b * batch_size : (b + 1) * batch_size]
+        loss = noise_loss(unet_of(model), ddpm, chunks[batch], condition(batch, generator), valid[batch], generator)
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+        schedule.step()
+        ema.step(model.parameters())
+        total += loss.item()
+    return total / steps
+
+
 def train_diffusion(dataset, out, seed: int = 0, torch_threads: int = 1, progress: bool = True,
                     obs_type: str = "state", **settings) -> dict:
     """Fit the denoiser on the replay buffer ``dataset`` (a ``demos.zarr`` or a ``logpush
@@ -278,19 +297,8 @@ def train_diffusion(dataset, out, seed: int = 0, torch_threads: int = 1, progres
     start = time.perf_counter() - before
     for epoch in tqdm(range(first, s["epochs"]), desc="diffusion", unit="epoch", disable=not progress,
                       initial=first, total=s["epochs"]):
-        model.train()
-        order, total = torch.randperm(len(chunks), generator=generator), 0.0
-        for b in range(steps_per_epoch):
-            batch = order[b * s["batch_size"] : (b + 1) * s["batch_size"]]
-            loss = noise_loss(unet_of(model), ddpm, chunks[batch], condition(batch, generator), valid[batch],
-                              generator)
-            optimizer.zero_grad()
-            loss.backward()
-            optimizer.step()
-            schedule.step()
-            ema.step(model.parameters())
-            total += loss.item()
-        epoch_losses.append(total / steps_per_epoch)
+        epoch_losses.append(train_epoch(model, ddpm, chunks, condition, valid, optimizer, schedule, ema, generator,
+                                        s["batch_size"], steps_per_epoch))
         checkpoints.save(out / checkpoints.CHECKPOINT_FILE, record, checkpoints.torch_training(
             model, optimizer, schedule, generator, ema=ema.state_dict(), epoch=epoch, epoch_losses=epoch_losses,
             wall_time_s=time.perf_counter() - start))

@@ -22,7 +22,7 @@ import numpy as np
 import torch
 
 from ..evaluation.runs import RUN_FILE, stored_path
-from .diffusion import MinMax, check_settings, edge_padded, history_index, network, noise_loss, sample, schedulers
+from .diffusion import MinMax, check_settings, edge_padded, history_index, network, sample, schedulers, train_epoch
 from .pusht_zarr import block_keypoints, read_pusht_zarr
 
 ALGO = "diffusion_pusht"
@@ -79,18 +79,8 @@ def train_pusht_diffusion(dataset, out, seed: int = 0, torch_threads: int = 1, p
     generator = torch.Generator().manual_seed(int(seed))
     start, losses = time.perf_counter(), []
     for _ in tqdm(range(s["epochs"]), desc="diffusion (push-T zarr)", unit="epoch", disable=not progress):
-        model.train()
-        order, total = torch.randperm(len(chunks), generator=generator), 0.0
-        for b in range(steps_per_epoch):
-            batch = order[b * s["batch_size"] : (b + 1) * s["batch_size"]]
-            loss = noise_loss(model, ddpm, chunks[batch], cond[batch], valid[batch], generator)
-            optimizer.zero_grad()
-            loss.backward()
-            optimizer.step()
-            schedule.step()
-            ema.step(model.parameters())
-            total += loss.item()
-        losses.append(total / steps_per_epoch)
+        losses.append(train_epoch(model, ddpm, chunks, lambda rows, generator=None: cond[rows], valid, optimizer,
+                                  schedule, ema, generator, s["batch_size"], steps_per_epoch))
     ema.copy_to(model.parameters())
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
