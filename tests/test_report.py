@@ -1,26 +1,84 @@
-"""``logpush report``: the README's headline table is made from the stored comparison files."""
+"""``logpush report``: every generated table of the README, docs/ and models/README.md is made
+from the stored files it quotes, and a table that differs from them is caught."""
+import json
+import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
-from agents.compare.report import BEGIN, END, SOURCES, headline_table, replace_block, report, sweep_table
+from agents.compare.doc_tables import SOURCES, comparison_table, headline_table, read_csv, sweep_table
+from agents.compare.report import BLOCKS, markers, replace_block, report
 
 ROOT = Path(__file__).resolve().parents[1]
 HEADER = "method,success_rate,success_ci,runs,max_reward_mean,planning_s_per_task,training_s\n"
 
 
-def test_committed_headline_tables_match_the_stored_files():
-    assert report(ROOT / "README.md", ROOT / "docs" / "compare", check=True,
-                  imitation=ROOT / "docs" / "imitation.md", models=ROOT / "models",
-                  calibration=ROOT / "docs" / "calibration.md")["up_to_date"]
+def test_committed_pages_match_the_stored_files():
+    """Every block of BLOCKS, in every page, is what the stored files make now."""
+    assert report(ROOT, check=True)["up_to_date"]
+
+
+def copy_pages(to: Path) -> None:
+    for page in {page for page, _, _ in BLOCKS}:
+        (to / page).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(ROOT / page, to / page)
+
+
+def test_a_block_edited_by_hand_is_caught_and_rewritten(tmp_path, cli_error):
+    copy_pages(tmp_path)
+    page = tmp_path / "docs" / "gym_pusht.md"
+    original = page.read_text()
+    begin, end = markers("levers")
+    head, rest = original.split(begin)
+    block, tail = rest.split(end)
+    assert "| 0.15 |" in block
+    page.write_text(head + begin + block.replace("| 0.15 |", "| 0.16 |", 1) + end + tail)
+    error = cli_error(["report", "--root", str(ROOT), "--pages", str(tmp_path), "--check"])
+    assert str(page) in error and "levers" in error and "differ" in error
+    assert report(ROOT, pages=tmp_path)["rewritten"] == {str(page): ["levers"]}
+    assert page.read_text() == original
+    assert report(ROOT, check=True, pages=tmp_path)["up_to_date"]
+
+
+def test_a_page_without_its_block_is_refused_before_anything_is_written(tmp_path, cli_error):
+    copy_pages(tmp_path)
+    readme = tmp_path / "README.md"
+    readme.write_text(f"front\n{markers('headline')[0]}\n| stale |\n{markers('headline')[1]}\nback\n")
+    (tmp_path / "docs" / "rl.md").write_text("no markers\n")
+    error = cli_error(["report", "--root", str(ROOT), "--pages", str(tmp_path)])
+    assert "rl.md" in error and "no generated block" in error
+    assert "| stale |" in readme.read_text()  # nothing written
+    with pytest.raises(ValueError, match="no generated block"):
+        replace_block("no markers", "table", *markers("headline"))
+
+
+def test_report_imports_no_jax():
+    code = ("import sys; from agents.compare.report import report; report(sys.argv[1], check=True); "
+            "assert 'jax' not in sys.modules and 'torch' not in sys.modules")
+    subprocess.run([sys.executable, "-c", code, str(ROOT)], check=True, cwd=ROOT)
+
+
+def test_comparison_table_is_made_from_the_summary_and_the_rho_sweep():
+    """A row of docs/compare.md's push-T table: its interval from summary.csv, its success at
+    rho 1e-6 from rho_sweep.csv, its CPU seconds the training plus the test episodes' compute."""
+    summary = {row["method"]: row for row in read_csv(ROOT / "docs/compare/pusht/summary.csv")}["shac"]
+    sweep = {row["method"]: row for row in read_csv(ROOT / "docs/compare/pusht/rho_sweep.csv")
+             if float(row["exec_rho"]) == 1e-6}["shac"]
+    lines = comparison_table(ROOT, "pusht").splitlines()
+    row = next(line for line in lines if line.startswith("| shac |")).split(" | ")
+    header = lines[0].split(" | ")
+    assert row[1] == summary["success_ci"]
+    assert row[header.index("success at rho 1e-6, first 20 tasks")] == f"{float(sweep['success_rate']):.2f}"
+    cpu = float(summary["training_s"]) + float(summary["test_compute_s"])
+    assert row[header.index("CPU s in all")] == f"{cpu:,.0f}"
 
 
 def test_sweep_table_is_made_from_each_sweeps_files():
     """A row of models/README.md's table: its seeds' success from summary.json, its training
     wall time from each run.json."""
-    import json
-
-    row = next(line for line in sweep_table(ROOT / "models").splitlines() if line.startswith("| box_sac_none |"))
+    row = next(line for line in sweep_table(ROOT).splitlines() if line.startswith("| box_sac_none |"))
     summary = json.loads((ROOT / "models" / "box_sac_none" / "summary.json").read_text())
     assert ", ".join(f"{r['success_rate']:.2f}" for r in summary["per_seed"]) in row
     walls = [json.loads((ROOT / "models" / "box_sac_none" / f"seed_{k}" / "run.json").read_text())["wall_time_s"]
@@ -28,14 +86,13 @@ def test_sweep_table_is_made_from_each_sweeps_files():
     assert f"{sum(walls) / len(walls):,.0f} ({min(walls):,.0f}-{max(walls):,.0f})" in row and "SAC, batch 256" in row
 
 
-def test_table_joins_the_comparisons_and_names_ipopt(tmp_path):
-    (tmp_path / SOURCES[0][1]).mkdir()
-    (tmp_path / SOURCES[0][1] / "summary.csv").write_text(
-        HEADER + 'planner MPC,0.99,"0.99 [0.97, 1.00]",,,12.2,\nshac,1.0,"1.00 [0.82, 1.00]",5,,,583\n')
-    (tmp_path / SOURCES[1][1]).mkdir()
-    (tmp_path / SOURCES[1][1] / "summary.csv").write_text(HEADER + 'shac,0.05,"0.05 [0.00, 0.18]",5,0.932,,583\n')
-    (tmp_path / SOURCES[2][1]).mkdir()
-    (tmp_path / SOURCES[2][1] / "summary.csv").write_text(HEADER + 'shac,0.4,"0.41 [0.01, 0.85]",5,0.886,,583\n')
+def test_headline_table_joins_the_comparisons_and_names_ipopt(tmp_path):
+    docs = tmp_path / "docs" / "compare"
+    stored = ('planner MPC,0.99,"0.99 [0.97, 1.00]",,,12.2,\nshac,1.0,"1.00 [0.82, 1.00]",5,,,583\n',
+              'shac,0.05,"0.05 [0.00, 0.18]",5,0.932,,583\n', 'shac,0.4,"0.41 [0.01, 0.85]",5,0.886,,583\n')
+    for (_, name), rows in zip(SOURCES, stored):
+        (docs / name).mkdir(parents=True)
+        (docs / name / "summary.csv").write_text(HEADER + rows)
     lines = headline_table(tmp_path).splitlines()
     assert len(lines) == 4  # header, rule, two methods
     assert SOURCES[3][0] not in lines[0]  # a comparison not stored has no column
@@ -44,16 +101,3 @@ def test_table_joins_the_comparisons_and_names_ipopt(tmp_path):
     assert ("| 1.00 [0.82, 1.00], 5 seeds | 0.05 [0.00, 0.18], 5 seeds, max reward 0.932 | 0.41 [0.01, 0.85], 5 seeds, "
             "max reward 0.886 |") in shac
     assert shac.endswith("| 583 s |")
-
-
-def test_check_fails_on_a_stale_table(tmp_path, cli_error):
-    readme = tmp_path / "README.md"
-    readme.write_text(f"front\n{BEGIN}\n| stale |\n{END}\nback\n")
-    error = cli_error(["report", "--readme", str(readme), "--docs", str(ROOT / "docs" / "compare"), "--check"])
-    assert "differs" in error
-    report(readme, ROOT / "docs" / "compare")
-    text = readme.read_text()
-    assert text.startswith("front\n") and text.endswith("back\n") and "| stale |" not in text
-    assert report(readme, ROOT / "docs" / "compare", check=True)["up_to_date"]
-    with pytest.raises(ValueError, match="no generated block"):
-        replace_block("no markers", "table")

@@ -1,0 +1,543 @@
+"""The results tables of the README, docs/ and models/README.md, each made from the stored files it quotes.
+
+Every ``*_table(root, ...)`` returns a markdown table made from the files under the repository
+folder ``root`` (docs/compare/*/, models/*/, docs/gym_pusht/, ...); ``logpush report``
+(``report.py``) writes each between its page's markers.  Imports nothing heavy at module level
+(no JAX: ``compare.py``'s names are read from its source).
+"""
+from __future__ import annotations
+
+import csv
+import json
+from operator import itemgetter
+from pathlib import Path
+
+from .style import display_name
+
+COMPARE = Path("docs/compare")
+MODELS = Path("models")
+
+
+def read_csv(path) -> list:
+    with Path(path).open(newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def read_json(path):
+    return json.loads(Path(path).read_text())
+
+
+def read_summary(path: Path) -> dict:
+    """method -> summary row of a comparison's ``summary.csv`` (empty when there is none)."""
+    return {row["method"]: row for row in read_csv(path)} if Path(path).is_file() else {}
+
+
+def compare_names(name: str) -> tuple:
+    """The tuple of method names ``name`` of ``compare.py``, read from its source (importing it imports JAX)."""
+    import ast
+
+    tree = ast.parse((Path(__file__).parent / "compare.py").read_text())
+    return next(ast.literal_eval(node.value) for node in tree.body
+                if isinstance(node, ast.Assign) and getattr(node.targets[0], "id", None) == name)
+
+
+def pivot(rows, index, column) -> dict:
+    """``index(row)`` -> ``column(row)`` -> row, in the rows' order."""
+    table = {}
+    for row in rows:
+        table.setdefault(index(row), {})[column(row)] = row
+    return table
+
+
+def markdown_table(columns, rows, rule=None) -> str:
+    """The markdown table of ``rows``: per (title, cell) of ``columns`` a column headed ``title``
+    whose entries are ``cell(row)``; ``rule``: the cells of the rule line (default ``---``)."""
+    lines = ["| " + " | ".join(title for title, _ in columns) + " |",
+             "|" + "|".join(rule or ["---"] * len(columns)) + "|"]
+    lines += ["| " + " | ".join(cell(row) for _, cell in columns) + " |" for row in rows]
+    return "\n".join(lines) + "\n"
+
+
+def number(value, fmt: str) -> str:
+    """``value`` (a number or its text) formatted by ``fmt``; "-" when there is none."""
+    return "-" if value in (None, "") else format(float(value), fmt)
+
+
+def field(title: str, key: str, fmt: str):
+    """The column ``title`` of each row's ``key`` formatted by ``fmt``."""
+    return title, lambda row: number(row.get(key), fmt)
+
+
+def exponent(value) -> str:
+    """``value`` as 1e-4, 3.4e-5, 1.2e5: two significant digits."""
+    mantissa, power = f"{float(value):.1e}".split("e")
+    return f"{mantissa.rstrip('0').rstrip('.')}e{int(power)}"
+
+
+def short(value) -> str:
+    """Two significant digits: 0.052, 3.5, 233, 1.2e5, 3.1e-5."""
+    x = float(value)
+    if x != 0 and not 1e-3 <= abs(x) < 1e4:
+        return exponent(x)
+    return f"{x:.2g}" if abs(x) < 100 else f"{x:.0f}"
+
+
+def interval(point, ci) -> str:
+    """``"0.95 [0.90, 1.00]"``."""
+    from ..evaluation.statistics import format_interval
+
+    return format_interval(float(point), [float(c) for c in ci])
+
+
+def episodes_interval(successes) -> str:
+    """The success rate over episodes with its 95% bootstrap interval over them (as ``compare``)."""
+    from ..evaluation.statistics import interval_estimates
+
+    estimate = interval_estimates({"episodes": [[float(s)] for s in successes]})["episodes"]
+    return interval(estimate["mean"], estimate["mean_ci"])
+
+
+METHOD = ("method", lambda row: display_name(row["method"]))
+
+
+# -- the README's headline table and its teacher part (docs/imitation.md) ---------------------------
+
+SOURCES = (  # (column title, summary.csv under docs/compare)
+    ("LogPush push-T, 100 test tasks, rho 1e-4", "pusht"),
+    ("gym-pusht, 100 episodes: `pusht` model, `pusht` learners (last iterate; adapter read `info`)", "gym_pusht"),
+    ("gym-pusht, 100 episodes: calibrated `pusht_gym` model (planners: precision cost) and learners (last iterate; "
+     "adapter read `info`)", "gym_pusht_calibrated"),
+    ("gym-pusht, 500 held-out episodes (seeds 1000-1499), fair protocol: `pusht_gym` learners, chosen iterate, "
+     "gym-pusht's own observation only", "gym_pusht_fair"),
+)
+
+
+def headline_compute(row: dict) -> str:
+    """A row's compute: planning s per task for a planner, else training (and demonstrations) s."""
+    if row.get("planning_s_per_task"):
+        return f"{float(row['planning_s_per_task']):.1f} s per task"
+    if row.get("training_s"):
+        return f"{float(row['training_s']):,.0f} s"
+    return "-"
+
+
+def headline_cell(row) -> str:
+    if row is None:
+        return "-"
+    runs = f", {row['runs']} seeds" if row.get("runs") else ""
+    reward = f", max reward {float(row['max_reward_mean']):.3f}" if row.get("max_reward_mean") else ""
+    return f"{row['success_ci']}{runs}{reward}"
+
+
+def headline_table(root=".", only=None) -> str:
+    """Every method in any of the SOURCES' summary.csv files (those in ``only``, when given): its
+    success in each, and its compute; a comparison not stored (yet) has no column."""
+    sources = [(title, Path(root) / COMPARE / name / "summary.csv") for title, name in SOURCES]
+    sources = [(title, read_summary(path)) for title, path in sources if path.is_file()]
+    methods = [m for m in dict.fromkeys(m for _, table in sources for m in table) if only is None or m in only]
+    columns = [("method", display_name)]
+    columns += [(title, lambda m, table=table: headline_cell(table.get(m))) for title, table in sources]
+    columns += [("compute: planning per task, or training (imitation: + its demonstrations' planning)",
+                 lambda m: headline_compute(next(table[m] for _, table in sources if m in table)))]
+    return markdown_table(columns, methods)
+
+
+def teacher_table(root=".") -> str:
+    """The headline table of the methods that imitate the SHAC teacher (compare.py's ``TEACHER_NAMES``)."""
+    return headline_table(root, compare_names("TEACHER_NAMES"))
+
+
+# -- stored sweeps (models/README.md, docs/first_order.md, docs/rl.md, docs/gym_pusht.md) -------------
+
+SWEEP_ORDER = ("box_ppo_none", "box_ppo_curriculum", "box_sac_none", "pusht_ppo_none", "pusht_ppo_curriculum",
+               "pusht_sac_none", "pusht_norot_ppo_none", "pusht_norot_ppo_curriculum", "pusht_norot_sac_none",
+               "pusht_ppo_none_10M", "box_ppo_pixels_none")  # the SB3 sweeps of models/, in the table's order
+SHAC_SWEEPS = ("box_shac", "pusht_norot_shac", "pusht_norot_shac_6M", "pusht_shac")
+
+
+def setting(run: dict) -> str:
+    """A sweep's setting from its first run.json: SB3's algorithm, batch, network, observation;
+    SHAC's copies, window, actor, wall penalty and rho curriculum."""
+    hp = run["hyperparams"]
+    if run["algo"] == "shac":
+        text = f"SHAC, {hp['n_envs']} copies, window {hp['window']}, actor {'x'.join(map(str, hp['hidden']))}"
+        text += f", wall penalty {hp['wall_penalty']:g}" if hp.get("wall_penalty") else ", no wall penalty"
+        if run.get("curriculum"):
+            cur = run["curriculum"]
+            text += (f", rho {exponent(cur['start'])} -> {exponent(cur['end'])} over the first "
+                     f"{cur['fraction']:.0%} of {run['timesteps_requested'] / 1e6:g}M steps")
+        return text
+    width = "x".join(str(w) for w in hp["policy_kwargs"]["net_arch"])
+    text = f"{run['algo'].upper()}, batch {hp['batch_size']}, {width}"
+    if hp.get("gradient_steps"):
+        text += f", {hp['gradient_steps']} updates per step"
+    return text + (", 96x96 pixels" if run.get("obs_type") == "pixels" else "")
+
+
+def stored_sweep(root, name) -> dict:
+    """A stored sweep's summary.json, with its ``name`` and its seeds' run.json (``runs``)."""
+    folder = Path(root) / MODELS / name
+    summary = read_json(folder / "summary.json")
+    return {**summary, "name": name, "runs": [read_json(folder / f"seed_{k}" / "run.json") for k in summary["seeds"]]}
+
+
+def per_seed(sweep: dict) -> str:
+    return ", ".join(f"{r['success_rate']:.2f}" for r in sweep["per_seed"])
+
+
+def walls(sweep: dict) -> str:
+    times = [r["wall_time_s"] for r in sweep["runs"]]
+    return f"{sum(times) / len(times):,.0f} ({min(times):,.0f}-{max(times):,.0f})"
+
+
+IQM = ("IQM [95% CI]", lambda s: interval(s["success_rate"]["iqm"], s["success_rate"]["iqm_ci"]))
+MEAN = ("mean [95% CI]", lambda s: interval(s["success_rate"]["mean"], s["success_rate"]["mean_ci"]))
+
+
+def sweep_table(root=".", names=SWEEP_ORDER) -> str:
+    """Per stored sweep of ``names`` (those with a summary.json): its setting, seeds, env steps and
+    training wall time per seed (run.json) and its test success per seed, IQM and mean with their
+    intervals (summary.json)."""
+    sweeps = [stored_sweep(root, n) for n in names if (Path(root) / MODELS / n / "summary.json").is_file()]
+    return markdown_table([
+        ("run", itemgetter("name")), ("setting", lambda s: setting(s["runs"][0])),
+        ("seeds", lambda s: ", ".join(str(k) for k in s["seeds"])),
+        ("env steps per seed", lambda s: ", ".join(f"{n:,}" for n in sorted({r["env_steps"] for r in s["runs"]}))),
+        ("training wall s per seed, mean (range)", walls), ("test success per seed", per_seed), IQM, MEAN,
+    ], sweeps)
+
+
+def seeds_table(root, name: str) -> str:
+    """docs/rl.md's table of one sweep: its test success per seed (a column each), IQM and mean."""
+    sweep = stored_sweep(root, name)
+    columns = [("seed", lambda s: f"test success ({s['per_seed'][0]['n_tasks']} tasks, rho {exponent(s['rho'])})")]
+    columns += [(str(k), lambda s, i=i: f"{s['per_seed'][i]['success_rate']:.2f}")
+                for i, k in enumerate(sweep["seeds"])]
+    return markdown_table(columns + [IQM, MEAN], [sweep])
+
+
+def validation_table(root, name: str) -> str:
+    """docs/first_order.md's table of a sweep's validation success per seed at each evaluation
+    (evaluations.csv) and its test success (summary.json)."""
+    sweep = stored_sweep(root, name)
+    folder = Path(root) / MODELS / name
+    rows = [(k, read_csv(folder / f"seed_{k}" / "evaluations.csv"), test)
+            for k, test in zip(sweep["seeds"], sweep["per_seed"])]
+    run = sweep["runs"][0]
+    columns = [(f"seed (validation: {run['last_eval']['n_tasks']} tasks of {run['eval_suite']})", lambda r: str(r[0]))]
+    columns += [(f"{int(e['timesteps']) / 1e6:.0f}M (rho {exponent(e['train_rho'])})",
+                 lambda r, i=i: number(r[1][i]["success_rate"], ".2f")) for i, e in enumerate(rows[0][1])]
+    columns += [(f"test ({sweep['per_seed'][0]['n_tasks']} tasks, rho {exponent(sweep['rho'])})",
+                 lambda r: f"{r[2]['success_rate']:.2f}")]
+    return markdown_table(columns, rows)
+
+
+# -- stored comparisons (docs/compare.md, docs/gym_pusht.md, docs/imitation.md) ----------------------
+
+def episode_successes(root, name: str, method: str) -> dict:
+    """Training seed ('' for one model or a planner) -> successes of ``method`` over the episodes of
+    the stored comparison ``name`` at its rho (results.csv)."""
+    folder = Path(root) / COMPARE / name
+    rho = read_json(folder / "run.json")["settings"]["rhos"][0]
+    seeds = {}
+    for row in read_csv(folder / "results.csv"):
+        if row["method"] == method and float(row["exec_rho"]) == rho:
+            seeds.setdefault(row["train_seed"], []).append(row["success"] == "True")
+    return seeds
+
+
+def comparison_compute(row: dict) -> str:
+    """docs/compare.md's compute: planning per task, or training (a stored model's note: its
+    demonstrations too) and the inference time per step."""
+    if row["planning_s_per_task"]:
+        return f"planning {float(row['planning_s_per_task']):.2f} s/task"
+    if "; " in row["note"]:
+        training = row["note"].split("; ", 1)[1]
+    else:
+        training = f"training {float(row['training_s']):,.0f} s, {int(row['training_env_steps']):,} steps"
+    return f"{training}; {float(row['inference_us_per_step']):.0f} us/step"
+
+
+def comparison_table(root, name: str, only=None) -> str:
+    """docs/compare.md's table of the stored comparison ``name`` (its methods in ``only``, when
+    given): success with its interval and the means of summary.csv, compute, and success at each
+    other rho of its sweep (rho_sweep.csv)."""
+    folder = Path(root) / COMPARE / name
+    settings = read_json(folder / "run.json")["settings"]
+    sweep = pivot(read_csv(folder / "rho_sweep.csv"), itemgetter("method"), lambda r: float(r["exec_rho"]))
+    rhos = sorted({rho for cells in sweep.values() for rho in cells} - {settings["rhos"][0]})
+    columns = [METHOD, (f"success at rho {exponent(settings['rhos'][0])}, {settings['tasks']} tasks [95% CI]",
+                        itemgetter("success_ci")),
+               field("runs", "runs", ".0f"), field("mean coverage", "final_coverage_mean", ".3f"),
+               field("pos. error mm", "pos_error_mean_mm", ".1f"),
+               field("angle error deg", "angle_error_mean_deg", ".1f"),
+               field("steps to success", "steps_to_success_mean", ".0f"), ("compute", comparison_compute),
+               ("CPU s in all", lambda r: f"{float(r['training_s'] or 0) + float(r['test_compute_s']):,.0f}")]
+    columns += [(f"success at rho {exponent(rho)}, first {settings['sweep_tasks']} tasks",
+                 lambda r, rho=rho: number(sweep[r["method"]][rho]["success_rate"], ".2f")) for rho in rhos]
+    rows = [r for r in read_csv(folder / "summary.csv") if only is None or r["method"] in only]
+    return markdown_table(columns, rows)
+
+
+def gym_table(root, name: str, against=None) -> str:
+    """docs/gym_pusht.md's table of the comparison ``name`` in gym-pusht: per method its success
+    with its interval, seeds, LeRobot's avg max reward, final coverage, planning time, and its
+    success in LogPush (``logpush_success``) or, with ``against``, in that gym-pusht comparison."""
+    folder = Path(root) / COMPARE / name
+    settings = read_json(folder / "run.json")["settings"]
+    if against is None:
+        beside = field("LogPush success (docs/compare/pusht)", "logpush_success", ".2f")
+    else:
+        other = read_summary(Path(root) / COMPARE / against / "summary.csv")
+        preset = read_json(Path(root) / COMPARE / against / "run.json")["settings"]["preset"]
+        beside = (f"in {against} (`{preset}` model)",
+                  lambda r: number(other.get(r["method"], {}).get("success_rate"), ".2f"))
+    return markdown_table([
+        METHOD, (f"gym-pusht success [95% CI], {settings['tasks']} episodes", itemgetter("success_ci")),
+        field("seeds", "runs", ".0f"), field("avg max reward", "max_reward_mean", ".3f"),
+        field("final coverage", "final_coverage_mean", ".3f"),
+        field("planning s per episode", "planning_s_per_task", ".1f"),
+        beside], read_csv(folder / "summary.csv"))
+
+
+GYM_SWEEPS = (("pusht_gym_shac", "gym_pusht_calibrated"), ("pusht_gym_shac_rho3.4e-5", None),
+              ("pusht_shac", "gym_pusht"))  # (SHAC sweep, the gym-pusht comparison that ran it, if one did)
+
+
+def gym_sweep_table(root=".") -> str:
+    """docs/gym_pusht.md's SHAC sweeps: gym-pusht success per seed (results.csv) and its IQM
+    (summary.csv) in the comparison that ran the sweep, and the LogPush test success per seed and IQM."""
+    rows = []
+    for name, comparison in GYM_SWEEPS:
+        sweep = stored_sweep(root, name)
+        if comparison is None:
+            rows.append((sweep, "-", "-"))
+            continue
+        seeds = episode_successes(root, comparison, "shac")
+        gym = ", ".join(f"{sum(seeds[str(k)]) / len(seeds[str(k)]):.2f}" for k in sweep["seeds"])
+        rows.append((sweep, f"{gym} ({comparison})",
+                     read_summary(Path(root) / COMPARE / comparison / "summary.csv")["shac"]["success_ci"]))
+    return markdown_table([
+        ("sweep", lambda r: f"`models/{r[0]['name']}`"), ("gym-pusht success per seed", itemgetter(1)),
+        ("gym-pusht IQM [95% CI]", itemgetter(2)),
+        ("LogPush test suite, per seed", lambda r: f"{per_seed(r[0])} (`{r[0]['suite']}`)"),
+        ("LogPush IQM", lambda r: f"{r[0]['success_rate']['iqm']:.2f}")], rows)
+
+
+HELD_OUT = Path("docs/imitation_teacher/gym_pusht_100-199")
+GYM_STUDENTS = (("pusht_gym_shac_seed_2", "shac", "2"), ("student_pusht_gym_state", "dagger student", ""),
+                ("student_pusht_gymstyle_pixels", "dagger student gym pixels", ""))  # (folder, method, seed)
+
+
+def held_out_table(root=".", comparison="gym_pusht_calibrated") -> str:
+    """docs/imitation.md's gym-pusht table of the calibrated teacher and its students: success on
+    the comparison's episodes (results.csv) and on the held-out ones (HELD_OUT's episodes.csv)."""
+    settings = read_json(Path(root) / COMPARE / comparison / "run.json")["settings"]
+    first = settings.get("first_seed", 0)
+    held = {folder: read_csv(Path(root) / HELD_OUT / folder / "episodes.csv") for folder, _, _ in GYM_STUDENTS}
+    seeds = [int(row["seed"]) for row in held[GYM_STUDENTS[0][0]]]
+    return markdown_table([
+        ("agent", lambda s: f"`{s[0]}`"),
+        (f"gym-pusht episodes {first}-{first + settings['tasks'] - 1}",
+         lambda s: episodes_interval(episode_successes(root, comparison, s[1])[s[2]])),
+        (f"episodes {min(seeds)}-{max(seeds)}",
+         lambda s: episodes_interval(r["success"] == "True" for r in held[s[0]])),
+    ], GYM_STUDENTS)
+
+
+def levers_table(root=".") -> str:
+    """docs/gym_pusht.md's table of the planner's model levers (docs/gym_pusht/levers.csv)."""
+    rows = read_csv(Path(root) / "docs/gym_pusht/levers.csv")
+    return markdown_table([
+        ("model the planner plans on, cost", itemgetter("model")),
+        field(f"success ({rows[0]['episodes']} episodes)", "success", ".2f"),
+        field("avg max reward", "max_reward", ".3f"), field("final coverage", "final_coverage", ".3f"),
+        field("planning s per episode", "planning_s_per_episode", ".1f"),
+    ], rows, rule=["---"] + ["---:"] * 4)
+
+
+def gym_rho_table(root=".") -> str:
+    """docs/gym_pusht.md's table of success against the rho planned or trained at, per method and
+    world (docs/gym_pusht/rho.csv)."""
+    rows = read_csv(Path(root) / "docs/gym_pusht/rho.csv")
+    table = pivot(rows, lambda r: float(r["rho"]), itemgetter("method", "world"))
+    methods = list(dict.fromkeys(method for cells in table.values() for method, _ in cells))
+    keys = sorted({key for cells in table.values() for key in cells}, key=lambda k: (methods.index(k[0]), k[1]))
+    columns = [("rho planned at / trained down to", lambda rho: exponent(rho))]
+    columns += [(f"{method} in {'LogPush' if world == 'logpush' else world}",
+                 lambda rho, key=(method, world): number(table[rho].get(key, {}).get("success_rate"), ".2f"))
+                for method, world in keys]
+    return markdown_table(columns, sorted(table, reverse=True), rule=["---"] + ["---:"] * len(keys))
+
+
+# -- stored models (docs/imitation.md, docs/diffusion.md) --------------------------------------------
+
+def stored_model(root, name: str) -> dict:
+    """A stored model's run.json with its ``name``, its test evaluation (``eval``: its
+    eval_<preset>_test.json, or {}) and that evaluation's preset (``eval_preset``)."""
+    folder = Path(root) / MODELS / name
+    found = sorted(folder.glob("eval_*_test.json"))
+    return {**read_json(folder / "run.json"), "name": name, "eval": read_json(found[0]) if found else {},
+            "eval_preset": found[0].name[len("eval_"):-len("_test.json")] if found else None}
+
+
+def tested(model: dict) -> str:
+    """A model's test success with its interval (its eval file), its tasks and the rho it was executed at."""
+    found = model["eval"]
+    if not found:
+        return "-"
+    return (f"{interval(found['success_rate'], found['success_rate_ci95'])} "
+            f"({found['n_tasks']} tasks, rho {exponent(found['rho'])})")
+
+
+def lever(settings: dict) -> str:
+    """A student's lever of robustness from its settings: randomised parameters, action and observation noise."""
+    levers = [f"randomised {', '.join(settings['randomise'])}"] if settings.get("randomise") else []
+    levers += [f"{kind} noise {settings[f'{kind}_noise']:g}" for kind in ("action", "obs")
+               if settings.get(f"{kind}_noise")]
+    return ", ".join(levers) or "-"
+
+
+MODEL = ("model", lambda m: f"`models/{m['name']}`")
+TESTED = ("test success [95% CI] (`logpush evaluate`)", tested)
+SCORE = ("DP score", lambda m: number(m["eval"].get("dp_score"), ".2f"))
+STUDENT_COLUMNS = {
+    "student": ("student", lambda m: f"`{m['name']}`"),
+    "teacher": ("teacher", lambda m: f"`{m['teacher']}`, "
+                + ("chosen" if m.get("teacher_iterate") == "best" else "last iterate")),
+    "observation": ("observation", itemgetter("obs_type")),
+    "lever": ("lever", lambda m: lever(m["settings"])),
+    "samples": field("labelled states", "samples", ",.0f"),
+    "training": field("training wall s", "wall_time_s", ",.0f"),
+    "test": ("LogPush test success [95% CI]",
+             lambda m: f"{interval(m['test_success'], m['test_success_ci95'])} "
+                       f"({m['settings']['eval_tasks']} tasks of `{m['preset']}`, rho {exponent(m['rho'])})"),
+    "acting": ("acting, batch of 100", lambda m: f"{short(m['act_us_per_step'] / 1e3)} ms"),
+}
+
+
+def student_table(root, names, columns) -> str:
+    """docs/imitation.md's table of the DAgger students ``names``, with the STUDENT_COLUMNS ``columns`` (run.json)."""
+    return markdown_table([STUDENT_COLUMNS[c] for c in columns], [stored_model(root, n) for n in names])
+
+
+def dagger_table(root=".", name="dagger_pusht") -> str:
+    """docs/imitation.md's table of a DAgger run's rounds (run.json's ``dagger.history``; round 0:
+    the BC model it started from)."""
+    run = read_json(Path(root) / MODELS / name / "run.json")["dagger"]
+    base = read_json(Path(root) / run["base_model"] / "run.json")
+    rounds = [{"training_time_s": base["wall_time_s"], "final_loss": base["final_loss"], **run["history"][0]}]
+    rounds += run["history"][1:]
+    return markdown_table([
+        ("round", lambda h: f"{h['round']}" + (" (BC)" if h["round"] == 0 else "")),
+        field("new states (labelled)", "new_samples", ",.0f"), field("aggregate", "samples", ",.0f"),
+        field("rollout success", "rollout_success", ".2f"), field("labelling s", "labelling_planning_time_s", ",.0f"),
+        field("training s", "training_time_s", ",.0f"),
+        (f"test success ({run['eval_tasks']} tasks)", lambda h: interval(h["test_success"], h["test_success_ci95"])),
+        ("test final position error", lambda h: f"{1e3 * h['test_final_pos_error_mean_m']:.0f} mm"),
+        ("training loss", lambda h: exponent(h["final_loss"])),
+    ], rounds)
+
+
+def bc_pixels_table(root=".", names=("bc_box_pixels",)) -> str:
+    """docs/imitation.md's row of the stored pixel BC model (run.json, its eval file)."""
+    return markdown_table([
+        MODEL, ("epochs", lambda m: str(m["settings"]["epochs"])),
+        ("batch", lambda m: str(m["settings"]["batch_size"])),
+        field("training s", "wall_time_s", ",.0f"), ("training loss", lambda m: exponent(m["final_loss"])), TESTED,
+        ("test final position error", lambda m: f"{1e3 * m['eval']['final_pos_error_mean_m']:.0f} mm"),
+    ], [stored_model(root, n) for n in names])
+
+
+DIFFUSION_MODELS = ("diffusion_box", "diffusion_pusht_norot", "diffusion_pusht", "diffusion_pusht_pixels")
+TEACHER_DATA_MODELS = ("diffusion_pusht", "diffusion_pusht_teacher", "diffusion_pusht_pixels",
+                       "diffusion_pusht_teacher_pixels")
+
+
+def diffusion_table(root=".", names=DIFFUSION_MODELS) -> str:
+    """docs/diffusion.md's stored models: epochs and training time (run.json), test success and
+    score (eval file), and BC on the state of the same preset (models/bc_<preset>'s eval file)."""
+    def bc(model):
+        bc_model = stored_model(root, f"bc_{model['eval_preset']}")
+        return f"{bc_model['eval']['success_rate']:.2f} (`models/{bc_model['name']}`)"
+
+    return markdown_table([
+        MODEL, ("observation", itemgetter("obs_type")),
+        ("epochs (training)", lambda m: f"{m['settings']['epochs']} ({m['wall_time_s'] / 60:.0f} min)"),
+        TESTED, SCORE, ("BC on the state (same tasks and rho)", bc)], [stored_model(root, n) for n in names])
+
+
+def teacher_data_table(root=".", names=TEACHER_DATA_MODELS, comparison="pusht") -> str:
+    """docs/imitation.md's Diffusion Policy models on planner and teacher data: data, gradient
+    steps, training (run.json), success in the stored comparison (its summary row names the model)
+    and by ``logpush evaluate`` (eval file)."""
+    rows = {row["note"].split(";")[0].removeprefix("stored model "): row
+            for row in read_csv(Path(root) / COMPARE / comparison / "summary.csv")}
+    settings = read_json(Path(root) / COMPARE / comparison / "run.json")["settings"]
+    return markdown_table([
+        MODEL, ("data", lambda m: f"{m['episodes']:,} episodes of `{m['dataset']}` ({m['samples']:,} samples, "
+                                  f"rho {exponent(m['rho'])}), {m['obs_type']}"),
+        ("gradient steps", lambda m: f"{m['gradient_steps']:,} ({m['settings']['epochs']} epochs)"),
+        ("training s", lambda m: f"{m['wall_time_s']:,.0f}"),
+        (f"success in docs/compare/{comparison} ({settings['tasks']} test tasks, rho {exponent(settings['rhos'][0])})",
+         lambda m: rows[m["name"]]["success_ci"] if m["name"] in rows else "-"),
+        TESTED, SCORE], [stored_model(root, n) for n in names])
+
+
+def scaling_table(root=".") -> str:
+    """docs/diffusion.md's data scaling table (docs/imitation_scaling.csv): per number of
+    demonstrations each learner's success with its interval, score and training time."""
+    table = pivot(read_csv(Path(root) / "docs/imitation_scaling.csv"), lambda r: int(r["episodes"]), itemgetter("algo"))
+    algos = list(dict.fromkeys(algo for cells in table.values() for algo in cells))
+    columns = [("demonstrations (planning s)",
+                lambda n: f"{n} ({float(next(iter(table[n].values()))['planning_s']):.0f})")]
+    for algo in algos:
+        def get(n, key, algo=algo):
+            return table[n].get(algo, {}).get(key)
+
+        columns += [(f"{algo} success, 100 test tasks at rho 1e-6 [95% CI]",
+                     lambda n, get=get: "-" if get(n, "success_rate") is None
+                     else interval(get(n, "success_rate"), (get(n, "ci_low"), get(n, "ci_high")))),
+                    (f"{algo} score", lambda n, get=get: number(get(n, "dp_score"), ".2f")),
+                    (f"{algo} training s", lambda n, get=get: number(get(n, "training_s"), ",.0f"))]
+    return markdown_table(columns, sorted(table))
+
+
+# -- other stored measurements (docs/first_order.md, docs/calibration.md) ----------------------------
+
+def gradients_table(root=".", actors=("box", "pusht")) -> str:
+    """docs/first_order.md's gradient study (docs/policy_gradients/<actor>.csv): per actor and
+    window the finite-difference cosine at every rho, the first-order variance and largest sample
+    norm at the largest and smallest rho, the zeroth-order variance at the largest."""
+    folder = Path(root) / "docs/policy_gradients"
+    rows = [(read_json(folder / f"{actor}.json")["model"], window, cells) for actor in actors
+            for window, cells in pivot(read_csv(folder / f"{actor}.csv"), itemgetter("window"),
+                                       itemgetter("rho")).items()]
+    rhos = list(rows[0][2])
+    ends = [rhos[0], rhos[-1]]
+
+    def at(key, chosen, fmt=short):
+        return lambda r: " / ".join(fmt(r[2][rho][key]) for rho in chosen)
+
+    def label(chosen):
+        return " / ".join(exponent(rho) for rho in chosen)
+
+    return markdown_table([
+        (f"actor ({rows[0][2][rhos[0]]['samples']} start states)", lambda r: f"`{r[0]}`"), ("window", itemgetter(1)),
+        (f"fd_cosine at rho {label(rhos)}", at("fd_cosine", rhos, lambda v: number(v, ".2f"))),
+        (f"first-order variance at {label(ends)}", at("fo_var", ends)),
+        (f"largest first-order sample norm at {label(ends)}", at("fo_sample_norm_max", ends)),
+        (f"zeroth-order variance at {label(rhos[:1])}", at("zo_var", rhos[:1])),
+    ], rows)
+
+
+def bootstrap_table(root=".") -> str:
+    """docs/calibration.md's table of the fit's spread, from docs/calibration/bootstrap.json
+    (``logpush calibrate --bootstrap``): per parameter the preset's value, the resamples' min and
+    max and their 5th and 95th percentiles."""
+    spread = read_json(Path(root) / "docs/calibration/bootstrap.json")["spread"]
+    return markdown_table([
+        ("parameter", itemgetter(0)), ("preset", lambda p: f"{p[1]['preset']:.4g}"),
+        ("min", lambda p: f"{p[1]['min']:.4g}"), ("max", lambda p: f"{p[1]['max']:.4g}"),
+        ("5th - 95th percentile", lambda p: f"{p[1]['p5']:.4g} - {p[1]['p95']:.4g}"),
+    ], spread.items(), rule=["---", "---:", "---:", "---:", "---"])
