@@ -75,11 +75,11 @@ def exponent(value) -> str:
 
 
 def short(value) -> str:
-    """Two significant digits: 0.052, 3.5, 233, 1.2e5, 3.1e-5."""
+    """Two significant digits below 10, one decimal to 100, none to 1e4: 0.052, 3.5, 10.5, 233, 1.2e5, 3.1e-5."""
     x = float(value)
     if x != 0 and not 1e-3 <= abs(x) < 1e4:
         return exponent(x)
-    return f"{x:.2g}" if abs(x) < 100 else f"{x:.0f}"
+    return f"{x:.2g}" if abs(x) < 10 else f"{x:.1f}" if abs(x) < 100 else f"{x:.0f}"
 
 
 def interval(point, ci) -> str:
