@@ -11,7 +11,8 @@ from gymnasium import spaces
 from . import functional as F
 from .compiled import FRAME_TYPES, OBS_TYPES, kernel, param_vector
 from .coverage import outline
-from .params import PRESETS, preset
+from . import params as model_params
+from .params import PRESETS
 from .processes import check_not_forked
 from .raster import PIXELS
 
@@ -75,7 +76,7 @@ class LogPushEnv(gym.Env):
 
     def __init__(
         self,
-        preset_name: str = "pusht",
+        preset: str = "pusht",
         rho: float | None = None,
         obs_type: str = "state",
         reward_type: str = "progress",
@@ -86,8 +87,8 @@ class LogPushEnv(gym.Env):
         smoothing: float = 0.0,
     ):
         check_not_forked()
-        if preset_name not in PRESETS:
-            raise ValueError(f"unknown preset {preset_name!r}; choose one of {PRESETS}")
+        if preset not in PRESETS:
+            raise ValueError(f"unknown preset {preset!r}; choose one of {PRESETS}")
         if obs_type not in OBS_TYPES:
             raise ValueError(f"unknown obs_type {obs_type!r}; choose one of {OBS_TYPES}")
         if reward_type not in F.REWARD_TYPES:
@@ -99,7 +100,7 @@ class LogPushEnv(gym.Env):
         overrides = {"smoothing": smoothing} if smoothing else {}
         if rho is not None:
             overrides["rho"] = check_rho(rho)
-        self.params = preset(preset_name, **overrides)
+        self.params = model_params.preset(preset, **overrides)
         self.config = F.Config(reward_type, bool(random_goal), float(success_threshold))
         self._kernel = kernel(self.params, self.config, obs_type)
         self._vector = param_vector(self.params)

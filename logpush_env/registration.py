@@ -13,14 +13,14 @@ GYM_PUSHT_ID = "logpush_env/GymPushT-v0"  # gym-pusht stepped through the bridge
 
 def register_envs() -> None:
     """Register every id once (importing twice is harmless)."""
-    for env_id, preset_name in ENV_IDS.items():
+    for env_id, preset in ENV_IDS.items():
         if env_id in gymnasium.registry:
             continue
         gymnasium.register(
             id=env_id,
             entry_point="logpush_env.env:LogPushEnv",
             vector_entry_point="logpush_env.vector_env:make_vector_env",
-            kwargs={"preset_name": preset_name},
+            kwargs={"preset": preset},
             max_episode_steps=MAX_EPISODE_STEPS,
         )
     if GYM_PUSHT_ID not in gymnasium.registry:  # gym-pusht is imported when the env is made

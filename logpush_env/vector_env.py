@@ -17,7 +17,7 @@ from gymnasium.vector.utils import batch_space
 from . import functional as F
 from .compiled import FRAME_TYPES, PARAM_FIELDS, kernel, param_vector
 from .env import LogPushEnv, check_rho
-from .params import preset
+from . import params as model_params
 from .processes import check_not_forked
 from .randomisation import check_ranges, draw
 
@@ -178,10 +178,10 @@ class LogPushVectorEnv(VectorEnv):
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
 
-    def __init__(self, num_envs: int, preset_name: str = "pusht", max_episode_steps: int = 300, **kwargs):
+    def __init__(self, num_envs: int, preset: str = "pusht", max_episode_steps: int = 300, **kwargs):
         if kwargs.get("render_mode") is not None:
             raise ValueError(f"the vector env does not render, got render_mode={kwargs['render_mode']!r}")
-        single = LogPushEnv(preset_name, **kwargs)  # validates the keywords, gives the spaces
+        single = LogPushEnv(preset, **kwargs)  # validates the keywords, gives the spaces
         self.batch = BatchedEnv(single.params, single.config, num_envs, max_episode_steps, single.obs_type)
         self.num_envs = self.batch.num_envs
         self.single_observation_space = single.observation_space
@@ -241,16 +241,16 @@ class LogPushVectorEnv(VectorEnv):
         return info
 
 
-def make_vector_env(num_envs: int, preset_name: str = "pusht", **kwargs) -> LogPushVectorEnv:
+def make_vector_env(num_envs: int, preset: str = "pusht", **kwargs) -> LogPushVectorEnv:
     """Vector entry point used by ``gymnasium.make_vec``."""
-    return LogPushVectorEnv(num_envs, preset_name, **kwargs)
+    return LogPushVectorEnv(num_envs, preset, **kwargs)
 
 
-def make_batched(preset_name: str = "pusht", num_envs: int = 1, rho=None, max_episode_steps: int = 300,
+def make_batched(preset: str = "pusht", num_envs: int = 1, rho=None, max_episode_steps: int = 300,
                  obs_type: str = "state", randomise=None, randomise_seed: int | None = None, **config):
     """A ``BatchedEnv`` for a preset (``randomise``: per-copy parameter ranges, as
     ``BatchedEnv``); ``config`` as ``functional.Config``."""
-    params = preset(preset_name) if rho is None else preset(preset_name, rho=check_rho(rho))
+    params = model_params.preset(preset) if rho is None else model_params.preset(preset, rho=check_rho(rho))
     return BatchedEnv(params, F.Config(**config), num_envs, max_episode_steps, obs_type, randomise, randomise_seed)
 
 

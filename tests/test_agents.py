@@ -131,7 +131,12 @@ def test_batched_and_single_task_evaluation_agree():
         batched = False
 
     suite = get_suite("box/validation", n_tasks=3)
-    assert run_suite(Constant(), suite) == run_suite(OneAtATime(), suite)
+    batched, single = run_suite(Constant(), suite), run_suite(OneAtATime(), suite)
+    assert [r["seed"] for r in batched] == [r["seed"] for r in single]
+    for a, b in zip(batched, single):  # the same episodes, to rounding (a batch of 3 and of 1 fuse differently)
+        assert a.keys() == b.keys()
+        for key in a:
+            assert a[key] == (b[key] if b[key] is None else pytest.approx(b[key], rel=1e-12, abs=1e-12)), key
 
 
 def test_suites():

@@ -183,7 +183,7 @@ def test_the_full_budget_ppo_sweep_is_its_own_row_with_each_seeds_training():
 
 
 def test_every_method_has_its_own_colour_and_marker():
-    from agents.compare.compare import METHOD_NAMES
+    from agents.compare.method_names import METHOD_NAMES
     from agents.compare.style import STYLES, display_name, style
 
     shown = [display_name(name) for name in METHOD_NAMES]

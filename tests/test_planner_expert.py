@@ -10,7 +10,10 @@ from agents.teacher import load_teacher, teacher_actions
 from logpush_env.vector_env import make_batched
 from planners.ilqr import ILQRController
 
-OPTIONS = dict(horizon=8, iterations=1, final_iterations=3, w_position=30, w_angle=30)
+# one xdist worker runs the shooting planners' modules: the single-env controller below has
+# test_ilqr's and test_controllers' shapes and options, so its compile is theirs
+pytestmark = pytest.mark.xdist_group("shooting")
+OPTIONS = dict(horizon=12, iterations=5, final_iterations=10)
 
 
 def test_labels_are_the_mpcs_own_actions_along_a_mixed_trajectory():
@@ -18,9 +21,9 @@ def test_labels_are_the_mpcs_own_actions_along_a_mixed_trajectory():
     probability 1/2, a random one (a student's).  A single-env ILQRController run along each
     copy's trajectory (the same executed actions) gives the same labels."""
     n, steps = 2, 8
-    seeds = get_suite("pusht_gym/demos", n).seeds
-    expert = load_teacher("ilqr", preset="pusht_gym", planner_options=dict(replan_every=3, **OPTIONS))
-    env = make_batched("pusht_gym", n, rho=expert.rho)
+    seeds = get_suite("box/demos", n).seeds
+    expert = load_teacher("ilqr", preset="box", planner_options=dict(replan_every=3, **OPTIONS))
+    env = make_batched("box", n, rho=expert.rho)
     env.seed(int(seeds[0]))
     env.reset()
     expert.reset()
@@ -36,7 +39,7 @@ def test_labels_are_the_mpcs_own_actions_along_a_mixed_trajectory():
     labels, executed = np.array(labels), np.array(executed)
     assert not np.allclose(labels, executed)  # the trajectory left the expert's own
     for i in range(n):
-        single = gym.make("logpush_env/PushTGym-v0", rho=expert.rho)
+        single = gym.make("logpush_env/PushBox-v0", rho=expert.rho)
         single.reset(seed=int(seeds[i]))
         mpc = ILQRController(single, replan_every=3, **OPTIONS)
         for t in range(steps):

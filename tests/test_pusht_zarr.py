@@ -1,6 +1,8 @@
 """Demonstrations in Diffusion Policy's push-T zarr layout: the layout of its human data,
 the block keypoints as its keypoint manager places them, the units both ways, and the
 replay check in gym-pusht."""
+import csv
+
 import numpy as np
 import pytest
 
@@ -118,6 +120,10 @@ def test_diffusion_policy_on_the_export_acts_in_plain_gym_pusht(recorded, tmp_pa
     action = policy.act(obs)
     assert action.shape == (2,) and env.action_space.contains(np.clip(action, 0, 512).astype(np.float32))
     env.close()
-    summary = evaluate_plain(tmp_path / "dp", episodes=1, first_seed=9, max_steps=5, out=tmp_path / "eval",
-                             progress=False)
-    assert summary["episodes"] == 1 and 0 <= summary["pc_success"] <= 100 and 0 <= summary["avg_max_reward"] <= 1
+    policy.reset()
+    assert policy.act(np.stack([obs, obs, obs])).shape == (3, 2)  # a batch of episodes at once
+    summary = evaluate_plain(tmp_path / "dp", episodes=3, first_seed=9, max_steps=5, out=tmp_path / "eval",
+                             progress=False, batch=2)  # a full batch, then a partial one
+    assert summary["episodes"] == 3 and 0 <= summary["pc_success"] <= 100 and 0 <= summary["avg_max_reward"] <= 1
+    with open(tmp_path / "eval" / "episodes.csv") as f:
+        assert [row["seed"] for row in csv.DictReader(f)] == ["9", "10", "11"]

@@ -54,26 +54,11 @@ from ..evaluation.suites import standard_suite
 from ..checkpoints import Journal, write_text
 from ..teacher import PLANNER_EXPERTS
 from ..executor import add_executor_arguments, check_executor, chunks, run_jobs
+from .method_names import METHOD_GROUPS, METHOD_NAMES, PLANNER_NAMES, RL_METHODS, RL_NAMES, SHOOTING_NAMES
 from .style import display_name
 from ..rl.hyperparams import parse_overrides
 
 PRESET_ENV = {p: env_id for env_id, p in ENV_IDS.items()}
-RL_METHODS = (("ppo", False), ("ppo", True), ("sac", False), ("sac", True))
-PLANNER_NAMES = ("planner open-loop", "planner MPC")  # IPOPT (the transcription)
-SHOOTING_NAMES = ("iLQR MPC", "MPPI")  # on the differentiable step
-RL_NAMES = tuple(f"{algo}{'+curriculum' if curriculum else ''}" for algo, curriculum in RL_METHODS)
-LONG_RL_NAMES = ("ppo 10M",)  # PPO's full-budget sweep, where one is stored (push-T)
-FIRST_ORDER_NAMES = ("shac", "shac 128 copies")  # learning through the smoothed step
-IMITATION_NAMES = ("bc", "dagger", "diffusion")
-TEACHER_NAMES = ("dagger student", "dagger student pixels", "dagger student gym pixels", "diffusion teacher",
-                 "diffusion teacher pixels", "student of shac best", "student of shac best, randomised",
-                 "student of shac best, noise", "student of ilqr", "pixel student of shac best",
-                 "pixel student of ilqr")  # imitation of a teacher (agents.student_training, agents.teacher)
-METHOD_NAMES = (PLANNER_NAMES + SHOOTING_NAMES + RL_NAMES + LONG_RL_NAMES + FIRST_ORDER_NAMES + IMITATION_NAMES
-                + TEACHER_NAMES)
-METHOD_GROUPS = {"all": METHOD_NAMES, "planner": PLANNER_NAMES, "shooting": SHOOTING_NAMES,
-                 "rl": RL_NAMES + LONG_RL_NAMES, "first_order": FIRST_ORDER_NAMES, "imitation": IMITATION_NAMES,
-                 "teacher": TEACHER_NAMES}
 STORED_FOLDERS = {"ppo 10M": "{preset}_ppo_none_10M", "shac": "{preset}_shac",  # under --models
                   "diffusion": "diffusion_{preset}", "dagger student": "student_{preset}_state",
                   "dagger student pixels": "student_{preset}_pixels",

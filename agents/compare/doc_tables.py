@@ -12,6 +12,7 @@ import json
 from operator import itemgetter
 from pathlib import Path
 
+from .method_names import TEACHER_NAMES
 from .style import display_name
 
 COMPARE = Path("docs/compare")
@@ -30,15 +31,6 @@ def read_json(path):
 def read_summary(path: Path) -> dict:
     """method -> summary row of a comparison's ``summary.csv`` (empty when there is none)."""
     return {row["method"]: row for row in read_csv(path)} if Path(path).is_file() else {}
-
-
-def compare_names(name: str) -> tuple:
-    """The tuple of method names ``name`` of ``compare.py``, read from its source (importing it imports JAX)."""
-    import ast
-
-    tree = ast.parse((Path(__file__).parent / "compare.py").read_text())
-    return next(ast.literal_eval(node.value) for node in tree.body
-                if isinstance(node, ast.Assign) and getattr(node.targets[0], "id", None) == name)
 
 
 def pivot(rows, index, column) -> dict:
@@ -144,7 +136,7 @@ def headline_table(root=".", only=None) -> str:
 
 def teacher_table(root=".") -> str:
     """The headline table of the methods that imitate the SHAC teacher (compare.py's ``TEACHER_NAMES``)."""
-    return headline_table(root, compare_names("TEACHER_NAMES"))
+    return headline_table(root, TEACHER_NAMES)
 
 
 # -- stored sweeps (models/README.md, docs/first_order.md, docs/rl.md, docs/gym_pusht.md) -------------

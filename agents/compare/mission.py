@@ -11,7 +11,8 @@ only gym-pusht's observation; the table has LeRobot's metrics, and the picture a
 gym-pusht's own frames."""
 from __future__ import annotations
 
-from .compare import METHOD_NAMES, compare
+from .compare import compare
+from .method_names import METHOD_NAMES
 
 MISSION_TASKS = 3
 MISSION_METHODS = tuple(n for n in METHOD_NAMES if n not in ("planner open-loop", "ppo+curriculum", "sac+curriculum",

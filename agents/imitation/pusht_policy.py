@@ -97,9 +97,10 @@ def train_pusht_diffusion(dataset, out, seed: int = 0, torch_threads: int = 1, p
 
 class PushTDiffusionPolicy:
     """A trained push-T diffusion policy in gym-pusht's units: ``act(obs)`` on gym-pusht's
-    ``state`` observation (5,) -> absolute target (2,) px.  It keeps the last ``n_obs_steps``
-    observations and its chunk, whose first ``execute`` entries it plays before sampling
-    again; ``reset()`` starts an episode (and the noise stream from ``seed``)."""
+    ``state`` observations (B, 5) or (5,) -> absolute targets (B, 2) or (2,) px.  It keeps
+    each episode's last ``n_obs_steps`` observations and its chunk, whose first ``execute``
+    entries it plays before sampling again (all episodes at once); ``reset()`` starts the
+    episodes (and the noise stream from ``seed``)."""
 
     def __init__(self, model, run: dict, seed: int = 0):
         self.model, self.s, self.seed = model.eval(), check_settings(run["settings"]), int(seed)
@@ -122,23 +123,25 @@ class PushTDiffusionPolicy:
         self._history, self._chunk, self._index = None, None, self.s["execute"]
 
     def act(self, obs) -> np.ndarray:
-        x = features(np.asarray(obs, np.float64))[0].astype(np.float32)
-        self._history = np.repeat(x[None], self.s["n_obs_steps"], 0) if self._history is None else \
-            np.concatenate([self._history[1:], x[None]])
+        obs = np.asarray(obs, np.float64)
+        x = features(obs).astype(np.float32)[:, None]  # (B, 1, 20)
+        self._history = np.repeat(x, self.s["n_obs_steps"], 1) if self._history is None else \
+            np.concatenate([self._history[:, 1:], x], axis=1)
         if self._index >= self.s["execute"]:
-            cond = torch.from_numpy(self.obs_norm(self._history)).reshape(1, -1)
+            cond = torch.from_numpy(self.obs_norm(self._history)).reshape(len(x), -1)
             self._chunk = self.chunk_norm.inverse(sample(self.model, self.ddim, cond, self.s["horizon"],
-                                                         self.generator).numpy()[0])
+                                                         self.generator).numpy())
             self._index = 0
-        action = self._chunk[self._index]
+        action = self._chunk[:, self._index].astype(np.float64)
         self._index += 1
-        return action.astype(np.float64)
+        return action[0] if obs.ndim == 1 else action
 
 
 def evaluate_plain(model_dir, episodes: int = 500, first_seed: int = 0, max_steps: int = 300, out=None,
-                   progress: bool = True) -> dict:
+                   progress: bool = True, batch: int = 50) -> dict:
     """The policy in plain ``gym.make("gym_pusht/PushT-v0", obs_type="state")`` on seeds
-    ``first_seed, ...``: LeRobot's ``pc_success`` and ``avg_max_reward`` (``episodes.csv`` in ``out``)."""
+    ``first_seed, ...``, ``batch`` episodes in lockstep (one denoising pass for all): LeRobot's
+    ``pc_success`` and ``avg_max_reward`` (``episodes.csv`` in ``out``)."""
     import gymnasium as gym
     import gym_pusht  # noqa: F401  (registers gym_pusht/PushT-v0)
     from tqdm import tqdm
@@ -147,27 +150,39 @@ def evaluate_plain(model_dir, episodes: int = 500, first_seed: int = 0, max_step
     from ..evaluation.evaluate import write_csv
 
     policy = PushTDiffusionPolicy.load(model_dir)
-    env = gym.make(PLAIN_ID, obs_type="state", max_episode_steps=max_steps)
+    seeds = list(range(int(first_seed), int(first_seed) + int(episodes)))
+    envs = [gym.make(PLAIN_ID, obs_type="state", max_episode_steps=max_steps) for _ in range(min(batch, len(seeds)))]
     rows, start = [], time.perf_counter()
-    for seed in tqdm(range(int(first_seed), int(first_seed) + int(episodes)), desc="gym-pusht", unit="episode",
-                     disable=not progress):
-        obs, info = env.reset(seed=seed)
+    bar = tqdm(total=len(seeds), desc="gym-pusht", unit="episode", disable=not progress)
+    for k in range(0, len(seeds), len(envs)):
+        chunk = seeds[k : k + len(envs)]
+        obs = np.array([env.reset(seed=seed)[0] for env, seed in zip(envs, chunk)])
         policy.reset()
-        best, success_at, steps = 0.0, None, 0
-        for steps in range(1, max_steps + 1):
-            obs, reward, terminated, truncated, info = env.step(policy.act(obs))
-            best = max(best, float(info["coverage"]))
-            if info["is_success"] and success_at is None:
-                success_at = steps
-            if terminated or truncated:
+        live = np.ones(len(chunk), bool)
+        best, success_at, steps, info = np.zeros(len(chunk)), [None] * len(chunk), np.zeros(len(chunk), int), \
+            [None] * len(chunk)
+        for t in range(1, max_steps + 1):
+            actions = policy.act(obs)
+            for i in np.flatnonzero(live):
+                obs[i], _, terminated, truncated, info[i] = envs[i].step(actions[i])
+                best[i], steps[i] = max(best[i], float(info[i]["coverage"])), t
+                if info[i]["is_success"] and success_at[i] is None:
+                    success_at[i] = t
+                live[i] = not (terminated or truncated)
+            if not live.any():
                 break
-        rows.append({"seed": seed, "success": bool(info["is_success"]), "steps_to_success": success_at, "steps": steps,
-                     "final_coverage": float(info["coverage"]), "final_pos_error_m": None,
-                     "final_angle_error_rad": None, "max_coverage": best, "compute_s": None})
-    env.close()
+        rows += [{"seed": seed, "success": bool(info[i]["is_success"]), "steps_to_success": success_at[i],
+                  "steps": int(steps[i]), "final_coverage": float(info[i]["coverage"]), "final_pos_error_m": None,
+                  "final_angle_error_rad": None, "max_coverage": float(best[i]), "compute_s": None}
+                 for i, seed in enumerate(chunk)]
+        bar.update(len(chunk))
+    bar.close()
+    for env in envs:
+        env.close()
     out = Path(out) if out is not None else Path("logpush_out/eval") / Path(model_dir).resolve().name / "gym-pusht"
     path = write_csv(rows, out / "episodes.csv", EPISODE_KEYS)
-    summary = {"model": str(model_dir), "world": "gym-pusht (plain)", "first_seed": int(first_seed),
-               **world_summary(rows), "wall_time_s": time.perf_counter() - start, "csv": str(path)}
+    summary = {"model": stored_path(model_dir), "world": "gym-pusht (plain)", "first_seed": int(first_seed),
+               "batch": len(envs), **world_summary(rows), "wall_time_s": time.perf_counter() - start,
+               "csv": stored_path(path)}
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     return summary
