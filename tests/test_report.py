@@ -101,3 +101,23 @@ def test_headline_table_joins_the_comparisons_and_names_ipopt(tmp_path):
     assert ("| 1.00 [0.82, 1.00], 5 seeds | 0.05 [0.00, 0.18], 5 seeds, max reward 0.932 | 0.41 [0.01, 0.85], 5 seeds, "
             "max reward 0.886 |") in shac
     assert shac.endswith("| 583 s |")
+
+
+def test_demo_scaling_rows_table_and_figure_come_from_each_models_files(tmp_path):
+    """Each planner-demonstration model's run.json and plain gym-pusht evaluation give its row,
+    rows sorted by episode count; the figure is written."""
+    from agents.imitation.demo_scaling import EVAL_DIR, scaling_figure, scaling_rows, scaling_table
+
+    for name, episodes, success in (("dp_b", 1024, 91.2), ("dp_a", 206, 60.4)):
+        (tmp_path / name / EVAL_DIR).mkdir(parents=True)
+        (tmp_path / name / "run.json").write_text(json.dumps(
+            {"dataset": "mpc/pusht.zarr", "episodes": episodes, "samples": 89 * episodes, "gradient_steps": 9000,
+             "wall_time_s": 1800.0}))
+        (tmp_path / name / EVAL_DIR / "summary.json").write_text(json.dumps(
+            {"episodes": 500, "first_seed": 1000, "pc_success": success, "avg_max_reward": 0.9}))
+    rows = scaling_rows([tmp_path / "dp_b", tmp_path / "dp_a"])
+    assert [(r["model"], r["episodes"], r["pc_success"]) for r in rows] == [("dp_a", 206, 60.4), ("dp_b", 1024, 91.2)]
+    table = scaling_table(rows).splitlines()
+    assert len(table) == 4 and "| dp_a | 206 / 18334 |" in table[2] and "| 91.2 |" in table[3]
+    assert "500 (1000-1499)" in table[2]
+    assert scaling_figure(rows, tmp_path / "fig" / "scaling.png").stat().st_size > 1000

@@ -495,6 +495,26 @@ def scaling_table(root=".") -> str:
     return markdown_table(columns, sorted(table))
 
 
+def planner_demos_table(root=".") -> str:
+    """docs/data_engine.md's table of Diffusion Policy trained on planner demonstrations
+    (``models/diffusion_pusht_mpc_*``) and evaluated in plain gym-pusht (``demo_scaling``)."""
+    from ..imitation.demo_scaling import scaling_rows, scaling_table as demo_table
+
+    return demo_table(scaling_rows(planner_demo_models(root)))
+
+
+def planner_demos_figure(root, path) -> Path:
+    """The figure of ``planner_demos_table``'s rows (``demo_scaling.scaling_figure``)."""
+    from ..imitation.demo_scaling import scaling_figure, scaling_rows
+
+    return scaling_figure(scaling_rows(planner_demo_models(root)), path)
+
+
+def planner_demo_models(root) -> list:
+    """The stored Diffusion Policies trained on planner demonstrations in gym-pusht."""
+    return sorted((Path(root) / "models").glob("diffusion_pusht_mpc_*"))
+
+
 # -- other stored measurements (docs/first_order.md, docs/calibration.md) ----------------------------
 
 def gradients_table(root=".", actors=("box", "pusht")) -> str:

@@ -1,7 +1,7 @@
 """``logpush report``: every results table of the pages that quote stored result files, made from those files.
 
 Each of ``BLOCKS`` is (page, name, make): the table ``make(root)`` (``doc_tables.py``) stands in
-the page between the lines ``markers(name)``.  ``logpush report`` rewrites every block;
+the page between the lines ``markers(name)``.  ``logpush report`` rewrites every block (and redraws ``FIGURES``);
 ``logpush report --check`` fails (exit 2, one line naming the page) when a committed block
 differs from the files, as the test suite does.  Tables of numbers that no file stores stay
 hand-typed in the pages, marked "measured by hand, not stored".
@@ -47,7 +47,9 @@ BLOCKS = (
     ("docs/rl.md", "10M seeds", partial(tables.seeds_table, name="pusht_ppo_none_10M")),
     ("docs/diffusion.md", "stored diffusion models", tables.diffusion_table),
     ("docs/diffusion.md", "data scaling", tables.scaling_table),
+    ("docs/data_engine.md", "planner demonstrations", tables.planner_demos_table),
 )
+FIGURES = (("docs/data_engine/dp_scaling.png", tables.planner_demos_figure),)  # (path, draw(root, path)): redrawn
 
 
 def markers(name: str) -> tuple:
@@ -86,6 +88,9 @@ def report(root=".", check: bool = False, pages=None) -> dict:
                          f"{str(root)!r}: run `logpush report`")
     for path in stale:
         path.write_text(texts[path])
+    if not check:
+        for path, draw in FIGURES:
+            draw(root, pages / path)
     if check:
         return {"up_to_date": True, "blocks": len(BLOCKS)}
     return {"rewritten": {str(path): names for path, names in stale.items()}, "blocks": len(BLOCKS)}

@@ -60,7 +60,7 @@ def scaling_figure(rows, path) -> Path:
     ax.plot(x, [r["avg_max_reward"] for r in rows], "s--", label="avg_max_reward, planner demonstrations")
     for (label, value), style in zip(HUMAN_ANCHORS, (":", "-.")):
         ax.axhline(value, color="gray", linestyle=style, label=label)
-    ax.set(xscale="log", xlabel="demonstration episodes", ylabel="score in gym-pusht", ylim=(0, 1.02),
+    ax.set(xscale="log" if rows else "linear", xlabel="demonstration episodes", ylabel="score in gym-pusht", ylim=(0, 1.02),
            title="Diffusion Policy (keypoints) in plain gym-pusht")
     ax.legend(fontsize=7, loc="lower right")
     fig.tight_layout()
