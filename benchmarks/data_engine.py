@@ -14,6 +14,7 @@ whether they replay in gym-pusht.
    first state (the largest position or T-end arc error over the episode, px).
 
 Prints a table and writes ``data_engine.csv`` and ``data_engine.json`` into ``--out``.
+``--replay ZARR`` instead replays every episode of a stored export (``replay.json``).
 """
 from __future__ import annotations
 
@@ -25,19 +26,21 @@ import time
 from pathlib import Path
 
 import numpy as np
+import zarr
 
 import logpush_env  # noqa: F401
 from agents.imitation.gym_demos import export_logpush, record_in_gym
 from agents.imitation.pusht_zarr import episode_slices, read_pusht_zarr, replay_error, replay_in_gym
+from agents.evaluation.runs import stored_path
 from agents.teacher import teacher_demos
 
 TEACHER = "models/pusht_gym_shac/seed_0"
 PRECISION = {"w_position": 30, "w_angle": 30}
 
 
-def replays(zarr, n: int) -> list:
-    """The replay errors (px) of the first ``n`` episodes of a push-T zarr."""
-    data = read_pusht_zarr(zarr)
+def replays(path, n: int | None) -> list:
+    """The replay errors (px) of the first ``n`` (None: all) episodes of a push-T zarr."""
+    data = read_pusht_zarr(path)
     parts = episode_slices(data["meta/episode_ends"])[:n]
     return [replay_error(data["data/state"][p], replay_in_gym(data["data/state"][p], data["data/action"][p]))
             for p in parts]
@@ -50,9 +53,20 @@ def main() -> None:
     parser.add_argument("--gym-episodes", type=int, default=64)
     parser.add_argument("--replays", type=int, default=50)
     parser.add_argument("--out", default="docs/data_engine")
+    parser.add_argument("--replay", default=None, help="only the replay check of every episode of this push-T zarr")
     args = parser.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    if args.replay is not None:
+        tick = time.perf_counter()
+        errors = replays(args.replay, None)
+        result = {"zarr": stored_path(args.replay), "attrs": dict(zarr.open_group(args.replay, mode="r").attrs),
+                  "episodes": len(errors), "replay_median_px": float(np.median(errors)),
+                  "replay_max_px": float(np.max(errors)), "within_1e-3_px": int(np.sum(np.array(errors) < 1e-3)),
+                  "wall_s": time.perf_counter() - tick}
+        (out / "replay.json").write_text(json.dumps(result, indent=2))
+        print(json.dumps(result, indent=2))
+        return
     rows = []
     with tempfile.TemporaryDirectory() as scratch:
         scratch = Path(scratch)

@@ -3,6 +3,7 @@ against its PD agent, and success taken from its own info."""
 import math
 
 import gymnasium as gym
+import jax
 import numpy as np
 import pytest
 
@@ -58,13 +59,14 @@ def test_goal_maps_to_the_logpush_goal_with_full_coverage():
 def test_logpush_coverage_equals_gym_pusht_coverage(env):
     env.reset(seed=0)
     world = env.world
-    gaps = []
+    theirs, poses = [], []
     for s in random_states(60, seed=2):
         world.block.angle = s[4]
         world.block.position = tuple(s[2:4])
-        pose = np.array([*world.block.position, world.block.angle])
-        gaps.append(abs(world._get_coverage() - float(coverage(PARAMS.boxes, frame.pose_to_logpush(pose), GOAL))))
-    assert max(gaps) < 1e-3
+        theirs.append(world._get_coverage())
+        poses.append(frame.pose_to_logpush(np.array([*world.block.position, world.block.angle])))
+    ours = jax.jit(jax.vmap(lambda pose: coverage(PARAMS.boxes, pose, GOAL)))(np.array(poses))  # one compile
+    assert np.max(np.abs(np.array(theirs) - np.asarray(ours))) < 1e-3
 
 
 def test_keypoints_map_to_the_logpush_outline(env):
