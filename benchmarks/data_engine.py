@@ -92,9 +92,9 @@ def main() -> None:
                      "episodes": gym["episodes"], "success_rate": gym["success_rate"], "steps": gym["steps_kept"],
                      "wall_s": gym["wall_time_s"], "episodes_per_s": gym["episodes_per_s"],
                      "disk_mb": gym["disk_bytes"] / 1e6})
-        for name, zarr in (("recorded in gym-pusht", scratch / "gym" / "pusht.zarr"),
+        for name, path in (("recorded in gym-pusht", scratch / "gym" / "pusht.zarr"),
                            ("made in LogPush", scratch / "keypoints" / "pusht.zarr")):
-            errors = replays(zarr, args.replays)
+            errors = replays(path, args.replays)
             rows.append({"step": f"replay in gym-pusht of {len(errors)} episodes {name}: largest error px "
                                  "(median, max over episodes)",
                          "episodes": len(errors), "replay_median_px": float(np.median(errors)),
