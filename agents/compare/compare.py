@@ -209,7 +209,8 @@ def stored_methods(preset: str, quick: bool, models: Path, names, iterate: str =
         folder = models / STORED_FOLDERS[name].format(preset=preset)
         runs = seed_dirs(folder) or ([folder] if (folder / "run.json").is_file() else [])
         if not runs:
-            print(f"skipping {name}: no trained model in {folder} (train it with `logpush train --algo {name.split()[0]}`)")
+            algo = "dagger" if "student" in name else name.split()[0]
+            print(f"skipping {name}: no trained model in {folder} (train it with `logpush train --algo {algo}`)")
         for run_dir in runs:
             run = json.loads((run_dir / "run.json").read_text())
             make = partial(stored_agent, path=str(run_dir.resolve()), iterate=iterate)
