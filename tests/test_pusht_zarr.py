@@ -127,3 +127,6 @@ def test_diffusion_policy_on_the_export_acts_in_plain_gym_pusht(recorded, tmp_pa
     assert summary["episodes"] == 3 and 0 <= summary["pc_success"] <= 100 and 0 <= summary["avg_max_reward"] <= 1
     with open(tmp_path / "eval" / "episodes.csv") as f:
         assert [row["seed"] for row in csv.DictReader(f)] == ["9", "10", "11"]
+    for bad in (dict(episodes=0), dict(first_seed=-5), dict(batch=0)):
+        with pytest.raises(ValueError, match=f"{next(iter(bad))} must be an integer"):
+            evaluate_plain(tmp_path / "dp", **{"episodes": 1, **bad}, progress=False)
