@@ -9,13 +9,15 @@ import numpy as np
 import pytest
 
 from agents.evaluation.evaluate import run_suite
-from agents.evaluation.runs import RUN_FILE, SEED_PREFIX
+from agents.evaluation.runs import RUN_FILE, SEED_PREFIX, saved_algo
 from agents.evaluation.suites import get_suite, preset_of
 from agents.models import load_agent
 from logpush_env.vector_env import make_batched
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
-RUN_DIRS = sorted(p.parent for p in MODELS.rglob(RUN_FILE) if "best" not in p.parts)
+ALL_RUNS = sorted(p.parent for p in MODELS.rglob(RUN_FILE) if "best" not in p.parts)
+PLAIN_GYM_PUSHT = [r for r in ALL_RUNS if saved_algo(r) == "diffusion_pusht"]  # act in gym-pusht's own units
+RUN_DIRS = [r for r in ALL_RUNS if r not in PLAIN_GYM_PUSHT]
 
 
 def stored_rows(run_dir: Path):
@@ -47,6 +49,17 @@ def test_stored_model_loads_and_acts(run_dir):
     agent.reset()
     action = np.asarray(agent.act(obs))
     assert action.shape == (1, 2) and np.all(np.abs(action) <= 1.0)
+
+
+@pytest.mark.parametrize("run_dir", PLAIN_GYM_PUSHT, ids=lambda p: str(p.relative_to(MODELS)))
+def test_stored_gym_pusht_policy_loads_and_acts_on_gym_pushts_state(run_dir):
+    """A Diffusion Policy of a push-T zarr reads gym-pusht's state (px, rad) and answers with a
+    target inside its 512 px window, as plain gym-pusht takes it."""
+    from agents.imitation.pusht_policy import PushTDiffusionPolicy
+
+    policy = PushTDiffusionPolicy.load(run_dir)
+    action = policy.act(np.array([256.0, 400.0, 300.0, 250.0, 1.0]))
+    assert action.shape == (2,) and np.all((action > -50) & (action < 562))
 
 
 @pytest.mark.parametrize("run_dir", FIRST_RUNS, ids=lambda p: str(p.relative_to(MODELS)))

@@ -511,8 +511,10 @@ def planner_demos_figure(root, path) -> Path:
 
 
 def planner_demo_models(root) -> list:
-    """The stored Diffusion Policies trained on planner demonstrations in gym-pusht."""
-    return sorted((Path(root) / "models").glob("diffusion_pusht_mpc_*"))
+    """The stored Diffusion Policies trained on planner demonstrations in gym-pusht and evaluated there."""
+    from ..imitation.demo_scaling import EVAL_DIR
+
+    return sorted(p for p in (Path(root) / "models").glob("diffusion_pusht_mpc_*") if (p / EVAL_DIR / "summary.json").is_file())
 
 
 # -- other stored measurements (docs/first_order.md, docs/calibration.md) ----------------------------
