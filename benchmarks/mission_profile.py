@@ -27,9 +27,9 @@ EVENTS = {"/jax/core/compile/jaxpr_trace_duration": "trace", "/jax/core/compile/
 
 def label(make_controller) -> str:
     """A short name for a job's controller factory (a function or a partial of one)."""
-    if isinstance(make_controller, partial):
-        args = [a for a in make_controller.args if isinstance(a, str)]
-        return f"{make_controller.func.__name__}({', '.join(args)})"[:60]
+    if isinstance(make_controller, partial):  # the planner's name, or the stored model's folder
+        args = [str(a) for a in (*make_controller.args, *make_controller.keywords.values()) if isinstance(a, str)]
+        return f"{make_controller.func.__name__}({', '.join('/'.join(a.split('/')[-2:]) for a in args)})"[:60]
     return getattr(make_controller, "__name__", type(make_controller).__name__)
 
 

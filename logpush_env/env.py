@@ -11,8 +11,7 @@ from gymnasium import spaces
 from . import functional as F
 from .compiled import FRAME_TYPES, OBS_TYPES, kernel, param_vector
 from .coverage import outline
-from . import params as model_params
-from .params import PRESETS
+from .params import PRESETS, preset as preset_params
 from .processes import check_not_forked
 from .raster import PIXELS
 
@@ -100,7 +99,7 @@ class LogPushEnv(gym.Env):
         overrides = {"smoothing": smoothing} if smoothing else {}
         if rho is not None:
             overrides["rho"] = check_rho(rho)
-        self.params = model_params.preset(preset, **overrides)
+        self.params = preset_params(preset, **overrides)
         self.config = F.Config(reward_type, bool(random_goal), float(success_threshold))
         self._kernel = kernel(self.params, self.config, obs_type)
         self._vector = param_vector(self.params)

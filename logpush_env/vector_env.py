@@ -17,7 +17,7 @@ from gymnasium.vector.utils import batch_space
 from . import functional as F
 from .compiled import FRAME_TYPES, PARAM_FIELDS, kernel, param_vector
 from .env import LogPushEnv, check_rho
-from . import params as model_params
+from .params import preset as preset_params
 from .processes import check_not_forked
 from .randomisation import check_ranges, draw
 
@@ -250,7 +250,7 @@ def make_batched(preset: str = "pusht", num_envs: int = 1, rho=None, max_episode
                  obs_type: str = "state", randomise=None, randomise_seed: int | None = None, **config):
     """A ``BatchedEnv`` for a preset (``randomise``: per-copy parameter ranges, as
     ``BatchedEnv``); ``config`` as ``functional.Config``."""
-    params = model_params.preset(preset) if rho is None else model_params.preset(preset, rho=check_rho(rho))
+    params = preset_params(preset) if rho is None else preset_params(preset, rho=check_rho(rho))
     return BatchedEnv(params, F.Config(**config), num_envs, max_episode_steps, obs_type, randomise, randomise_seed)
 
 

@@ -3,7 +3,7 @@
 Every ``*_table(root, ...)`` returns a markdown table made from the files under the repository
 folder ``root`` (docs/compare/*/, models/*/, docs/gym_pusht/, ...); ``logpush report``
 (``report.py``) writes each between its page's markers.  Imports nothing heavy at module level
-(no JAX: ``compare.py``'s names are read from its source).
+(no JAX: the method names come from ``method_names``).
 """
 from __future__ import annotations
 
@@ -12,6 +12,7 @@ import json
 from operator import itemgetter
 from pathlib import Path
 
+from ..imitation.demo_scaling import EVAL_DIR, scaling_figure, scaling_rows, scaling_table as demo_table
 from .method_names import TEACHER_NAMES
 from .style import display_name
 
@@ -498,23 +499,17 @@ def scaling_table(root=".") -> str:
 def planner_demos_table(root=".") -> str:
     """docs/data_engine.md's table of Diffusion Policy trained on planner demonstrations
     (``models/diffusion_pusht_mpc_*``) and evaluated in plain gym-pusht (``demo_scaling``)."""
-    from ..imitation.demo_scaling import scaling_rows, scaling_table as demo_table
-
     return demo_table(scaling_rows(planner_demo_models(root)))
 
 
 def planner_demos_figure(root, path) -> Path:
     """The figure of ``planner_demos_table``'s rows (``demo_scaling.scaling_figure``)."""
-    from ..imitation.demo_scaling import scaling_figure, scaling_rows
-
     return scaling_figure(scaling_rows(planner_demo_models(root)), path)
 
 
 def planner_demo_models(root) -> list:
     """The stored Diffusion Policies trained on planner demonstrations in gym-pusht and evaluated there."""
-    from ..imitation.demo_scaling import EVAL_DIR
-
-    return sorted(p for p in (Path(root) / "models").glob("diffusion_pusht_mpc_*") if (p / EVAL_DIR / "summary.json").is_file())
+    return sorted(p for p in (Path(root) / MODELS).glob("diffusion_pusht_mpc_*") if (p / EVAL_DIR / "summary.json").is_file())
 
 
 # -- other stored measurements (docs/first_order.md, docs/calibration.md) ----------------------------

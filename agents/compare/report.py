@@ -86,13 +86,12 @@ def report(root=".", check: bool = False, pages=None) -> dict:
         path, names = next(iter(stale.items()))
         raise ValueError(f"{path}: the generated {', '.join(names)} table(s) differ from the stored files under "
                          f"{str(root)!r}: run `logpush report`")
-    for path in stale:
-        path.write_text(texts[path])
-    if not check:
-        for path, draw in FIGURES:
-            draw(root, pages / path)
     if check:
         return {"up_to_date": True, "blocks": len(BLOCKS)}
+    for path in stale:
+        path.write_text(texts[path])
+    for path, draw in FIGURES:
+        draw(root, pages / path)
     return {"rewritten": {str(path): names for path, names in stale.items()}, "blocks": len(BLOCKS)}
 
 

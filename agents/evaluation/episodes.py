@@ -73,6 +73,13 @@ def run_episode(env, controller, seed: int, max_steps: int):
     return row, np.array(states)
 
 
+def check_counts(episodes, batch, first_seed) -> None:
+    """A ValueError naming a bad episode count, batch (>= 1) or first gym-pusht seed (>= 0)."""
+    for name, value, least in (("episodes", episodes, 1), ("batch", batch, 1), ("first_seed", first_seed, 0)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
+            raise ValueError(f"{name} must be an integer >= {least}, got {value!r}")
+
+
 def world_summary(rows) -> dict:
     """Success rate and mean max reward over episodes, each with a 95% bootstrap interval over episodes."""
     from .statistics import interval_estimates

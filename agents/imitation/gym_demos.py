@@ -27,6 +27,7 @@ from tqdm import tqdm
 from logpush_env.gym_frame import SCALE, points_to_gym, state_to_gym
 
 from ..checkpoints import write_text
+from ..evaluation.episodes import check_counts
 from ..evaluation.runs import stored_path
 from .pusht_zarr import PushTZarrWriter
 
@@ -45,7 +46,7 @@ def record_in_gym(episodes: int, out, batch: int = 32, first_seed: int = 0, max_
     from logpush_env.registration import GYM_PUSHT_ID
     from planners.expert import ILQRExpert
 
-    _check_counts(episodes, batch, first_seed)
+    check_counts(episodes, batch, first_seed)
     options = dict(planner_options or {})
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -171,12 +172,6 @@ def touching(params, qs, within: float = 1e-3) -> np.ndarray:
     polygons = [shapely.Polygon(corners @ np.array([[ci, -si], [si, ci]]).T + q[2:4]) for ci, si, q in zip(c, s, qs)]
     gaps = shapely.distance(shapely.points(qs[:, :2]), polygons) - params.pusher_radius
     return (gaps <= within).astype(np.float64)
-
-
-def _check_counts(episodes, batch, first_seed) -> None:
-    for name, value, least in (("episodes", episodes, 1), ("batch", batch, 1), ("first_seed", first_seed, 0)):
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
-            raise ValueError(f"{name} must be an integer >= {least}, got {value!r}")
 
 
 def _summary(out: Path, attrs: dict, episodes: int, kept: int, lengths, steps_total: int, wall: float, images: bool,

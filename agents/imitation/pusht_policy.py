@@ -146,12 +146,10 @@ def evaluate_plain(model_dir, episodes: int = 500, first_seed: int = 0, max_step
     import gym_pusht  # noqa: F401  (registers gym_pusht/PushT-v0)
     from tqdm import tqdm
 
-    from ..evaluation.episodes import EPISODE_KEYS, world_summary
+    from ..evaluation.episodes import EPISODE_KEYS, check_counts, world_summary
     from ..evaluation.evaluate import write_csv
 
-    for name, value, low in (("episodes", episodes, 1), ("first_seed", first_seed, 0), ("batch", batch, 1)):
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-            raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
+    check_counts(episodes, batch, first_seed)
     policy = PushTDiffusionPolicy.load(model_dir)
     seeds = list(range(int(first_seed), int(first_seed) + int(episodes)))
     envs = [gym.make(PLAIN_ID, obs_type="state", max_episode_steps=max_steps) for _ in range(min(batch, len(seeds)))]
