@@ -101,9 +101,9 @@ def _evaluate(args) -> dict:
                           address=args.address)
 
 
-def add_subcommands(subparsers) -> None:
-    """Add ``train`` and ``evaluate`` to an argparse subparsers object (each sets ``func``,
-    which takes the Namespace and returns a JSON-able summary)."""
+def add_train(subparsers) -> None:
+    """Add ``train`` to an argparse subparsers object (it sets ``func``, which takes the
+    Namespace and returns a JSON-able summary)."""
     tr = subparsers.add_parser("train", help="train a learner: SB3 (PPO, SAC; TQC, CrossQ with sb3-contrib), first-order (SHAC, APG) or "
                                              "imitation of demonstrations (BC, diffusion)")
     tr.add_argument("--algo", required=True, choices=TRAIN_ALGOS,
@@ -148,6 +148,9 @@ def add_subcommands(subparsers) -> None:
     add_executor_arguments(tr, "a sweep's runs")
     tr.set_defaults(func=_train)
 
+
+def add_evaluate(subparsers) -> None:
+    """Add ``evaluate`` to an argparse subparsers object."""
     ev = subparsers.add_parser("evaluate", help="evaluate a trained model, or every seed of a sweep, on a seeded task suite")
     ev.add_argument("--model", required=True, help="a `logpush train` output directory (a sweep: every seed_<k>/)")
     ev.add_argument("--suite", default=None, help="'<preset>/<split>', split test or validation (model env's test)")
@@ -162,23 +165,3 @@ def add_subcommands(subparsers) -> None:
     ev.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_executor_arguments(ev, "a sweep's seeds")
     ev.set_defaults(func=_evaluate)
-
-    from .imitation.demos import add_subcommands as add_demos
-    from .imitation.lerobot_export import add_subcommands as add_export_lerobot
-
-    from .teacher import add_expert_option
-
-    add_expert_option(add_demos(subparsers))
-    add_export_lerobot(subparsers)
-    from .imitation.gym_demos import add_subcommands as add_export_pusht
-
-    add_export_pusht(subparsers)
-    from .imitation.dagger import add_subcommands as add_dagger
-
-    add_dagger(subparsers)
-    from .calibrate import add_subcommands as add_calibrate
-
-    add_calibrate(subparsers)
-    from .first_order.gradient_study import add_subcommands as add_policy_gradients
-
-    add_policy_gradients(subparsers)

@@ -1,4 +1,5 @@
-"""One executor for independent jobs: in-process, one after another, or through Ray.
+"""One executor for independent jobs: in-process, one after another, in spawned worker
+processes side by side, or through Ray.
 
     results = run_jobs(fn, [dict(seed=0), dict(seed=1)], executor="ray", workers=2)
 
@@ -8,6 +9,9 @@ entries, with a tqdm bar over finished jobs.  ``fn`` must be a module-level func
 and results must be picklable.
 
 - ``executor="local"`` (default): the jobs run one after another in this process.
+- ``executor="processes"``: ``workers`` (default: all cores) fresh worker processes on this
+  machine, started by spawn (never fork: JAX may already run here), take the jobs in order;
+  each uses one thread for torch and BLAS, and they share the compilation cache as Ray's do.
 - ``executor="ray"`` (the optional ``scale`` extra): a local Ray instance with
   ``workers`` CPUs, started on demand and shut down afterwards; or, with ``address``
   (``HOST:PORT`` of a cluster's head, or ``ray://HOST:PORT`` for Ray Client), an
@@ -33,7 +37,7 @@ from typing import Callable, Sequence
 
 from tqdm import tqdm
 
-EXECUTORS = ("local", "ray")
+EXECUTORS = ("local", "processes", "ray")
 CONNECT_TIMEOUT_S = 5.0
 CACHE_VARIABLE = "LOGPUSH_COMPILE_CACHE"  # a directory for JAX's compilation cache in Ray workers, or "off"
 CACHE_MAX_BYTES = 2**30  # JAX evicts the least recently used entries beyond this
@@ -56,8 +60,10 @@ def add_executor_arguments(parser, jobs: str = "the jobs", tasks_per_job: bool =
     """``--executor``, ``--workers`` and ``--address`` on an argparse parser (pass them on to
     ``run_jobs``), and with ``tasks_per_job`` ``--tasks-per-job`` (pass it on to ``chunks``)."""
     parser.add_argument("--executor", default="local", choices=EXECUTORS,
-                        help=f"how to run {jobs}: local (one after another, in this process) or ray")
-    parser.add_argument("--workers", type=int, default=None, help="CPUs of the local Ray instance (all cores)")
+                        help=f"how to run {jobs}: local (one after another, in this process), processes "
+                             "(spawned worker processes side by side) or ray")
+    parser.add_argument("--workers", type=int, default=None,
+                        help="worker processes, or CPUs of the local Ray instance (all cores)")
     parser.add_argument("--address", default=None, help="an existing Ray cluster: HOST:PORT or ray://HOST:PORT")
     if tasks_per_job:
         parser.add_argument("--tasks-per-job", type=int, default=None,
@@ -79,8 +85,8 @@ def run_jobs(fn: Callable, jobs: Sequence[dict], executor: str = "local", worker
              address: str | None = None, progress: bool = True, desc: str = "jobs",
              connect_timeout_s: float = CONNECT_TIMEOUT_S, compile_cache=None, on_result=None) -> list:
     """``[fn(**job) for job in jobs]`` through ``executor`` (see the module docstring);
-    ``workers``: CPUs of a local Ray instance (default: all cores), one per job;
-    ``compile_cache``: see ``compile_cache_dir`` (Ray only); ``on_result(i, result)``, if
+    ``workers``: worker processes, or CPUs of a local Ray instance (default: all cores), one
+    per job; ``compile_cache``: see ``compile_cache_dir`` (not local); ``on_result(i, result)``, if
     given, is called as each job ``i`` finishes (e.g. to journal it)."""
     executor = check_executor(executor, workers, address)
     jobs = [dict(job) for job in jobs]
@@ -93,7 +99,27 @@ def run_jobs(fn: Callable, jobs: Sequence[dict], executor: str = "local", worker
                 on_result(i, results[-1])
                 bar.update()
             return results
+        if executor == "processes":
+            return _run_processes(fn, jobs, workers, bar, compile_cache, on_result)
         return _run_ray(fn, jobs, workers, address, connect_timeout_s, bar, compile_cache, on_result)
+
+
+def _run_processes(fn, jobs, workers, bar, compile_cache, on_result) -> list:
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    cache = compile_cache_dir(compile_cache)
+    # read by each worker as it starts: one thread each for torch's and BLAS's pools
+    variables = {**(cache_env(cache) if cache else {}), "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+    results = [None] * len(jobs)
+    with environment(variables), ProcessPoolExecutor(min(workers or os.cpu_count() or 1, max(len(jobs), 1)),
+                                                     mp_context=multiprocessing.get_context("spawn")) as pool:
+        index = {pool.submit(fn, **job): i for i, job in enumerate(jobs)}
+        for future in as_completed(index):
+            results[index[future]] = future.result()
+            on_result(index[future], results[index[future]])
+            bar.update()
+    return results
 
 
 def _run_ray(fn, jobs, workers, address, connect_timeout_s, bar, compile_cache, on_result) -> list:
@@ -161,7 +187,7 @@ def environment(variables: dict):
 
 
 def compile_cache_dir(compile_cache=None, local: bool = True) -> str | None:
-    """The directory of JAX's persistent compilation cache for Ray workers, or None (off):
+    """The directory of JAX's persistent compilation cache for worker processes, or None (off):
     ``compile_cache`` (a path; False: off); unset (None), ``$LOGPUSH_COMPILE_CACHE`` (a path,
     or ``off``); unset too, ``<XDG_CACHE_HOME or ~/.cache>/logpush/jax`` for a local instance
     and off for a cluster (whose nodes may not share this path)."""

@@ -151,6 +151,14 @@ def episode_record(params, seed, qs, actions, goal, success, labelling_s, images
             "final_state": full_state(params, qs[-1:])[0], "success": bool(success), "planning_time_s": labelling_s}
 
 
+def add_demos(subparsers) -> None:
+    """Add ``demos`` (planner demonstrations, ``agents.imitation.demos``, and with
+    ``--expert`` teacher ones) to an argparse subparsers object."""
+    from .imitation.demos import add_subcommands
+
+    add_expert_option(add_subcommands(subparsers))
+
+
 def add_expert_option(demos) -> None:
     """Give the ``demos`` subparser ``--expert`` and ``--batch``: with ``--expert`` it makes
     teacher demonstrations, else planner ones as before."""

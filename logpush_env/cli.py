@@ -12,7 +12,7 @@ import numpy as np
 
 from .params import PRESETS
 
-PLUGIN_GROUP = "logpush.commands"  # entry points: functions that add subcommands to the parser
+PLUGIN_GROUP = "logpush.commands"  # entry points, each named as the subcommand its function adds
 
 
 def _positive_float(text):
@@ -110,7 +110,10 @@ def animate(args) -> dict:
     return {"gif": str(path), "final_coverage": info["coverage"], "steps": len(actions)}
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser of every subcommand, or, when ``command`` names one from another package
+    (an entry point of ``PLUGIN_GROUP``), of the built-in ones and that one only: a command
+    imports no other command's modules."""
     parser = argparse.ArgumentParser(prog="logpush", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     sim = sub.add_parser("simulate", help="scripted push of the block: a picture and a summary")
@@ -140,7 +143,9 @@ def build_parser() -> argparse.ArgumentParser:
     anim.add_argument("--out", default="logpush_out")
     anim.set_defaults(func=animate)
 
-    for plugin in entry_points(group=PLUGIN_GROUP):  # plan, train, evaluate, ... from the other packages
+    plugins = entry_points(group=PLUGIN_GROUP)  # plan, train, evaluate, ... from the other packages
+    named = [plugin for plugin in plugins if plugin.name == command]
+    for plugin in named or plugins:
         plugin.load()(sub)
     return parser
 
@@ -149,7 +154,8 @@ def main(argv=None) -> int:
     """Run a subcommand and print its JSON summary; bad input (a ValueError, or a path the
     system refuses: an OSError) ends it with one line, ``logpush <command>: error: ...``,
     and exit status 2, as argparse does for its own."""
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(argv[0] if argv else None)
     args = parser.parse_args(argv)
     try:
         result = args.func(args)

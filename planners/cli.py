@@ -29,15 +29,20 @@ def run_smoothing(args) -> dict:
     return summary
 
 
-def add_subcommands(subparsers) -> None:
-    """Add ``plan`` (the paper's experiments: Figs. 4-7) and ``smoothing`` (analytic vs
-    randomized smoothing: gradients and planning) to an argparse subparsers object."""
+def add_plan(subparsers) -> None:
+    """Add ``plan`` (the paper's experiments: Figs. 4-7) to an argparse subparsers object."""
     from logpush_env.cli import _positive_int  # imported here: logpush_env.cli imports this module
+
     cmd = subparsers.add_parser("plan", help="contact-implicit trajectory optimization: the paper's experiments")
     cmd.add_argument("--horizon", type=_positive_int, default=60, help="steps, rotation-free push-T")
     cmd.add_argument("--rotation-horizon", type=_positive_int, default=80, help="steps, push-T with rotation")
     cmd.add_argument("--out", default="logpush_out/plan")
     cmd.set_defaults(func=run_plan)
+
+
+def add_smoothing(subparsers) -> None:
+    """Add ``smoothing`` (analytic vs randomized smoothing: gradients and planning) to an
+    argparse subparsers object."""
     cmd = subparsers.add_parser("smoothing", help="analytic (rho) vs randomized (noise) smoothing: gradients and planners")
     cmd.add_argument("--quick", action="store_true", help="small sweeps and one task (about a minute)")
     cmd.add_argument("--seed", type=int, default=0, help="seed of the sampled noise")

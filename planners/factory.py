@@ -4,13 +4,14 @@
 so that no planner module imports its importer."""
 from __future__ import annotations
 
-from .ilqr import ILQRController
-from .mpc import MPCController
-from .mppi import MPPIController
 
 
 def controller_types() -> dict:
-    """The controller classes by name."""
+    """The controller classes by name (imported here: naming them costs no CasADi or JAX)."""
+    from .ilqr import ILQRController
+    from .mpc import MPCController
+    from .mppi import MPPIController
+
     return {"ipopt": MPCController, "ilqr": ILQRController, "mppi": MPPIController}
 
 

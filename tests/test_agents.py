@@ -1,5 +1,4 @@
 """The SB3 baseline: adapter, curriculum, training, evaluation, suites and the command line."""
-import argparse
 import csv
 import json
 import sys
@@ -10,7 +9,7 @@ import pytest
 import torch
 
 import logpush_env  # noqa: F401
-from agents.cli import add_subcommands
+from logpush_env.cli import build_parser
 from agents.rl.curriculum import RhoCurriculum
 from agents.evaluation.evaluate import run_suite
 from agents.models import SB3_ALGOS, load_agent
@@ -27,9 +26,10 @@ torch.set_num_threads(1)
 
 
 def run_cli(*argv):
-    parser = argparse.ArgumentParser()
-    add_subcommands(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args([str(a) for a in argv])
+    """``logpush`` with ``argv`` (its parser, as ``main`` builds it for the command), in this
+    process: the subcommand's summary."""
+    argv = [str(a) for a in argv]
+    args = build_parser(argv[0]).parse_args(argv)
     return args.func(args)
 
 

@@ -73,7 +73,7 @@ def test_fit_loss_gradient_matches_finite_differences(recording):
 
 
 def test_fit_recovers_known_parameters(recording):
-    fitted, history = C.fit(preset("pusht"), NAMES, recording, length=5, iterations=250, learning_rate=0.05,
+    fitted, history = C.fit(preset("pusht"), NAMES, recording, length=5, iterations=120, learning_rate=0.05,
                             batch=128, progress=False)
     assert np.mean([l for _, l in history[-10:]]) < 1e-3 * history[0][1]
     assert fitted.k_a == pytest.approx(TRUTH.k_a, rel=0.1)

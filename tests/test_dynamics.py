@@ -210,26 +210,33 @@ def finite_difference(f, x, eps):
     return np.stack(cols, axis=-1)
 
 
+def _q_next(params, q, u, rho):
+    return step(dataclasses.replace(params, rho=rho), q, u, rtol=1e-12).q_next
+
+
+# params a pytree argument: the presets of one geometry share these compiles
+_Q_NEXT = jax.jit(_q_next)
+_JACOBIANS = jax.jit(jax.jacfwd(_q_next, argnums=(1, 2, 3)))
+_REVERSE = jax.jit(jax.grad(lambda params, x, u, rho: _q_next(params, x, u, rho)[2], argnums=1))
+
+
 def test_gradients_match_finite_differences(params):
     rng = np.random.default_rng(7)
-
-    def q_next(q, u, rho):
-        return step(dataclasses.replace(params, rho=rho), q, u, rtol=1e-12).q_next
-
-    f = jax.jit(q_next)
-    jacobians = jax.jit(jax.jacfwd(q_next, argnums=(0, 1, 2)))  # compiled once for the three states
-    reverse = jax.jit(jax.grad(lambda x, u, rho: q_next(x, u, rho)[2]))
     for _ in range(3):
         q = contact_start(params, rng.uniform(-0.03, 0.03), standoff=0.003)
         u = rng.uniform(-1, 1, 2) * params.u_max
         rho = float(params.rho) * 10
-        jq, ju, jr = jacobians(jnp.asarray(q), jnp.asarray(u), rho)
+
+        def f(q, u, rho):
+            return _Q_NEXT(params, q, u, rho)
+
+        jq, ju, jr = _JACOBIANS(params, jnp.asarray(q), jnp.asarray(u), rho)
         np.testing.assert_allclose(jq, finite_difference(lambda x: f(x, u, rho), q, 1e-7), atol=1e-5)
         np.testing.assert_allclose(ju, finite_difference(lambda x: f(q, x, rho), u, 1e-7), atol=1e-5)
         fd_rho = (np.asarray(f(q, u, rho * 1.001)) - np.asarray(f(q, u, rho / 1.001))) / (rho * 1.001 - rho / 1.001)
         np.testing.assert_allclose(jr, fd_rho, rtol=1e-3, atol=1e-3)
         # reverse mode agrees with forward mode
-        vjp = reverse(jnp.asarray(q), jnp.asarray(u), rho)
+        vjp = _REVERSE(params, jnp.asarray(q), jnp.asarray(u), rho)
         np.testing.assert_allclose(vjp, jq[2], atol=1e-10)
 
 

@@ -3,6 +3,7 @@ planners nothing of agents), no module imports its importer (no circle, counting
 inside functions too), every module imports in a fresh interpreter, and the old flat module
 paths of ``agents`` are gone."""
 import ast
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -107,6 +108,22 @@ def test_every_module_imports_in_a_fresh_interpreter():
     code = f"import importlib\nfor name in {names!r}:\n    importlib.import_module(name)\n"
     done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-3000:]
+
+
+def test_each_command_parses_with_only_its_own_imports():
+    """``logpush train`` builds the built-in commands and ``train`` only (no torch, CasADi or
+    rliable imported), and the full parser has exactly the built-ins and one command per
+    entry point, named as it."""
+    code = ("import sys, json\nfrom importlib.metadata import entry_points\nfrom logpush_env.cli import PLUGIN_GROUP, "
+            "build_parser\nparser = build_parser('train')\nheavy = [m for m in ('torch', 'casadi', 'rliable') "
+            "if m in sys.modules]\ncommands = lambda p: sorted(p._subparsers._group_actions[0].choices)\n"
+            "print(json.dumps([heavy, commands(parser), commands(build_parser()), "
+            "sorted(e.name for e in entry_points(group=PLUGIN_GROUP))]))\n")
+    done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-3000:]
+    heavy, train_only, every, plugins = json.loads(done.stdout)
+    builtins = ["animate", "forcefield", "simulate"]
+    assert heavy == [] and train_only == sorted(builtins + ["train"]) and every == sorted(builtins + plugins)
 
 
 def test_the_flat_agents_modules_are_gone():

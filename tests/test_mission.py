@@ -24,7 +24,9 @@ def table_rows(printed: str) -> dict:
 ])
 def test_mission_prints_every_method_and_draws_them(world, methods, metric, tmp_path, capsys):
     pytest.importorskip("gym_pusht") if world == "gym-pusht" else None
-    main(["mission", "--world", world, "--tasks", "1", "--methods", *methods, "--out", str(tmp_path), "--no-progress"])
+    executor = ["--executor", "local"] if world == "gym-pusht" else ["--workers", "2"]  # and spawned workers
+    main(["mission", "--world", world, "--tasks", "1", "--methods", *methods, "--out", str(tmp_path), "--no-progress",
+          *executor])
     printed = capsys.readouterr().out
     rows = table_rows(printed.split("\n{")[0])
     assert sorted(rows) == sorted(methods) and all(metric in row for row in rows.values())

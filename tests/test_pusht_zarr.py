@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 pytest.importorskip("gym_pusht")
+pytestmark = pytest.mark.xdist_group("pusht_zarr")  # one worker records the module's episodes once
 
 from agents.imitation.gym_demos import export_logpush, record_in_gym  # noqa: E402
 from agents.imitation.pusht_zarr import (BLOCK_KEYPOINTS_PX, block_keypoints, episode_slices,  # noqa: E402

@@ -74,11 +74,7 @@ def test_plot_writes_the_png(tmp_path, gradients, variances):
 
 
 def test_smoothing_subcommand_parses():
-    import argparse
+    from logpush_env.cli import build_parser
 
-    from planners.cli import add_subcommands
-
-    parser = argparse.ArgumentParser()
-    add_subcommands(parser.add_subparsers())
-    args = parser.parse_args(["smoothing", "--quick", "--out", "x"])
+    args = build_parser("smoothing").parse_args(["smoothing", "--quick", "--out", "x"])
     assert args.quick and args.out == "x" and args.func.__name__ == "run_smoothing"

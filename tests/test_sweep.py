@@ -21,6 +21,7 @@ from agents.executor import (
     chunks,
     compile_cache_dir,
     environment,
+    run_jobs,
 )
 from agents.rl.sweep import sweep
 from agents.seed_sweep import check_seeds
@@ -151,3 +152,14 @@ def test_tasks_are_cut_into_jobs_in_order():
     assert chunks(range(3)) == [[0, 1, 2]] and chunks([], 4) == []
     with pytest.raises(ValueError, match="tasks per job must be an integer >= 1, got 2.5"):
         chunks(range(3), 2.5)
+
+
+def test_spawned_worker_processes_run_the_jobs_in_order_with_the_cache():
+    """``executor="processes"`` (the mission's): results in the jobs' order, from fresh
+    processes that were given this suite's compilation cache and one thread each."""
+    jobs = [{"key": "JAX_COMPILATION_CACHE_DIR"}, {"key": "OMP_NUM_THREADS"}, {"key": "LOGPUSH_NO_SUCH_VARIABLE"}]
+    seen, before = [], os.environ.get("OMP_NUM_THREADS")
+    results = run_jobs(os.getenv, jobs, executor="processes", workers=2, progress=False,
+                       on_result=lambda i, result: seen.append(i))
+    assert results == [compile_cache_dir(), "1", None] and sorted(seen) == [0, 1, 2]
+    assert os.environ.get("OMP_NUM_THREADS") == before  # this process's variables are restored

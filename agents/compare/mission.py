@@ -21,21 +21,28 @@ WORLD_MISSION_METHODS = ("planner MPC", "iLQR MPC", "MPPI", "shac", "student of 
                          "pixel student of shac best")  # what is stored for pusht_gym
 PRECISION_COST = {"w_position": 30, "w_angle": 30}  # the planners' cost in gym-pusht (docs/gym_pusht.md)
 WORLDS = ("logpush", "gym-pusht")
+MISSION_WORKERS = 4  # at most: worker processes side by side (each imports and compiles anew)
 
 
 def mission(tasks: int = MISSION_TASKS, out=None, models="models", progress: bool = True,
-            iterate: str = "chosen", world: str = "logpush", methods=None) -> dict:
+            iterate: str = "chosen", world: str = "logpush", methods=None, executor: str = "processes",
+            workers: int | None = None) -> dict:
     """``compare`` on push-T with ``MISSION_METHODS`` (``world`` gym-pusht: on ``pusht_gym``
     with ``WORLD_MISSION_METHODS``; ``methods``: others) on ``tasks`` test tasks (or
     gym-pusht episodes) at the preset's rho only (the stored learners: their chosen
-    iterate, or ``iterate`` ``last``); prints its summary table and returns the files written."""
+    iterate, or ``iterate`` ``last``), its jobs on ``workers`` spawned processes (default: the
+    cores, at most ``MISSION_WORKERS``; ``executor`` local: in this process); prints its
+    summary table and returns the files written."""
+    import os
+
     if world not in WORLDS:
         raise ValueError(f"unknown world {world!r}; choose one of {list(WORLDS)}")
     in_world = world == "gym-pusht"
     out = out or ("logpush_out/mission_gym_pusht" if in_world else "logpush_out/mission")
     result = compare("pusht_gym" if in_world else "pusht", out=out, models=models, tasks=tasks, sweep=(),
                      methods=methods or (WORLD_MISSION_METHODS if in_world else MISSION_METHODS), progress=progress,
-                     iterate=iterate, world=world, planner_options=PRECISION_COST if in_world else None)
+                     iterate=iterate, world=world, planner_options=PRECISION_COST if in_world else None,
+                     executor=executor, workers=workers or min(os.cpu_count() or 1, MISSION_WORKERS))
     files = result["files"]
     with open(files["summary_md"]) as f:
         print(f.read())
@@ -55,8 +62,13 @@ def add_subcommands(subparsers) -> None:
     cmd.add_argument("--out", default=None, help="logpush_out/mission (gym-pusht: logpush_out/mission_gym_pusht)")
     cmd.add_argument("--models", default="models", help="stored `logpush train` outputs")
     cmd.add_argument("--no-progress", action="store_true")
+    cmd.add_argument("--executor", default="processes", choices=("local", "processes"),
+                     help="processes (spawned worker processes side by side) or local (one job after another, in "
+                          "this process)")
+    cmd.add_argument("--workers", type=int, default=None,
+                     help=f"--executor processes: worker processes (the cores, at most {MISSION_WORKERS})")
     from ..evaluation.runs import add_iterate_option
 
     add_iterate_option(cmd, "every stored learner")
     cmd.set_defaults(func=lambda args: mission(args.tasks, args.out, args.models, not args.no_progress, args.iterate,
-                                               args.world, args.methods))
+                                               args.world, args.methods, args.executor, args.workers))

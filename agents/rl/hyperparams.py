@@ -14,14 +14,11 @@ import copy
 import importlib
 import inspect
 
-from stable_baselines3 import PPO, SAC
-
 from logpush_env.registration import ENV_IDS
 
-from .pixel_encoder import PixelFeatures
-
-CORE_ALGORITHMS = {"ppo": PPO, "sac": SAC}
-# off-policy agents of sb3-contrib (the ``contrib`` extra), imported when asked for
+# the classes' names in SB3 and in sb3-contrib (the ``contrib`` extra), imported when asked
+# for: reading the presets or the names costs no torch
+CORE_ALGORITHMS = {"ppo": "PPO", "sac": "SAC"}
 CONTRIB_ALGORITHMS = {"tqc": "TQC", "crossq": "CrossQ"}
 ALGORITHMS = tuple(CORE_ALGORITHMS) + tuple(CONTRIB_ALGORITHMS)
 OWN_KEYS = ("n_envs", "policy", "normalize", "reward_type")
@@ -111,7 +108,8 @@ PRESETS = {
 # (96x96x3 uint8, channel-last; SB3 transposes them and scales them to [0, 1] itself) get no
 # observation normalization, and fewer steps per update and a smaller replay buffer, because
 # SB3 stores observations as float32 (PPO: 32 x 64 frames = 0.23 GB per rollout).
-_PIXEL_POLICY = dict(features_extractor_class=PixelFeatures, net_arch=[64, 64])  # agents/rl/pixel_encoder.py
+# its extractor, agents/rl/pixel_encoder.py's PixelFeatures, put in place by hyperparams()
+_PIXEL_POLICY = dict(features_extractor_class="PixelFeatures", net_arch=[64, 64])
 _OFF_POLICY_PIXELS = dict(policy="CnnPolicy", buffer_size=50_000, normalize=None, policy_kwargs=_PIXEL_POLICY)
 OBSERVATION_PRESETS = {  # CrossQ has no policy but the MLP: absent from the other types
     "state": {algo: {} for algo in ALGORITHMS},
@@ -138,7 +136,7 @@ def algorithm_class(algo: str):
     """The SB3 (or sb3-contrib) class of ``algo``; a ValueError says how to install sb3-contrib."""
     name = check_algo(algo)
     if name in CORE_ALGORITHMS:
-        return CORE_ALGORITHMS[name]
+        return getattr(importlib.import_module("stable_baselines3"), CORE_ALGORITHMS[name])
     try:
         contrib = importlib.import_module("sb3_contrib")
     except ImportError as error:
@@ -185,4 +183,9 @@ def hyperparams(algo: str, env_id: str, overrides: dict | None = None, obs_type:
         if key not in allowed:
             raise ValueError(f"unknown {algo} hyperparameter {key!r}; known: {sorted(allowed)}")
     params.update(copy.deepcopy(overrides or {}))
+    kwargs = params.get("policy_kwargs") or {}
+    if kwargs.get("features_extractor_class") == "PixelFeatures":
+        from .pixel_encoder import PixelFeatures
+
+        kwargs["features_extractor_class"] = PixelFeatures
     return params
