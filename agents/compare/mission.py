@@ -17,7 +17,7 @@ from .method_names import METHOD_NAMES
 MISSION_TASKS = 3
 MISSION_METHODS = tuple(n for n in METHOD_NAMES if n not in ("planner open-loop", "ppo+curriculum", "sac+curriculum",
                                                              "dagger student gym pixels"))  # that one: for gym-pusht
-WORLD_MISSION_METHODS = ("planner MPC", "iLQR MPC", "MPPI", "shac", "student of shac best",
+WORLD_MISSION_METHODS = ("planner MPC", "iLQR MPC", "MPPI", "ppo", "shac", "student of shac best",
                          "pixel student of shac best")  # what is stored for pusht_gym
 PRECISION_COST = {"w_position": 30, "w_angle": 30}  # the planners' cost in gym-pusht (docs/gym_pusht.md)
 WORLDS = ("logpush", "gym-pusht")
