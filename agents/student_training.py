@@ -234,7 +234,8 @@ def train_student(expert, out, obs_type: str = "state", seed: int = 0, progress:
                           "generator": generator.get_state(), "rng": rng.bit_generator.state, "aggregate": agg,
                           "history": history, "polished": s["polish"]})
     summary = {"algo": "dagger", "env_id": teacher.env_id, "preset": preset, "rho": rho, "obs_type": obs_type,
-               "n_obs": n_obs, "teacher": teacher_name(expert), "teacher_iterate": teacher.iterate, "seed": int(seed), "settings": s,
+               "n_obs": n_obs, "teacher": teacher_name(expert), "teacher_iterate": teacher.iterate,
+               **({"planner_options": dict(planner_options)} if planner_options else {}), "seed": int(seed), "settings": s,
                "samples": int(len(agg["labels"])), "history": history,
                "wall_time_s": float(sum(h["rollout_s"] + h["training_s"] for h in history)),
                "versions": {"torch": torch.__version__}}
