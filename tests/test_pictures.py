@@ -26,10 +26,14 @@ def test_forcefield_command_writes_a_png_whose_forces_fall_with_distance_and_gro
 
 
 def test_gif_writer_writes_a_readable_animation(tmp_path):
-    frames = [np.full((32, 32, 3), i * 40, np.uint8) for i in range(5)]
+    """Frames of their own colours (one palette for all of them): each comes back as it went in."""
+    frames = [np.full((32, 32, 3), (i * 40, 255 - i * 30, (i * 97) % 256), np.uint8) for i in range(12)]
     path = write_gif(frames, tmp_path / "a.gif")
     with Image.open(path) as gif:
-        assert gif.format == "GIF" and gif.n_frames == 5
+        assert gif.format == "GIF" and gif.n_frames == 12
+        for i, frame in enumerate(frames):
+            gif.seek(i)
+            assert np.abs(np.asarray(gif.convert("RGB")).astype(int) - frame).max() <= 2, i
 
 
 def test_record_episode_from_actions_and_from_a_policy(tmp_path):

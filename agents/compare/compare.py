@@ -101,6 +101,7 @@ class Method:
     run: Optional[int] = None  # the training seed of one run of a sweep
     run_dir: Optional[str] = None  # a training run's folder: its validation curve (evaluations.csv)
     obs_type: str = "state"  # the env observation its controller reads
+    sampler: bool = False  # a Diffusion Policy: seconds of sampling per episode, as a planner's planning
 
 
 def select_methods(names) -> tuple:
@@ -217,6 +218,7 @@ def stored_methods(preset: str, quick: bool, models: Path, names, iterate: str =
             obs_type = run.get("obs_type", "state")
             if name.startswith("diffusion"):
                 method = bc_method(name, run_dir, run, f"stored model {folder.name}", f"{run['episodes']} demos", make)
+                method.sampler = True
             elif run["algo"] == "dagger":  # a student: its rounds plus its teacher's training
                 taught = run["teacher"] in PLANNER_EXPERTS  # a planner teacher has no training
                 teacher_s = 0.0 if taught else json.loads((models / teacher_folder(run) / "run.json").read_text())["wall_time_s"]
@@ -497,6 +499,8 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
                                          "seeds": [int(x) for x in seeds], "tasks_per_job": tasks_per_job})
     finished = journal.done()
     todo = [i for i in range(len(jobs)) if f"job_{i}" not in finished]
+    if executor != "local":  # side by side, the long jobs (planners, samplers) first: the workers end together
+        todo.sort(key=lambda i: not (cells[owners[i]][0].planner or cells[owners[i]][0].sampler))
     run_jobs(run_tasks, [jobs[i] for i in todo], executor=executor, workers=workers, address=address,
              progress=progress, desc=f"compare {preset}", on_result=lambda i, result: journal.add(f"job_{todo[i]}", result))
     finished = journal.done()
