@@ -383,6 +383,14 @@ def tested(model: dict) -> str:
             f"({found['n_tasks']} tasks, rho {exponent(found['rho'])})")
 
 
+def teacher_cell(run: dict) -> str:
+    """A student's teacher: a stored agent and its iterate, or the planner and its cost weights."""
+    if run.get("teacher_iterate") == "planner":
+        weights = ", ".join(f"{k} {v:g}" for k, v in (run.get("planner_options") or {}).items())
+        return f"`{run['teacher']}` MPC" + (f" ({weights})" if weights else "")
+    return f"`{run['teacher']}`, " + ("chosen" if run.get("teacher_iterate") == "best" else "last iterate")
+
+
 def lever(settings: dict) -> str:
     """A student's lever of robustness from its settings: randomised parameters, action and observation noise."""
     levers = [f"randomised {', '.join(settings['randomise'])}"] if settings.get("randomise") else []
@@ -396,8 +404,7 @@ TESTED = ("test success [95% CI] (`logpush evaluate`)", tested)
 SCORE = ("DP score", lambda m: number(m["eval"].get("dp_score"), ".2f"))
 STUDENT_COLUMNS = {
     "student": ("student", lambda m: f"`{m['name']}`"),
-    "teacher": ("teacher", lambda m: f"`{m['teacher']}`, "
-                + ("chosen" if m.get("teacher_iterate") == "best" else "last iterate")),
+    "teacher": ("teacher", lambda m: teacher_cell(m)),
     "observation": ("observation", itemgetter("obs_type")),
     "lever": ("lever", lambda m: lever(m["settings"])),
     "samples": field("labelled states", "samples", ",.0f"),

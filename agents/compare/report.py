@@ -40,7 +40,8 @@ BLOCKS = (
     ("docs/imitation.md", "chosen-teacher students", partial(
         tables.student_table, names=("student_pusht_gym_state", "student_pusht_gym_shacbest_state",
                                      "student_pusht_gym_shacbest_random_state",
-                                     "student_pusht_gym_shacbest_noise_state", "student_pusht_gym_shacbest_gym_pixels"),
+                                     "student_pusht_gym_shacbest_noise_state", "student_pusht_gym_shacbest_gym_pixels",
+                                     "student_pusht_gym_ilqr_state"),
         columns=("student", "teacher", "lever", "samples", "training", "test"))),
     ("docs/imitation.md", "teacher imitation", tables.teacher_table),
     ("docs/imitation.md", "teacher data", tables.teacher_data_table),
