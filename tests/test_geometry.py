@@ -50,9 +50,10 @@ def test_normal_is_the_gradient_of_the_distance_and_witness_lies_on_the_box():
     params = preset("pusht")
     rng = np.random.default_rng(1)
     phi_of = jax.jit(lambda q: jnp.stack([c.phi for c in block_contacts(JAX_OPS, params, [q[i] for i in range(5)])]))
+    jacobian = jax.jit(jax.jacfwd(phi_of))
     for q in random_configs(rng, 100):
         q = jnp.asarray(q)
-        grad = jax.jacfwd(phi_of)(q)
+        grad = jacobian(q)
         for c, g, box in zip(contacts(params, q), grad, params.boxes):
             assert math.hypot(float(c.nx), float(c.ny)) == pytest.approx(1.0, abs=1e-12)
             eps = 1e-7
@@ -128,10 +129,10 @@ def test_smoothed_distance_is_close_at_contact_and_its_gradient_is_the_normal():
     exact, smooth = preset("pusht"), preset("pusht", smoothing=0.002)
     phi_of = jax.jit(lambda q: jnp.stack([c.phi for c in block_contacts(JAX_OPS, smooth, [q[i] for i in range(5)])]))
     rng = np.random.default_rng(8)
-    worst = 0.0
+    worst, jacobian = 0.0, jax.jit(jax.jacfwd(phi_of))
     for q in random_configs(rng, 400):
         a, b = contacts(exact, q), contacts(smooth, q)
-        grad = jax.jacfwd(phi_of)(jnp.asarray(q))
+        grad = jacobian(jnp.asarray(q))
         for ce, cs, g in zip(a, b, grad):
             if -0.001 < float(ce.phi) < 0.005:  # in or near contact
                 worst = max(worst, abs(float(ce.phi) - float(cs.phi)))
