@@ -519,6 +519,19 @@ def planner_demo_models(root) -> list:
     return sorted(p for p in (Path(root) / MODELS).glob("diffusion_pusht_mpc_*") if (p / EVAL_DIR / "summary.json").is_file())
 
 
+def data_engine_table(root=".") -> str:
+    """docs/data_engine.md's table of ``benchmarks/data_engine.py`` (docs/data_engine/data_engine.csv):
+    each source's and export's episodes, success, wall time, rate and disk use, and the replay errors."""
+    return markdown_table([
+        ("step", itemgetter("step")), ("episodes", itemgetter("episodes")),
+        ("success", lambda r: number(r["success_rate"], ".3f")), ("steps", lambda r: number(r["steps"], ",.0f")),
+        ("wall s", lambda r: number(r["wall_s"], ",.0f")), ("episodes / s", lambda r: number(r["episodes_per_s"], ".3g")),
+        ("disk MB", lambda r: number(r["disk_mb"], ",.0f")), ("raw MB", lambda r: number(r["raw_mb"], ",.0f")),
+        ("replay error px: median", lambda r: number(r["replay_median_px"], ".2g")),
+        ("max", lambda r: number(r["replay_max_px"], ".2g")),
+    ], read_csv(Path(root) / "docs/data_engine/data_engine.csv"))
+
+
 # -- other stored measurements (docs/first_order.md, docs/calibration.md) ----------------------------
 
 def gradients_table(root=".", actors=("box", "pusht")) -> str:
