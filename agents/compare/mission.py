@@ -16,11 +16,11 @@ from .method_names import METHOD_NAMES
 
 MISSION_TASKS = 3
 # left out: the learners stored for pusht_gym only (the gym-pusht mission's) or not at all (shac 128 copies)
-PUSHT_GYM_ONLY = ("dagger student gym pixels", "shac 128 copies", "student of shac best",
+NOT_STORED_FOR_PUSHT = ("dagger student gym pixels", "shac 128 copies", "student of shac best",
                   "student of shac best, randomised", "student of shac best, noise", "pixel student of shac best",
                   "student of ilqr", "pixel student of ilqr")
 MISSION_METHODS = tuple(n for n in METHOD_NAMES if n not in ("planner open-loop", "ppo+curriculum", "sac+curriculum")
-                        + PUSHT_GYM_ONLY)
+                        + NOT_STORED_FOR_PUSHT)
 WORLD_MISSION_METHODS = ("planner MPC", "iLQR MPC", "MPPI", "ppo", "shac", "student of shac best",
                          "pixel student of shac best")  # what is stored for pusht_gym
 PRECISION_COST = {"w_position": 30, "w_angle": 30}  # the planners' cost in gym-pusht (docs/gym_pusht.md)
