@@ -115,10 +115,14 @@ def _run_processes(fn, jobs, workers, bar, compile_cache, on_result) -> list:
     with environment(variables), ProcessPoolExecutor(min(workers or os.cpu_count() or 1, max(len(jobs), 1)),
                                                      mp_context=multiprocessing.get_context("spawn")) as pool:
         index = {pool.submit(fn, **job): i for i, job in enumerate(jobs)}
-        for future in as_completed(index):
-            results[index[future]] = future.result()
-            on_result(index[future], results[index[future]])
-            bar.update()
+        try:
+            for future in as_completed(index):
+                results[index[future]] = future.result()
+                on_result(index[future], results[index[future]])
+                bar.update()
+        except BaseException:  # a job's error (or a dead worker) ends the run: the jobs not started are dropped
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
     return results
 
 

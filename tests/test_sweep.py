@@ -156,10 +156,13 @@ def test_tasks_are_cut_into_jobs_in_order():
 
 def test_spawned_worker_processes_run_the_jobs_in_order_with_the_cache():
     """``executor="processes"`` (the mission's): results in the jobs' order, from fresh
-    processes that were given this suite's compilation cache and one thread each."""
+    processes that were given this suite's compilation cache and one thread each; a job's
+    error is raised here."""
     jobs = [{"key": "JAX_COMPILATION_CACHE_DIR"}, {"key": "OMP_NUM_THREADS"}, {"key": "LOGPUSH_NO_SUCH_VARIABLE"}]
     seen, before = [], os.environ.get("OMP_NUM_THREADS")
     results = run_jobs(os.getenv, jobs, executor="processes", workers=2, progress=False,
                        on_result=lambda i, result: seen.append(i))
     assert results == [compile_cache_dir(), "1", None] and sorted(seen) == [0, 1, 2]
     assert os.environ.get("OMP_NUM_THREADS") == before  # this process's variables are restored
+    with pytest.raises(TypeError, match="unexpected keyword argument 'nokey'"):  # a job's error, in this process
+        run_jobs(os.getenv, [{"nokey": 1}], executor="processes", workers=1, progress=False)
