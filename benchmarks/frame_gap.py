@@ -38,7 +38,7 @@ def play(model: str, frames: str, episodes: int, first_seed: int) -> list:
     for seed in range(first_seed, first_seed + episodes):
         obs, info = env.reset(seed=seed)
         agent.reset()
-        best, success, steps = 0.0, False, 0
+        best, success = 0.0, False
         for steps in range(1, 301):
             if frames == "logpush raster":
                 obs = np.asarray(gym_scene_frame(env.params, state_to_logpush(info["gym_state"]), env.goal))

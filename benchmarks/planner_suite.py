@@ -39,8 +39,7 @@ import logpush_env  # noqa: F401  (registers the ids)
 from agents.executor import add_executor_arguments, chunks, run_jobs
 from logpush_env.params import preset as preset_params
 from logpush_env.registration import ENV_IDS
-from planners import ILQROptions
-from planners.plan import plan
+from planners import ILQROptions, plan
 from planners.evaluation import controller_task, planner_controller, run_tasks
 from planners.ilqr import solve
 from planners.initial_guess import heuristic_controls

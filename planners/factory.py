@@ -4,14 +4,13 @@
 so that no planner module imports its importer."""
 from __future__ import annotations
 
+from .ilqr import ILQRController
+from .mpc import MPCController
+from .mppi import MPPIController
 
 
 def controller_types() -> dict:
-    """The controller classes by name (imported here: naming them costs no CasADi or JAX)."""
-    from .ilqr import ILQRController
-    from .mpc import MPCController
-    from .mppi import MPPIController
-
+    """The controller classes by name."""
     return {"ipopt": MPCController, "ilqr": ILQRController, "mppi": MPPIController}
 
 

@@ -5,8 +5,7 @@ import pytest
 
 import logpush_env  # noqa: F401  (registers the ids)
 from logpush_env.scripted import push_start
-from planners import MPCController, PlanOptions
-from planners.plan import plan
+from planners import MPCController, PlanOptions, plan
 
 # one xdist worker runs this module (--dist loadgroup): its module fixtures and compiles are made once
 pytestmark = pytest.mark.xdist_group("ipopt")

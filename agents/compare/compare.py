@@ -500,7 +500,8 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
     finished = journal.done()
     todo = [i for i in range(len(jobs)) if f"job_{i}" not in finished]
     if executor != "local":  # side by side, the long jobs (planners, samplers) first: the workers end together
-        todo.sort(key=lambda i: not (cells[owners[i]][0].planner or cells[owners[i]][0].sampler))
+        long = [method.planner or method.sampler for method, _ in cells]
+        todo.sort(key=lambda i: not long[owners[i]])
     run_jobs(run_tasks, [jobs[i] for i in todo], executor=executor, workers=workers, address=address,
              progress=progress, desc=f"compare {preset}", on_result=lambda i, result: journal.add(f"job_{todo[i]}", result))
     finished = journal.done()

@@ -404,7 +404,7 @@ TESTED = ("test success [95% CI] (`logpush evaluate`)", tested)
 SCORE = ("DP score", lambda m: number(m["eval"].get("dp_score"), ".2f"))
 STUDENT_COLUMNS = {
     "student": ("student", lambda m: f"`{m['name']}`"),
-    "teacher": ("teacher", lambda m: teacher_cell(m)),
+    "teacher": ("teacher", teacher_cell),
     "observation": ("observation", itemgetter("obs_type")),
     "lever": ("lever", lambda m: lever(m["settings"])),
     "samples": field("labelled states", "samples", ",.0f"),

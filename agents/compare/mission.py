@@ -11,14 +11,16 @@ only gym-pusht's observation; the table has LeRobot's metrics, and the picture a
 gym-pusht's own frames."""
 from __future__ import annotations
 
+import os
+
 from .compare import compare
 from .method_names import METHOD_NAMES
 
 MISSION_TASKS = 3
 # left out: the learners stored for pusht_gym only (the gym-pusht mission's) or not at all (shac 128 copies)
 NOT_STORED_FOR_PUSHT = ("dagger student gym pixels", "shac 128 copies", "student of shac best",
-                  "student of shac best, randomised", "student of shac best, noise", "pixel student of shac best",
-                  "student of ilqr", "pixel student of ilqr")
+                        "student of shac best, randomised", "student of shac best, noise", "pixel student of shac best",
+                        "student of ilqr", "pixel student of ilqr")
 MISSION_METHODS = tuple(n for n in METHOD_NAMES if n not in ("planner open-loop", "ppo+curriculum", "sac+curriculum")
                         + NOT_STORED_FOR_PUSHT)
 WORLD_MISSION_METHODS = ("planner MPC", "iLQR MPC", "MPPI", "ppo", "shac", "student of shac best",
@@ -37,8 +39,6 @@ def mission(tasks: int = MISSION_TASKS, out=None, models="models", progress: boo
     iterate, or ``iterate`` ``last``), its jobs on ``workers`` spawned processes (default: the
     cores, at most ``MISSION_WORKERS``; ``executor`` local: in this process); prints its
     summary table and returns the files written."""
-    import os
-
     if world not in WORLDS:
         raise ValueError(f"unknown world {world!r}; choose one of {list(WORLDS)}")
     in_world = world == "gym-pusht"
