@@ -532,6 +532,22 @@ def data_engine_table(root=".") -> str:
     ], read_csv(Path(root) / "docs/data_engine/data_engine.csv"))
 
 
+def frame_style_table(root=".") -> str:
+    """docs/imitation.md's table of ``benchmarks/gym_style_frames.py`` (docs/gym_pusht/frame_style.csv,
+    one row per frame): LogPush's gym-pusht-style frames against gym-pusht's own."""
+    frames = read_csv(Path(root) / "docs/gym_pusht/frame_style.csv")
+    differing = [int(r["pixels_differing"]) for r in frames]
+    marks = sum(int(r["pixels_towards_collision_marks"]) for r in frames)
+    row = {"frames": f"{len(frames)} ({sum(int(r['contact']) for r in frames)})",
+           "equal": f"{sum(d == 0 for d in differing) / len(frames):.1%}",
+           "per frame": f"{sum(differing) / len(frames):.2f} ({max(differing)})", "marks": str(marks),
+           "other": str(sum(differing) - marks)}
+    return markdown_table([("frames (with contact)", itemgetter("frames")), ("equal pixel for pixel", itemgetter("equal")),
+                           ("differing pixels per frame, mean (max)", itemgetter("per frame")),
+                           ("of them towards the collision marks", itemgetter("marks")),
+                           ("other differing pixels", itemgetter("other"))], [row])
+
+
 # -- other stored measurements (docs/first_order.md, docs/calibration.md) ----------------------------
 
 def gradients_table(root=".", actors=("box", "pusht")) -> str:

@@ -43,6 +43,7 @@ BLOCKS = (
                                      "student_pusht_gym_shacbest_noise_state", "student_pusht_gym_shacbest_gym_pixels",
                                      "student_pusht_gym_ilqr_state"),
         columns=("student", "teacher", "lever", "samples", "training", "test"))),
+    ("docs/imitation.md", "gym-pusht frames", tables.frame_style_table),
     ("docs/imitation.md", "teacher imitation", tables.teacher_table),
     ("docs/imitation.md", "teacher data", tables.teacher_data_table),
     ("docs/rl.md", "10M seeds", partial(tables.seeds_table, name="pusht_ppo_none_10M")),
