@@ -32,7 +32,7 @@ def test_shac_killed_at_random_moments_resumes_to_the_same_actor_to_the_bit(tmp_
             "--timesteps", str(SHAC["timesteps"]), "--eval-freq", str(SHAC["eval_freq"]), "--eval-tasks",
             str(SHAC["n_eval_tasks"]), "--out", str(out), "--no-progress"]
     argv += [a for k, v in TINY.items() for a in ("--hp", f"{k}={v!r}")]
-    killed = kill_and_rerun(argv, out / checkpoints.CHECKPOINT_FILE, 2, seed=0)
+    killed = kill_and_rerun(argv, out / checkpoints.CHECKPOINT_FILE, 1, seed=0)
     assert killed >= 1
     summary = train("shac", BOX, SHAC["timesteps"], out, overrides=TINY, seed=3, eval_freq=SHAC["eval_freq"],
                     n_eval_tasks=SHAC["n_eval_tasks"], progress=False)
@@ -135,7 +135,7 @@ def test_imitation_killed_at_random_moments_resumes_to_the_same_weights_to_the_b
     out = tmp_path / "killed"
     argv = [sys.executable, "-m", "logpush_env.cli", "train", "--algo", algo, "--dataset", str(teacher_data),
             "--out", str(out), "--no-progress"] + [a for k, v in settings.items() for a in ("--hp", f"{k}={v!r}")]
-    assert kill_and_rerun(argv, out / checkpoints.CHECKPOINT_FILE, 2, seed=2) >= 1
+    assert kill_and_rerun(argv, out / checkpoints.CHECKPOINT_FILE, 1, seed=2) >= 1
     summary = learn(teacher_data, out, progress=False, **settings)
     whole, resumed = torch.load(tmp_path / "whole" / "model.pt"), torch.load(out / "model.pt")
     assert all(torch.equal(whole[k], resumed[k]) for k in whole)

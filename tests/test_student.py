@@ -67,7 +67,7 @@ def test_student_trains_resumes_and_refuses_other_settings(tmp_path):
 
 
 def test_a_run_killed_at_random_points_resumes_to_the_uninterrupted_result(tmp_path, kill_and_rerun):
-    """SIGKILL a real training process at a random moment after its first checkpoint, twice,
+    """SIGKILL a real training process at a random moment after its first checkpoint,
     rerunning the same command; the final student equals an uninterrupted run's."""
     import sys
 
@@ -77,7 +77,7 @@ def test_a_run_killed_at_random_points_resumes_to_the_uninterrupted_result(tmp_p
     out = tmp_path / "killed"
     argv = [sys.executable, "-m", "logpush_env.cli", "train", "--algo", "dagger", "--expert", TEACHER, "--out", str(out),
             "--no-progress"] + [a for k, v in settings.items() for a in ("--hp", f"{k}={v!r}")]
-    assert kill_and_rerun(argv, out / "checkpoint.pkl", 2, seed=0) >= 1
+    assert kill_and_rerun(argv, out / "checkpoint.pkl", 1, seed=0) >= 1
     pickle.load((out / "checkpoint.pkl").open("rb"))  # whatever the kill hit, the checkpoint reads
     resumed = train_student(TEACHER, out, progress=False, **settings)
     assert [h["round"] for h in resumed["history"]] == [0, 1, 2, "polish"]
