@@ -24,8 +24,9 @@ action, both in [-1, 1]^2.
 per round) and, after every round, ``checkpoint.pkl`` (``agents.checkpoints``): the student,
 Adam's state, the random generators and the aggregate (configurations, goals, labels, and the state
 observations; frames are drawn again from the configurations).  The same command rerun on the same ``out`` resumes after the last
-finished round (settings, teacher and obs type must match; ``polish`` alone may differ: a
-finished run that was not polished is polished by a rerun with ``polish`` > 0).
+finished round (settings, teacher and obs type must match; ``polish`` may differ: a finished
+run that was not polished is polished by a rerun with ``polish`` > 0; ``rounds`` may grow:
+the run goes on with the next rounds, on the next tasks, and is polished again after them).
 """
 from __future__ import annotations
 
@@ -164,7 +165,7 @@ def train_student(expert, out, obs_type: str = "state", seed: int = 0, progress:
     out.mkdir(parents=True, exist_ok=True)
     record = {"expert": teacher_name(expert), **({"planner_options": dict(planner_options)} if planner_options else {}),
               "teacher_iterate": teacher.iterate, "obs_type": obs_type, "seed": int(seed),
-              **{k: v for k, v in s.items() if k not in ("eval_tasks", "polish")}}
+              **{k: v for k, v in s.items() if k not in ("eval_tasks", "polish", "rounds")}}
     if obs_type in FRAME_TYPES and s["obs_noise"]:
         raise ValueError(f"obs_noise is for state students; frames are random-shifted (shift), got obs_type {obs_type!r}")
     probe = make_batched(preset, 1, rho=rho, randomise=s["randomise"])  # checks the ranges
@@ -184,7 +185,10 @@ def train_student(expert, out, obs_type: str = "state", seed: int = 0, progress:
         generator.set_state(checkpoint["generator"])
         rng.bit_generator.state = checkpoint["rng"]
         agg, history, first = checkpoint["aggregate"], checkpoint["history"], checkpoint["round"] + 1
-    polished = checkpoint.get("polished", 0) if checkpoint is not None else 0
+        if s["rounds"] < first:
+            raise ValueError(f"rounds must be at least the {first} rounds already run in {str(out)!r}, got {s['rounds']}")
+    # a finished run that gets more rounds is polished again after them
+    polished = checkpoint.get("polished", 0) if checkpoint is not None and first == s["rounds"] else 0
     frames = obs_type in FRAME_TYPES
     if not frames:
         agg.setdefault("obs", np.zeros((0, n_obs), np.float32))

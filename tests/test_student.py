@@ -58,8 +58,14 @@ def test_student_trains_resumes_and_refuses_other_settings(tmp_path):
     assert [h["round"] for h in whole["history"]] == [0, 1, "polish"] and whole["history"][0]["teacher_share"] == 1.0
     half = tmp_path / "half"
     train_student(TEACHER, half, progress=False, **{**TINY, "rounds": 1})
-    with pytest.raises(ValueError, match="its rounds was 1, now 2"):
-        train_student(TEACHER, half, progress=False, **TINY)
+    with pytest.raises(ValueError, match="its episodes was 3, now 4"):
+        train_student(TEACHER, half, progress=False, **{**TINY, "episodes": 4})
+    grown = train_student(TEACHER, half, progress=False, **TINY)  # one more round, then polished again
+    assert [h["round"] for h in grown["history"]] == [0, "polish", 1, "polish"]
+    assert grown["history"][2]["tasks"] == whole["history"][1]["tasks"]  # the next tasks, as in the whole run
+    assert grown["samples"] == grown["history"][0]["new_samples"] + grown["history"][2]["new_samples"]
+    with pytest.raises(ValueError, match="rounds must be at least the 2 rounds already run"):
+        train_student(TEACHER, half, progress=False, **{**TINY, "rounds": 1})
     agent = load_agent(tmp_path / "whole")
     assert agent.act(np.zeros(6, np.float32)).shape == (2,) and agent.act(np.zeros((3, 6), np.float32)).shape == (3, 2)
     run = json.loads((tmp_path / "whole" / "run.json").read_text())
