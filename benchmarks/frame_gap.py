@@ -5,9 +5,9 @@ of the same true state: how much of its shortfall is the frames' difference.
                                    [--episodes 40] [--first-seed 1000] [--out docs/frame_gap]
 
 Both runs play the same gym-pusht episodes through the bridge (``obs_type="gym_pixels"``); in
-the second the student sees ``gym_raster.gym_scene_frame`` of the mapped true state instead of
-the frame gym-pusht drew (which differs by about 0.3 of 255 on average, and by up to about 185 on
-some 60 edge pixels per frame).  The two run side by side on spawned workers.  Prints a table
+the second the student sees ``gym_raster.render_gym_frames`` of the mapped true state instead of
+the frame gym-pusht drew (equal but for pymunk's collision marks, since the rasterizer follows
+pygame's rules; the earlier raster differed by about 0.3 of 255 on average).  The two run side by side on spawned workers.  Prints a table
 and writes ``frame_gap.json`` (per episode: success, best coverage, steps) and the per-frame
 pixel differences of the first episodes.
 """
@@ -30,7 +30,7 @@ def play(model: str, frames: str, episodes: int, first_seed: int) -> list:
     from agents.models import load_agent
     from logpush_env.gym_frame import state_to_logpush
     from logpush_env.gym_pusht import GymPushTEnv
-    from logpush_env.gym_raster import gym_scene_frame
+    from logpush_env.gym_raster import render_gym_frames
 
     agent = load_agent(model)
     env = GymPushTEnv(obs_type="gym_pixels", model="pusht_gym")
@@ -41,7 +41,7 @@ def play(model: str, frames: str, episodes: int, first_seed: int) -> list:
         best, success = 0.0, False
         for steps in range(1, 301):
             if frames == "logpush raster":
-                obs = np.asarray(gym_scene_frame(env.params, state_to_logpush(info["gym_state"]), env.goal))
+                obs = render_gym_frames(env.params, state_to_logpush(info["gym_state"])[None], env.goal)[0]
             obs, _, _, _, info = env.step(np.asarray(agent.act(obs)).reshape(2))
             best = max(best, float(info["coverage"]))
             if info["is_success"]:
@@ -57,13 +57,13 @@ def frame_differences(episodes: int = 3, steps: int = 30, seed: int = 1000) -> d
     absolute difference (of 255), the largest, and the pixels per frame more than 10 apart."""
     from logpush_env.gym_frame import state_to_logpush
     from logpush_env.gym_pusht import GymPushTEnv
-    from logpush_env.gym_raster import gym_scene_frame
+    from logpush_env.gym_raster import render_gym_frames
 
     env, rng, found = GymPushTEnv(obs_type="gym_pixels", model="pusht_gym"), np.random.default_rng(seed), []
     for k in range(episodes):
         obs, info = env.reset(seed=seed + k)
         for _ in range(steps):
-            raster = np.asarray(gym_scene_frame(env.params, state_to_logpush(info["gym_state"]), env.goal))
+            raster = render_gym_frames(env.params, state_to_logpush(info["gym_state"])[None], env.goal)[0]
             d = np.abs(obs.astype(int) - raster.astype(int))
             found.append((d.mean(), d.max(), int((d.max(axis=2) > 10).sum())))
             obs, _, _, _, info = env.step(rng.uniform(-0.3, 0.3, 2))
