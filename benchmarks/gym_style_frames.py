@@ -40,8 +40,8 @@ def main() -> None:
     rng, theirs, qs, goals, contact = np.random.default_rng(0), [], [], [], []
     start = time.perf_counter()
     for seed in range(args.episodes):
-        obs, info = world.reset(seed=seed), {"n_contacts": 0}
-        obs = obs[0]
+        obs, _ = world.reset(seed=seed)
+        info = {"n_contacts": 0}  # no contact before the first push
         for _ in range(args.steps):
             qs.append(frame.state_to_logpush([*world.agent.position, *world.block.position, world.block.angle]))
             goals.append(frame.pose_to_logpush(world.goal_pose))

@@ -155,7 +155,7 @@ def fat_segment_mask(p1, p2, cols, rows, xp=jnp):
 
 
 def _fill(image, mask, color):
-    return jnp.where(mask[..., None], jnp.asarray(color, jnp.float32), image)
+    return jnp.where(mask[..., None], jnp.asarray(color, jnp.int32), image)
 
 
 @lru_cache(maxsize=4)
@@ -185,6 +185,11 @@ def _paint_window(image, samples, centre_px, radius_px: float, paint):
     return jax.lax.dynamic_update_slice(image, paint(patch, cols[None, :], rows[:, None]), start)
 
 
+def _to_screen(points) -> jax.Array:
+    """LogPush points (..., 2+), m (their first two coordinates) on gym-pusht's screen, px (float)."""
+    return jnp.asarray(CENTRE_PX, jnp.float32) - SCALE * points[..., :2]
+
+
 def _box_corners(box, pose) -> jax.Array:
     """A box (cx, cy, hx, hy) of the block frame at ``pose`` (x, y, theta, m): its corners on
     gym-pusht's screen (4, 2) px, in pymunk's order, rounded to whole pixels."""
@@ -192,7 +197,7 @@ def _box_corners(box, pose) -> jax.Array:
     local = jnp.array([[cx - hx, cy - hy], [cx + hx, cy - hy], [cx + hx, cy + hy], [cx - hx, cy + hy]])
     c, s = jnp.cos(pose[2]), jnp.sin(pose[2])
     world = pose[:2] + local @ jnp.array([[c, s], [-s, c]])
-    return jnp.round(jnp.asarray(CENTRE_PX, jnp.float32) - SCALE * world).astype(jnp.int32)
+    return jnp.round(_to_screen(world)).astype(jnp.int32)
 
 
 def gym_style_frame(boxes, pusher_radius, block, pusher, goal, size: int = 96) -> jax.Array:
@@ -204,11 +209,8 @@ def gym_style_frame(boxes, pusher_radius, block, pusher, goal, size: int = 96) -
     samples, taps, tap_w = _screen_samples(size)
     block, goal, pusher = jnp.asarray(block), jnp.asarray(goal), jnp.asarray(pusher)
     n = len(samples)
-    image = jnp.broadcast_to(jnp.asarray(COLORS["background"], jnp.float32), (n, n, 3))
+    image = jnp.broadcast_to(jnp.asarray(COLORS["background"], jnp.int32), (n, n, 3))
     reach = max(np.hypot(abs(cx) + hx, abs(cy) + hy) for cx, cy, hx, hy in boxes) * SCALE + 2 * SEGMENT_RADIUS + 2.0
-
-    def to_screen(point):
-        return jnp.asarray(CENTRE_PX, jnp.float32) - SCALE * point[:2]
 
     def box_corners(pose):  # (B, 4, 2)
         return jnp.stack([_box_corners(b, pose) for b in boxes])
@@ -220,7 +222,7 @@ def gym_style_frame(boxes, pusher_radius, block, pusher, goal, size: int = 96) -
         return _fill(patch, fills(box_corners(goal), cols, rows).any(0), COLORS["goal"])
 
     def agent_paint(patch, cols, rows):
-        centre = jnp.round(to_screen(pusher)).astype(jnp.int32)
+        centre = jnp.round(_to_screen(pusher)).astype(jnp.int32)
         radius = jnp.round(pusher_radius * SCALE).astype(jnp.int32)
         patch = _fill(patch, disk_mask(centre[0], centre[1], radius, cols, rows), COLORS["agent"])
         return _fill(patch, disk_mask(centre[0], centre[1], radius - AGENT_RING, cols, rows), COLORS["agent_inner"])
@@ -234,11 +236,11 @@ def gym_style_frame(boxes, pusher_radius, block, pusher, goal, size: int = 96) -
             patch = _fill(_fill(patch, fill, COLORS["block_fill"]), edge, COLORS["block_edge"])
         return patch
 
-    image = _paint_window(image, samples, to_screen(goal), reach, goal_paint)
-    image = _paint_window(image, samples, to_screen(block), reach, block_paint)
-    image = _paint_window(image, samples, to_screen(pusher), MAX_DISK, agent_paint)
+    image = _paint_window(image, samples, _to_screen(goal), reach, goal_paint)
+    image = _paint_window(image, samples, _to_screen(block), reach, block_paint)
+    image = _paint_window(image, samples, _to_screen(pusher), MAX_DISK, agent_paint)
     image = _fill(image, jnp.asarray(_walls(size)), COLORS["wall"])  # pymunk draws the static shapes last
-    return _resize(image.astype(jnp.int32), taps, tap_w)
+    return _resize(image, taps, tap_w)
 
 
 def _resize(image, taps, tap_w) -> jax.Array:
