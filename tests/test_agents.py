@@ -10,7 +10,7 @@ import torch
 
 import logpush_env  # noqa: F401
 from logpush_env.cli import build_parser
-from agents.rl.curriculum import RhoCurriculum
+from agents.rho_curriculum import RhoCurriculum
 from agents.evaluation.evaluate import run_suite
 from agents.models import SB3_ALGOS, load_agent
 from agents.rl.hyperparams import ALGORITHMS, algorithm_class, hyperparams, parse_overrides

@@ -68,6 +68,7 @@ STORED_FOLDERS = {"ppo 10M": "{preset}_ppo_none_10M", "shac": "{preset}_shac",  
                   "student of shac best": "student_{preset}_shacbest_state",  # students of the chosen SHAC actor
                   "student of shac best, randomised": "student_{preset}_shacbest_random_state",
                   "student of shac best, noise": "student_{preset}_shacbest_noise_state",
+                  "student of shac selected, randomised": "student_{preset}_shacselected_random_state",  # teacher: gym-pusht 0-99
                   "pixel student of shac best": "student_{preset}_shacbest_gym_pixels",
                   "student of ilqr": "student_{preset}_ilqr_state",  # students of the batched iLQR MPC
                   "pixel student of ilqr": "student_{preset}_ilqr_gym_pixels"}

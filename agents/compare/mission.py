@@ -20,7 +20,7 @@ MISSION_TASKS = 3
 # left out: the learners stored for pusht_gym only (the gym-pusht mission's) or not at all (shac 128 copies)
 NOT_STORED_FOR_PUSHT = ("dagger student gym pixels", "shac 128 copies", "student of shac best",
                         "student of shac best, randomised", "student of shac best, noise", "pixel student of shac best",
-                        "student of ilqr", "pixel student of ilqr")
+                        "student of shac selected, randomised", "student of ilqr", "pixel student of ilqr")
 MISSION_METHODS = tuple(n for n in METHOD_NAMES if n not in ("planner open-loop", "ppo+curriculum", "sac+curriculum")
                         + NOT_STORED_FOR_PUSHT)
 WORLD_MISSION_METHODS = ("planner MPC", "iLQR MPC", "MPPI", "ppo", "shac", "student of shac best",

@@ -31,6 +31,7 @@ STYLES = {  # display name -> (colour, marker): planners squares and diamonds, l
     "student of shac best": ("#6b6ecf", "P"),  # the fifth stage's students: tab20b's blues, greens, reds
     "student of shac best, randomised": ("#8ca252", "P"),
     "student of shac best, noise": ("#bd9e39", "P"),
+    "student of shac selected, randomised": ("#e7969c", "D"),
     "pixel student of shac best": ("#9c9ede", "P"),
     "student of ilqr": ("#ad494a", "P"),
     "pixel student of ilqr": ("#843c39", "P"),

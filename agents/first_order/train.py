@@ -38,6 +38,7 @@ from .. import checkpoints
 from ..evaluation.evaluate import run_suite, summarize
 from ..evaluation.runs import BEST_DIR, EVAL_FILE, EVAL_KEYS, RUN_FILE, write_choice
 from ..evaluation.suites import preset_of, standard_suite
+from ..rho_curriculum import RhoCurriculum
 from ..seed_sweep import positive_int
 from .agent import FirstOrderAgent, save_model
 from .hyperparams import check_algo, hyperparams
@@ -50,11 +51,9 @@ PROGRESS_KEYS = ("iteration", "env_steps", "train_rho", "actor_loss", "grad_norm
 
 def schedule(rho: float, rho_start, fraction: float):
     """rho (N m) as a function of training progress in [0, 1]: constant, or the SB3 runs'
-    geometric curriculum (``agents.rl.curriculum.RhoCurriculum``) from ``rho_start``."""
+    geometric curriculum (``agents.rho_curriculum``) from ``rho_start``."""
     if rho_start is None:
         return lambda progress: rho
-    from ..rl.curriculum import RhoCurriculum
-
     return RhoCurriculum(rho_start, rho, fraction)
 
 

@@ -29,9 +29,10 @@ from logpush_env.env import check_rho
 
 from ..evaluation.runs import BEST_DIR, RUN_FILE, write_choice
 from ..evaluation.suites import preset_of, standard_suite
+from ..rho_curriculum import RhoCurriculum
 from ..seed_sweep import positive_int
 from .callbacks import ProgressBar, SuiteEvalCallback
-from .curriculum import RhoCurriculum, RhoCurriculumCallback
+from .curriculum import RhoCurriculumCallback
 from .hyperparams import OWN_KEYS, algorithm_class, check_algo, hyperparams
 from .policy import MODEL_FILE, NORMALIZER_FILE
 from .resume import ResumeCheckpoint, restore
