@@ -22,10 +22,12 @@ def _suite_cache() -> str:
     return str(path)
 
 
-# XLA's CPU backend without its costly optimisation passes: the suite's time is mostly
-# compiles, which this cuts by about a third; results agree to rounding (the product and
+# XLA's CPU backend without its costly optimisation passes and with its older (non-MLIR)
+# fusion emitters: the suite's time is mostly compiles, which the first two flags cut by
+# about a third and the third by a third again; results agree to rounding (the product and
 # the benchmarks run at XLA's defaults).
-os.environ.setdefault("XLA_FLAGS", "--xla_backend_optimization_level=0 --xla_llvm_disable_expensive_passes=true")
+os.environ.setdefault("XLA_FLAGS", "--xla_backend_optimization_level=0 --xla_llvm_disable_expensive_passes=true "
+                      "--xla_cpu_use_fusion_emitters=false")
 if CACHE_VARIABLE not in os.environ:
     os.environ[CACHE_VARIABLE] = _suite_cache()
 os.environ.update(cache_env(os.environ[CACHE_VARIABLE]))

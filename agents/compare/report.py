@@ -40,7 +40,9 @@ BLOCKS = (
     ("docs/imitation.md", "chosen-teacher students", partial(
         tables.student_table, names=("student_pusht_gym_state", "student_pusht_gym_shacbest_state",
                                      "student_pusht_gym_shacbest_random_state",
-                                     "student_pusht_gym_shacbest_noise_state", "student_pusht_gym_shacbest_gym_pixels",
+                                     "student_pusht_gym_shacbest_noise_state",
+                                     "student_pusht_gym_shacselected_random_state",
+                                     "student_pusht_gym_shacbest_gym_pixels",
                                      "student_pusht_gym_ilqr_state"),
         columns=("student", "teacher", "lever", "samples", "training", "test"))),
     ("docs/imitation.md", "gym-pusht frames", tables.frame_style_table),
