@@ -48,3 +48,11 @@ def test_record_episode_from_actions_and_from_a_policy(tmp_path):
     with Image.open(path) as gif:
         assert gif.n_frames == 7  # reset + 6 steps, then the time limit
     assert "coverage" in info
+
+
+def test_a_long_panel_title_puts_the_outcome_on_its_own_line():
+    from agents.compare.plots import panel_title
+
+    assert panel_title("iLQR MPC: success in 92 steps") == "iLQR MPC: success in 92 steps"
+    long = panel_title("student of shac selected, randomised: success in 85 steps")
+    assert long == "student of shac selected, randomised:\nsuccess in 85 steps"

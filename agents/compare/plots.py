@@ -148,7 +148,7 @@ def side_by_side(out: Path, params, runs) -> dict:
     for ax in axes.flat[len(runs):]:
         ax.set_axis_off()
     for ax, (title, states) in zip(axes.flat, runs):
-        draw_trajectory(ax, params, states, goal=goal, title=title)
+        draw_trajectory(ax, params, states, goal=goal, title=panel_title(title))
         ax.title.set_fontsize(9)
     files = {"side_by_side": _save(fig, out / "side_by_side.png")}
     length = max(len(states) for _, states in runs)
@@ -173,10 +173,15 @@ def side_by_side_in_world(out: Path, runs) -> dict:
         ax.set_axis_off()
     for ax, (title, _), video in zip(axes.flat, runs, videos):
         ax.imshow(video[-1])
-        ax.set_title(title, fontsize=8)
+        ax.set_title(panel_title(title), fontsize=8)
     files = {"side_by_side": _save(fig, out / "side_by_side.png")}
     files["side_by_side_gif"] = grid_gif(videos, rows, cols, out / "side_by_side.gif")
     return files
+
+
+def panel_title(title: str, width: int = 34) -> str:
+    """A grid panel's "method: outcome" title, the outcome on a line of its own when it is long."""
+    return title.replace(": ", ":\n", 1) if len(title) > width else title
 
 
 def grid_gif(videos, rows: int, cols: int, path: Path) -> Path:
