@@ -7,8 +7,8 @@ of the same true state: how much of its shortfall is the frames' difference.
 Both runs play the same gym-pusht episodes through the bridge (``obs_type="gym_pixels"``); in
 the second the student sees ``gym_raster.render_gym_frames`` of the mapped true state instead of
 the frame gym-pusht drew (equal but for pymunk's collision marks, since the rasterizer follows
-pygame's rules; the earlier raster differed by about 0.3 of 255 on average).  The two run side by side on spawned workers.  Prints a table
-and writes ``frame_gap.json`` (per episode: success, best coverage, steps) and the per-frame
+pygame's rules; the earlier raster differed by about 0.3 of 255 on average).  The two run side
+by side on spawned workers.  Prints a table and writes ``frame_gap.json`` (per episode: success, best coverage, steps) and the per-frame
 pixel differences of the first episodes.
 """
 from __future__ import annotations

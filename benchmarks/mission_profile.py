@@ -20,9 +20,7 @@ import jax  # noqa: E402
 import logpush_env  # noqa: E402,F401
 from agents.compare import compare as compare_module  # noqa: E402
 from agents.compare.mission import mission  # noqa: E402
-
-EVENTS = {"/jax/core/compile/jaxpr_trace_duration": "trace", "/jax/core/compile/jaxpr_to_mlir_module_duration": "lower",
-          "/jax/core/compile/backend_compile_duration": "compile"}
+from suite_profile import COMPILE_EVENTS  # noqa: E402  (this folder)
 
 
 def label(make_controller) -> str:
@@ -42,10 +40,10 @@ def main() -> None:
     totals, rows, current = defaultdict(float), [], {"jax": None}
 
     def listener(event: str, duration: float, **_) -> None:
-        if event in EVENTS:
-            totals[EVENTS[event]] += duration
+        if event in COMPILE_EVENTS:
+            totals[COMPILE_EVENTS[event]] += duration
             if current["jax"] is not None:
-                current["jax"][EVENTS[event]] += duration
+                current["jax"][COMPILE_EVENTS[event]] += duration
 
     jax.monitoring.register_event_duration_secs_listener(listener)
     run_tasks = compare_module.run_tasks

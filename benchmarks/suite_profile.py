@@ -21,9 +21,11 @@ from collections import defaultdict
 from pathlib import Path
 
 OUT_VARIABLE = "LOGPUSH_SUITE_PROFILE_DIR"  # where each worker writes its events (set by main)
-EVENTS = {"/jax/core/compile/backend_compile_duration": "compile", "/jax/core/compile/jaxpr_trace_duration": "trace",
-          "/jax/core/compile/jaxpr_to_mlir_module_duration": "lower",
-          "/jax/compilation_cache/cache_retrieval_time_sec": "cache reads"}
+# JAX's monitoring events of a compile (mission_profile.py reads the same ones) -> short names
+COMPILE_EVENTS = {"/jax/core/compile/backend_compile_duration": "compile",
+                  "/jax/core/compile/jaxpr_trace_duration": "trace",
+                  "/jax/core/compile/jaxpr_to_mlir_module_duration": "lower"}
+EVENTS = {**COMPILE_EVENTS, "/jax/compilation_cache/cache_retrieval_time_sec": "cache reads"}
 _current = ["(collection)"]
 _seconds = defaultdict(float)  # (test file, event) -> s
 _counts = defaultdict(int)
