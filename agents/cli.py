@@ -7,7 +7,7 @@ from .evaluation.runs import add_iterate_option
 from .executor import add_executor_arguments
 from .rl.hyperparams import ALGORITHMS, parse_overrides
 
-TRAIN_ALGOS = ALGORITHMS + ("shac", "apg", "bc", "diffusion", "diffusion_pusht", "dagger")
+TRAIN_ALGOS = ALGORITHMS + ("shac", "apg", "bc", "diffusion", "diffusion_pusht", "dagger", "pose_reader")
 
 
 def _train(args) -> dict:
@@ -32,6 +32,16 @@ def _train(args) -> dict:
                                 planner_options=parse_overrides(args.planner_option), progress=not args.no_progress,
                                 **settings)
         return {k: v for k, v in summary.items() if k != "history"}
+    if (args.state_policy is None) == (args.algo == "pose_reader"):
+        raise ValueError("--state-policy (a stored policy on the state) goes with --algo pose_reader, "
+                         "and --algo pose_reader needs it")
+    if args.algo == "pose_reader":
+        from .models import load_agent
+        from .pose_reader import assemble_reader
+
+        summary = assemble_reader(load_agent(args.state_policy), args.state_policy, args.out, seed=args.seed, progress=not args.no_progress,
+                               **parse_overrides(args.hp))
+        return summary
     if args.algo == "bc":
         from .imitation.bc import train_bc
 
@@ -111,11 +121,15 @@ def add_train(subparsers) -> None:
                          "through the smoothed step), or bc (behaviour cloning "
                          "of a --dataset), diffusion (diffusion policy of a --dataset), diffusion_pusht (diffusion "
                          "policy of a push-T zarr in Diffusion Policy's layout, acting in plain gym-pusht), or dagger (a student "
-                         "of a stored --expert, on the state or on frames)")
+                         "of a stored --expert, on the state or on frames), or pose_reader (the block's pose read off "
+                         "gym-pusht-style frames by its colour, no training, ahead of a stored --state-policy)")
     tr.add_argument("--dataset", default=None, help="bc, diffusion: a `logpush demos` output directory or its demos.zarr")
     tr.add_argument("--expert", default=None,
                     help="dagger: the teacher, a stored agent on batched states (e.g. models/pusht_shac/seed_0), or "
                          "ilqr (the batched iLQR MPC on --env's preset)")
+    tr.add_argument("--state-policy", default=None,
+                    help="pose_reader: the stored policy on pusht_gym's state that acts on the poses read (e.g. "
+                         "models/student_pusht_gym_shacselected_random_state)")
     tr.add_argument("--randomise", action="append", default=[], metavar="NAME=LOW:HIGH",
                     help="dagger: domain randomisation, each copy's parameter NAME (k_a, inertia, com_x, com_y, rho, "
                          "mu) drawn uniformly in [LOW, HIGH] at every reset (docs/calibration.md gives the fitted "

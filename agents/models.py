@@ -52,6 +52,10 @@ def _load(algo: str, path: Path, model_dir):
         from .imitation.student_policy import StudentAgent
 
         return StudentAgent.load(path)
+    if algo == "pose_reader":  # the block's pose read off frames, ahead of a stored state policy
+        from .pose_reader import POLICY_DIR, ReaderAgent
+
+        return ReaderAgent(load_agent(Path(path) / POLICY_DIR))
     if algo == "diffusion":
         from .imitation.diffusion import DiffusionAgent
 

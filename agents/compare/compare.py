@@ -70,6 +70,7 @@ STORED_FOLDERS = {"ppo 10M": "{preset}_ppo_none_10M", "shac": "{preset}_shac",  
                   "student of shac best, noise": "student_{preset}_shacbest_noise_state",
                   "student of shac selected, randomised": "student_{preset}_shacselected_random_state",  # teacher: gym-pusht 0-99
                   "pixel student of shac best": "student_{preset}_shacbest_gym_pixels",
+                  "pose reader + selected student": "reader_{preset}_shacselected_gym_pixels",  # frames, read as poses
                   "student of ilqr": "student_{preset}_ilqr_state",  # students of the batched iLQR MPC
                   "pixel student of ilqr": "student_{preset}_ilqr_gym_pixels"}
 RESULT_KEYS = ("method", "train_seed", "exec_rho") + EPISODE_KEYS  # exec_rho: in gym-pusht, the planners' model rho
@@ -221,11 +222,16 @@ def stored_methods(preset: str, quick: bool, models: Path, names, iterate: str =
                 method = bc_method(name, run_dir, run, f"stored model {folder.name}", f"{run['episodes']} demos", make)
                 method.sampler = True
             elif run["algo"] == "dagger":  # a student: its rounds plus its teacher's training
-                taught = run["teacher"] in PLANNER_EXPERTS  # a planner teacher has no training
-                teacher_s = 0.0 if taught else json.loads((models / teacher_folder(run) / "run.json").read_text())["wall_time_s"]
+                teacher_s = teacher_seconds(models, run)
                 method = Method(name, make, False, run["wall_time_s"] + teacher_s, run["samples"],
                                 f"stored model {folder.name}; DAgger from {run['teacher']} ({teacher_s:.0f} s "
                                 f"training), {run['samples']} labelled states, {run['wall_time_s']:.0f} s")
+            elif run["algo"] == "pose_reader":  # a reader (no training) ahead of a state policy: the policy's training
+                student = json.loads((run_dir / "state_policy" / "run.json").read_text())
+                before = student["wall_time_s"] + teacher_seconds(models, student)
+                method = Method(name, make, False, run["wall_time_s"] + before, run["samples"],
+                                f"stored model {folder.name}; the block's pose read off the frame by {run['reader']} "
+                                f"ahead of {run['state_policy']} ({before:.0f} s of training with its teacher)")
             else:
                 method = Method(name, make, False, run["wall_time_s"], run["env_steps"],
                                 f"stored {'sweep ' if len(runs) > 1 else ''}{folder.name} (training per seed)",
@@ -275,6 +281,13 @@ def stored_agent(env, path: str, cls=None, iterate: str = "chosen"):
 
         return load_agent(path, iterate)
     return cls.load(path)
+
+
+def teacher_seconds(models: Path, student_run: dict) -> float:
+    """The training wall time (s) of a student's teacher (0 for a planner, which has none)."""
+    if student_run["teacher"] in PLANNER_EXPERTS:
+        return 0.0
+    return json.loads((models / teacher_folder(student_run) / "run.json").read_text())["wall_time_s"]
 
 
 def teacher_folder(student_run: dict) -> str:

@@ -548,6 +548,20 @@ def frame_style_table(root=".") -> str:
                            ("other differing pixels", itemgetter("other"))], [row])
 
 
+def pose_reading_table(root=".") -> str:
+    """docs/gym_pusht.md's table of ``benchmarks/pose_reading.py`` (docs/gym_pusht/pose_reading.csv):
+    the pose reader's errors on LogPush's drawn frames and on gym-pusht's own."""
+    def spread(name):
+        return lambda r: f"{float(r[name + '_mean']):.2f} / {float(r[name + '_p95']):.2f} / {float(r[name + '_max']):.2f}"
+
+    return markdown_table([("frames", itemgetter("frames")), ("n", itemgetter("n")),
+                           ("block position, px: mean / p95 / max", spread("block_px")),
+                           ("block angle, deg: mean / p95 / max", spread("angle_deg")),
+                           ("pusher position, px: mean / p95 / max", spread("pusher_px")),
+                           ("success of its episodes", lambda r: r["success"] or "-")],
+                          read_csv(Path(root) / "docs/gym_pusht/pose_reading.csv"))
+
+
 # -- other stored measurements (docs/first_order.md, docs/calibration.md) ----------------------------
 
 def gradients_table(root=".", actors=("box", "pusht")) -> str:

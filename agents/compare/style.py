@@ -32,6 +32,7 @@ STYLES = {  # display name -> (colour, marker): planners squares and diamonds, l
     "student of shac best, randomised": ("#8ca252", "P"),
     "student of shac best, noise": ("#bd9e39", "P"),
     "student of shac selected, randomised": ("#e7969c", "D"),
+    "pose reader + selected student": ("#7b4173", "P"),
     "pixel student of shac best": ("#9c9ede", "P"),
     "student of ilqr": ("#ad494a", "P"),
     "pixel student of ilqr": ("#843c39", "P"),
