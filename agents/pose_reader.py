@@ -155,9 +155,15 @@ class ReaderAgent:
         self.policy.reset()
 
     def act(self, frames) -> np.ndarray:
+        """Actions (N, 2) (or (2,) for one frame); a frame that shows no block pixels gets the
+        zero action (the pusher holds still) instead of a policy's answer to NaN."""
         frames = np.asarray(frames, np.uint8)
         single = frames.ndim == 3
-        action = np.asarray(self.policy.act(read_state(frames[None] if single else frames)))
+        states = read_state(frames[None] if single else frames)
+        seen = np.all(np.isfinite(states), axis=1)
+        action = np.zeros((len(states), 2))
+        if seen.any():
+            action[seen] = np.asarray(self.policy.act(states[seen]), float)
         return action[0] if single else action
 
 

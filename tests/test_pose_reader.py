@@ -97,9 +97,14 @@ def test_the_pusher_is_read_where_it_is_drawn(scenes):
     assert clear.sum() > 30 and np.median(error) < 1.0 and error.max() < 2.0  # screen px
 
 
-def test_a_frame_without_the_blocks_colour_reads_no_pose():
+def test_a_frame_without_the_block_reads_no_pose_and_holds_the_pusher_still(scenes):
+    _, frames = scenes
     blank = np.full((1, 96, 96, 3), COLORS["background"], np.uint8)
     assert block_shares(blank).sum() == 0 and np.all(np.isnan(read_block(blank)[:, :2]))
+    agent = ReaderAgent(StudentAgent.load(STUDENT))
+    actions = agent.act(np.concatenate([frames[:2], blank]))
+    np.testing.assert_array_equal(actions[2], [0.0, 0.0])
+    np.testing.assert_allclose(actions[:2], agent.act(frames[:2]), atol=1e-6)
 
 
 def test_reader_agent_acts_as_its_policy_on_the_poses_read(scenes):
