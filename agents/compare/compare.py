@@ -65,6 +65,7 @@ STORED_FOLDERS = {"ppo 10M": "{preset}_ppo_none_10M", "shac": "{preset}_shac",  
                   "dagger student gym pixels": "student_pusht_gymstyle_pixels",  # trained on pusht_gym's frames
                   "diffusion teacher": "diffusion_{preset}_teacher", "diffusion teacher pixels": "diffusion_{preset}_teacher_pixels",
                   "shac 128 copies": "{preset}_shac_128",  # SHAC on twice the env copies
+                  "shac 16M": "{preset}_shac_16M",  # SHAC on twice the steps, the same rho schedule
                   "student of shac best": "student_{preset}_shacbest_state",  # students of the chosen SHAC actor
                   "student of shac best, randomised": "student_{preset}_shacbest_random_state",
                   "student of shac best, noise": "student_{preset}_shacbest_noise_state",

@@ -293,23 +293,26 @@ def gym_table(root, name: str, against=None) -> str:
         beside], read_csv(folder / "summary.csv"))
 
 
-GYM_SWEEPS = (("pusht_gym_shac", "gym_pusht_calibrated"), ("pusht_gym_shac_rho3.4e-5", None),
-              ("pusht_shac", "gym_pusht"))  # (SHAC sweep, the gym-pusht comparison that ran it, if one did)
+GYM_SWEEPS = (("pusht_gym_shac", "gym_pusht_calibrated", "shac"), ("pusht_gym_shac", "gym_pusht_fair", "shac"),
+              ("pusht_gym_shac_16M", "gym_pusht_fair", "shac 16M"), ("pusht_gym_shac_rho3.4e-5", None, None),
+              ("pusht_shac", "gym_pusht", "shac"))  # (SHAC sweep, the gym-pusht comparison that ran it, if one did, its method)
 
 
 def gym_sweep_table(root=".") -> str:
     """docs/gym_pusht.md's SHAC sweeps: gym-pusht success per seed (results.csv) and its IQM
-    (summary.csv) in the comparison that ran the sweep, and the LogPush test success per seed and IQM."""
+    (summary.csv) in each comparison that ran the sweep, and the LogPush test success per seed and IQM."""
     rows = []
-    for name, comparison in GYM_SWEEPS:
+    for name, comparison, method in GYM_SWEEPS:
+        if not (Path(root) / MODELS / name).is_dir():
+            continue  # a sweep not stored (yet)
         sweep = stored_sweep(root, name)
         if comparison is None:
             rows.append((sweep, "-", "-"))
             continue
-        seeds = episode_successes(root, comparison, "shac")
+        seeds = episode_successes(root, comparison, method)
         gym = ", ".join(f"{sum(seeds[str(k)]) / len(seeds[str(k)]):.2f}" for k in sweep["seeds"])
         rows.append((sweep, f"{gym} ({comparison})",
-                     read_summary(Path(root) / COMPARE / comparison / "summary.csv")["shac"]["success_ci"]))
+                     read_summary(Path(root) / COMPARE / comparison / "summary.csv")[method]["success_ci"]))
     return markdown_table([
         ("sweep", lambda r: f"`models/{r[0]['name']}`"), ("gym-pusht success per seed", itemgetter(1)),
         ("gym-pusht IQM [95% CI]", itemgetter(2)),
