@@ -12,6 +12,7 @@ and results must be picklable.
 - ``executor="processes"``: ``workers`` (default: all cores) fresh worker processes on this
   machine, started by spawn (never fork: JAX may already run here), take the jobs in order;
   each uses one thread for torch and BLAS, and they share the compilation cache as Ray's do.
+  On Linux a worker ends with the process that started it, even when that one is killed.
 - ``executor="ray"`` (the optional ``scale`` extra): a local Ray instance with
   ``workers`` CPUs, started on demand and shut down afterwards; or, with ``address``
   (``HOST:PORT`` of a cluster's head, or ``ray://HOST:PORT`` for Ray Client), an
@@ -30,6 +31,7 @@ from __future__ import annotations
 
 import os
 import socket
+import sys
 import warnings
 from contextlib import contextmanager
 from pathlib import Path
@@ -113,7 +115,8 @@ def _run_processes(fn, jobs, workers, bar, compile_cache, on_result) -> list:
     variables = {**(cache_env(cache) if cache else {}), "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
     results = [None] * len(jobs)
     with environment(variables), ProcessPoolExecutor(min(workers or os.cpu_count() or 1, max(len(jobs), 1)),
-                                                     mp_context=multiprocessing.get_context("spawn")) as pool:
+                                                     mp_context=multiprocessing.get_context("spawn"),
+                                                     initializer=end_with_parent, initargs=(os.getpid(),)) as pool:
         index = {pool.submit(fn, **job): i for i, job in enumerate(jobs)}
         try:
             for future in as_completed(index):
@@ -124,6 +127,19 @@ def _run_processes(fn, jobs, workers, bar, compile_cache, on_result) -> list:
             pool.shutdown(wait=False, cancel_futures=True)
             raise
     return results
+
+
+def end_with_parent(parent: int) -> None:
+    """A worker's initializer: on Linux the kernel ends the worker (SIGTERM) when the process
+    that started it dies, so that a killed run leaves no worker computing on; a worker whose
+    parent is already gone exits at once."""
+    if sys.platform.startswith("linux"):
+        import ctypes
+        import signal
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGTERM))  # 1: PR_SET_PDEATHSIG
+    if os.getppid() != parent:
+        os._exit(1)
 
 
 def _run_ray(fn, jobs, workers, address, connect_timeout_s, bar, compile_cache, on_result) -> list:

@@ -7,6 +7,7 @@ import socket
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -166,3 +167,45 @@ def test_spawned_worker_processes_run_the_jobs_in_order_with_the_cache():
     assert os.environ.get("OMP_NUM_THREADS") == before  # this process's variables are restored
     with pytest.raises(TypeError, match="unexpected keyword argument 'nokey'"):  # a job's error, in this process
         run_jobs(os.getenv, [{"nokey": 1}], executor="processes", workers=1, progress=False)
+
+
+def spawned_workers(pid: int) -> list:
+    """The multiprocessing spawn workers whose parent is ``pid`` (Linux's /proc)."""
+    found = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            parent = int(stat.read_text().rsplit(")", 1)[1].split()[1])
+            if parent == pid and b"spawn_main" in (stat.parent / "cmdline").read_bytes():
+                found.append(int(stat.parent.name))
+        except OSError:  # the process ended while listed
+            continue
+    return found
+
+
+def running(pid: int) -> bool:
+    """Whether ``pid`` is a process that has not ended (a zombie has)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the parent-death signal is Linux's")
+def test_a_killed_run_leaves_no_worker_computing_on():
+    """SIGKILL the process that runs jobs on spawned workers: its worker, in the middle of a
+    60 s job, ends within seconds instead of finishing it as an orphan."""
+    code = ("import functools, time; from agents.executor import run_jobs; "
+            "run_jobs(functools.partial(time.sleep, 60), [{}], executor='processes', workers=1, progress=False)")
+    run = subprocess.Popen([sys.executable, "-c", code], cwd=Path(__file__).resolve().parents[1])
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not spawned_workers(run.pid):
+        time.sleep(0.2)
+    workers = spawned_workers(run.pid)
+    assert workers, "no worker started"
+    time.sleep(2.0)  # into its job
+    run.kill()
+    run.wait()
+    deadline = time.monotonic() + 15
+    while time.monotonic() < deadline and any(running(w) for w in workers):
+        time.sleep(0.2)
+    assert not [w for w in workers if running(w)]
