@@ -51,9 +51,18 @@ _RING = np.ones((SIZE, SIZE), bool)
 _RING[WALL_RING:-WALL_RING, WALL_RING:-WALL_RING] = False
 
 
+def check_frames(frames) -> np.ndarray:
+    """``frames`` as an array (N, 96, 96, 3); a ValueError names any other shape."""
+    frames = np.asarray(frames)
+    if frames.ndim != 4 or frames.shape[1:] != (SIZE, SIZE, 3):
+        raise ValueError(f"frames must have shape (N, {SIZE}, {SIZE}, 3) (or ({SIZE}, {SIZE}, 3) for one), "
+                         f"got shape {frames.shape}")
+    return frames
+
+
 def block_shares(frames) -> np.ndarray:
     """The block's share (N, 96, 96) of each pixel of frames (N, 96, 96, 3) uint8 (module docstring)."""
-    frames = np.asarray(frames, np.float64)
+    frames = check_frames(frames).astype(np.float64)
     shares = np.clip(frames @ UNMIXING[0, :3] + UNMIXING[0, 3], 0.0, 1.0)
     shares[:, _RING] = 0.0
     return np.where(shares >= MIN_SHARE, shares, 0.0)
@@ -78,7 +87,8 @@ def read_block(frames) -> np.ndarray:
 def read_pusher(frames) -> np.ndarray:
     """The pusher's centre (N, 2), m in LogPush's frame, read off gym-pusht-style frames
     (N, 96, 96, 3) uint8 by its colour (``pusher_from_frames``)."""
-    image = pusher_from_frames(torch.from_numpy(np.ascontiguousarray(frames)), 1.0, "gym_pixels").numpy()
+    frames = np.ascontiguousarray(check_frames(frames), np.uint8)
+    image = pusher_from_frames(torch.from_numpy(frames), 1.0, "gym_pixels").numpy()
     image = image.astype(np.float64)  # x right, y up, in [-1, 1]
     return points_to_logpush(np.column_stack([(image[:, 0] + 1.0) * SCREEN / 2, (1.0 - image[:, 1]) * SCREEN / 2]))
 

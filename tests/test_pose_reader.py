@@ -127,6 +127,13 @@ def test_an_assembled_reader_loads_and_names_its_policy(tmp_path):
     assert isinstance(agent, ReaderAgent) and agent.env_id == "logpush_env/PushTGym-v0"
 
 
+@pytest.mark.parametrize("shape", [(96, 96), (2, 96, 96), (1, 48, 48, 3), (1, 96, 96, 4)])
+def test_frames_of_a_wrong_shape_are_named(shape):
+    agent = ReaderAgent(StudentAgent.load(STUDENT))
+    with pytest.raises(ValueError, match=r"frames must have shape \(N, 96, 96, 3\).*got shape"):
+        agent.act(np.zeros(shape, np.uint8))
+
+
 @pytest.mark.parametrize("settings, bad", [({"val_frames": 0}, "val_frames"), ({"eval_tasks": 1.5}, "eval_tasks"),
                                            ({"colour": 1}, "colour")])
 def test_bad_settings_are_named(settings, bad):
