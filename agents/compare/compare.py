@@ -66,6 +66,7 @@ STORED_FOLDERS = {"ppo 10M": "{preset}_ppo_none_10M", "shac": "{preset}_shac",  
                   "diffusion teacher": "diffusion_{preset}_teacher", "diffusion teacher pixels": "diffusion_{preset}_teacher_pixels",
                   "shac 128 copies": "{preset}_shac_128",  # SHAC on twice the env copies
                   "shac 16M": "{preset}_shac_16M",  # SHAC on twice the steps, the same rho schedule
+                  "shac 16M, margin": "{preset}_shac_16M_margin",  # the same, training episodes ending at coverage 0.97
                   "student of shac best": "student_{preset}_shacbest_state",  # students of the chosen SHAC actor
                   "student of shac best, randomised": "student_{preset}_shacbest_random_state",
                   "student of shac best, noise": "student_{preset}_shacbest_noise_state",

@@ -111,7 +111,7 @@ def failures(out: Path, params, results, base_rho: float, examples: dict) -> dic
         return files
     cols = min(GRID_COLUMNS, len(names))
     rows = -(-len(names) // cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.6 * rows), squeeze=False)
+    fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.8 * rows), squeeze=False, layout="constrained")
     for ax in axes.flat[len(names):]:
         ax.set_axis_off()
     for ax, name in zip(axes.flat, names):
@@ -119,15 +119,16 @@ def failures(out: Path, params, results, base_rho: float, examples: dict) -> dic
                   and not r["success"] and r["max_coverage"] is not None]  # older results kept no max coverage
         total = sum(1 for r in results if r["method"] == name and r["exec_rho"] == base_rho)
         ax.hist(failed, bins=np.linspace(0.0, 0.95, 20), color=style(name)["color"])
-        ax.set_title(f"{display_name(name)}: {len(failed)} of {total} failed", fontsize=8)
+        ax.set_title(panel_title(f"{display_name(name)}: {len(failed)} of {total} failed"), fontsize=8)
         ax.set_xlabel("best coverage of a failed episode", fontsize=7)
     files["failure_coverage"] = _save(fig, out / "failure_coverage.png")
-    shown = [(f"{display_name(n)}: episode {seed} failed", states) for n in names for seed, states in examples.get(n, [])[:3]]
+    shown = [(panel_title(f"{display_name(n)}: episode {seed} failed"), states) for n in names
+             for seed, states in examples.get(n, [])[:3]]
     if shown:
         goal = np.asarray(default_goal(params))
         cols = 3
         rows = -(-len(shown) // cols)
-        fig, axes = plt.subplots(rows, cols, figsize=(3.4 * cols, 3.6 * rows), squeeze=False)
+        fig, axes = plt.subplots(rows, cols, figsize=(3.4 * cols, 3.6 * rows), squeeze=False, layout="constrained")
         for ax in axes.flat[len(shown):]:
             ax.set_axis_off()
         for ax, (title, states) in zip(axes.flat, shown):

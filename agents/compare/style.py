@@ -29,6 +29,7 @@ STYLES = {  # display name -> (colour, marker): planners squares and diamonds, l
     "diffusion teacher pixels": ("#637939", "*"),
     "shac 128 copies": ("#5254a3", "^"),
     "shac 16M": ("#8c6d31", "^"),
+    "shac 16M, margin": ("#e7cb94", "v"),
     "student of shac best": ("#6b6ecf", "P"),  # the fifth stage's students: tab20b's blues, greens, reds
     "student of shac best, randomised": ("#8ca252", "P"),
     "student of shac best, noise": ("#bd9e39", "P"),
