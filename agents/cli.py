@@ -39,9 +39,8 @@ def _train(args) -> dict:
         from .models import load_agent
         from .pose_reader import assemble_reader
 
-        summary = assemble_reader(load_agent(args.state_policy), args.state_policy, args.out, seed=args.seed, progress=not args.no_progress,
-                               **parse_overrides(args.hp))
-        return summary
+        return assemble_reader(load_agent(args.state_policy), args.state_policy, args.out, seed=args.seed,
+                               progress=not args.no_progress, **parse_overrides(args.hp))
     if args.algo == "bc":
         from .imitation.bc import train_bc
 

@@ -19,11 +19,15 @@ import shutil
 import time
 from pathlib import Path
 
+import jax
+import jax.numpy as jnp
 import numpy as np
 import torch
 
+from logpush_env.functional import min_gap
 from logpush_env.gym_frame import SCALE, points_to_logpush
-from logpush_env.gym_raster import COLORS, SCREEN
+from logpush_env.gym_raster import COLORS, SCREEN, render_gym_frames
+from logpush_env.params import GOAL_ANGLE, preset
 
 from .evaluation.runs import RUN_FILE
 from .rl.pixel_encoder import pusher_from_frames
@@ -35,6 +39,8 @@ SCENE_COLORS = ("block_fill", "background", "goal", "agent")  # the unmixing's c
 MIN_SHARE = 0.05  # block shares below it are dropped (noise of the other colours' blends)
 WALL_RING = 2  # frame pixels along each side that the walls (drawn last) cover
 DEFAULTS = {"val_frames": 2048, "eval_tasks": 100}  # drawn scenes whose reading is scored; LogPush test tasks
+BATCH = 256  # frames read at a time (the moments' arrays grow with the batch)
+_MIN_GAPS = jax.jit(jax.vmap(min_gap, in_axes=(None, 0)))
 
 
 def _unmixing() -> np.ndarray:
@@ -95,9 +101,14 @@ def read_pusher(frames) -> np.ndarray:
 
 def read_state(frames) -> np.ndarray:
     """LogPush's state observation (N, 6) float32 (pusher x, y, block x, y, cos, sin; m) read
-    off frames (N, 96, 96, 3) uint8."""
-    block = read_block(frames)
-    return np.column_stack([read_pusher(frames), block[:, :2], np.cos(block[:, 2]), np.sin(block[:, 2])]).astype(np.float32)
+    off frames (N, 96, 96, 3) uint8, BATCH at a time."""
+    frames = check_frames(frames)
+    states = []
+    for i in range(0, len(frames), BATCH):
+        chunk = frames[i:i + BATCH]
+        block = read_block(chunk)
+        states.append(np.column_stack([read_pusher(chunk), block[:, :2], np.cos(block[:, 2]), np.sin(block[:, 2])]))
+    return np.concatenate(states).astype(np.float32) if states else np.zeros((0, 6), np.float32)
 
 
 def reading_errors(read, q) -> dict:
@@ -116,15 +127,8 @@ def reading_errors(read, q) -> dict:
 
 def pusher_gaps(params, q) -> np.ndarray:
     """The signed distance (N,), m, between the pusher's disk and the block of configurations
-    ``q`` (N, 5) (negative: they overlap)."""
-    c, s = np.cos(q[:, 4]), np.sin(q[:, 4])
-    d = q[:, :2] - q[:, 2:4]
-    x, y = c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]  # the pusher in the block's frame
-    distances = []
-    for cx, cy, half_w, half_h in params.boxes:
-        ex, ey = np.abs(x - cx) - half_w, np.abs(y - cy) - half_h
-        distances.append(np.hypot(np.maximum(ex, 0), np.maximum(ey, 0)) + np.minimum(np.maximum(ex, ey), 0))
-    return np.min(distances, axis=0) - params.pusher_radius
+    ``q`` (N, 5) (negative: they overlap): ``functional.min_gap`` over the rows."""
+    return np.asarray(_MIN_GAPS(params, jnp.asarray(q)))
 
 
 def sample_scenes(params, n: int, rng: np.random.Generator, near_goal: float = 0.5, touch: float = 0.5) -> np.ndarray:
@@ -133,8 +137,6 @@ def sample_scenes(params, n: int, rng: np.random.Generator, near_goal: float = 0
     uniform over 25 cm of the centre at any angle; the pusher within 15 cm of the block and
     at most 2 cm from it with probability ``touch``, else anywhere in its bound; never
     overlapping the block."""
-    from logpush_env.params import GOAL_ANGLE
-
     q = np.zeros((n, 5))
     near = rng.random(n) < near_goal
     q[:, 2:4] = np.where(near[:, None], rng.normal(0.0, 0.03, (n, 2)), rng.uniform(-0.25, 0.25, (n, 2)))
@@ -193,9 +195,6 @@ def assemble_reader(policy, state_policy, out, seed: int = 0, progress: bool = T
     (copied into ``out/state_policy``; a policy on pusht_gym's state), in ``out``: its reading
     errors on ``val_frames`` scenes drawn with ``seed`` and its success on ``eval_tasks``
     LogPush test tasks (frames in gym-pusht's style) go into run.json, whose dict it returns."""
-    from logpush_env.gym_raster import render_gym_frames
-    from logpush_env.params import GOAL_ANGLE, preset
-
     s = check_settings(**settings)
     source, out = Path(state_policy), Path(out)
     if getattr(policy, "obs_type", "state") != "state" or "PushTGym" not in policy.env_id:
@@ -209,7 +208,7 @@ def assemble_reader(policy, state_policy, out, seed: int = 0, progress: bool = T
     params = preset(PRESET)
     q = sample_scenes(params, s["val_frames"], np.random.default_rng(int(seed)))
     frames = render_gym_frames(params, q, np.array([0.0, 0.0, GOAL_ANGLE]))
-    read = np.concatenate([read_state(frames[i:i + 256]) for i in range(0, len(frames), 256)])
+    read = read_state(frames)
     summary = {"algo": "pose_reader", "env_id": policy.env_id, "preset": PRESET, "rho": float(policy.rho),
                "obs_type": "gym_pixels", "reader": "colour moments (no training)", "state_policy": source.name,
                "seed": int(seed), "settings": s, "samples": 0, "validation": reading_errors(read, q),

@@ -60,8 +60,7 @@ def main() -> None:
     start = time.perf_counter()
     q = sample_scenes(params, args.scenes, np.random.default_rng(12345))  # a seed no training uses
     frames = render_gym_frames(params, q, np.array([0.0, 0.0, GOAL_ANGLE]))
-    drawn = np.concatenate([read_state(frames[i:i + 256]) for i in range(0, len(frames), 256)])
-    rows = [{"frames": "LogPush's drawings of random scenes", **reading_errors(drawn, q), "success": ""}]
+    rows = [{"frames": "LogPush's drawings of random scenes", **reading_errors(read_state(frames), q), "success": ""}]
     read, true, success = gym_pusht_readings(agent, args.episodes)
     rows.append({"frames": f"gym-pusht's own, its seeds 0-{args.episodes - 1}", **reading_errors(read, true),
                  "success": f"{success:.2f}"})

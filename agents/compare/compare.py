@@ -229,7 +229,9 @@ def stored_methods(preset: str, quick: bool, models: Path, names, iterate: str =
                                 f"stored model {folder.name}; DAgger from {run['teacher']} ({teacher_s:.0f} s "
                                 f"training), {run['samples']} labelled states, {run['wall_time_s']:.0f} s")
             elif run["algo"] == "pose_reader":  # a reader (no training) ahead of a state policy: the policy's training
-                student = json.loads((run_dir / "state_policy" / "run.json").read_text())
+                from ..pose_reader import POLICY_DIR
+
+                student = json.loads((run_dir / POLICY_DIR / "run.json").read_text())
                 before = student["wall_time_s"] + teacher_seconds(models, student)
                 method = Method(name, make, False, run["wall_time_s"] + before, run["samples"],
                                 f"stored model {folder.name}; the block's pose read off the frame by {run['reader']} "
