@@ -11,6 +11,8 @@ TRAIN_ALGOS = ALGORITHMS + ("shac", "apg", "bc", "diffusion", "diffusion_pusht",
 
 
 def _train(args) -> dict:
+    if args.randomise and args.algo not in ("dagger", "shac", "apg"):
+        raise ValueError(f"--randomise goes with --algo dagger, shac or apg, not {args.algo}")
     if (args.expert is None) == (args.algo == "dagger"):
         raise ValueError("--expert (a stored teacher) goes with --algo dagger, and --algo dagger needs it")
     if args.algo == "dagger":
@@ -22,11 +24,7 @@ def _train(args) -> dict:
         planner = args.expert in PLANNER_EXPERTS
         if args.planner_option and not planner:
             raise ValueError("--planner-option goes with a planner --expert (ilqr)")
-        from logpush_env.randomisation import parse_ranges
-
-        settings = parse_overrides(args.hp)
-        if args.randomise:
-            settings["randomise"] = parse_ranges(args.randomise)
+        settings = _with_randomise(parse_overrides(args.hp), args.randomise)
         summary = train_student(args.expert, args.out, obs_type=args.obs_type, seed=args.seed, iterate=args.iterate,
                                 preset=preset_of(args.env) if planner else None,
                                 planner_options=parse_overrides(args.planner_option), progress=not args.no_progress,
@@ -59,7 +57,8 @@ def _train(args) -> dict:
     if args.timesteps is None:
         raise ValueError(f"--algo {args.algo} needs --timesteps (env steps, all copies together)")
     kwargs = dict(n_envs=args.n_envs, rho=args.rho, rho_start=args.rho_start,
-                  curriculum_fraction=args.curriculum_fraction, overrides=parse_overrides(args.hp),
+                  curriculum_fraction=args.curriculum_fraction,
+                  overrides=_with_randomise(parse_overrides(args.hp), args.randomise),
                   eval_freq=args.eval_freq, n_eval_tasks=args.eval_tasks, checkpoint_freq=args.checkpoint_freq,
                   obs_type=args.obs_type)
     if args.algo in ("shac", "apg"):  # the first-order learners (JAX)
@@ -73,6 +72,15 @@ def _train(args) -> dict:
                      workers=args.workers, address=args.address, progress=not args.no_progress, **kwargs)
     return train(args.algo, args.env, args.timesteps, args.out, seed=args.seed, progress=not args.no_progress,
                  **kwargs)
+
+
+def _with_randomise(settings: dict, items) -> dict:
+    """``settings`` with the ranges of ``--randomise`` items (NAME=LOW:HIGH) as ``randomise``."""
+    if not items:
+        return settings
+    from logpush_env.randomisation import parse_ranges
+
+    return {**settings, "randomise": parse_ranges(items)}
 
 
 def _evaluate(args) -> dict:
@@ -130,9 +138,9 @@ def add_train(subparsers) -> None:
                     help="pose_reader: the stored policy on pusht_gym's state that acts on the poses read (e.g. "
                          "models/student_pusht_gym_shacselected_random_state)")
     tr.add_argument("--randomise", action="append", default=[], metavar="NAME=LOW:HIGH",
-                    help="dagger: domain randomisation, each copy's parameter NAME (k_a, inertia, com_x, com_y, rho, "
-                         "mu) drawn uniformly in [LOW, HIGH] at every reset (docs/calibration.md gives the fitted "
-                         "spread), repeatable")
+                    help="dagger, shac, apg: domain randomisation, each copy's parameter NAME (k_a, inertia, com_x, "
+                         "com_y, mu; dagger also rho) drawn uniformly in [LOW, HIGH] with every task "
+                         "(docs/calibration.md gives the fitted spread), repeatable")
     tr.add_argument("--planner-option", action="append", default=[], metavar="KEY=VALUE",
                     help="dagger --expert ilqr: an iLQR option (e.g. w_position=30, replan_every=10), repeatable")
     add_iterate_option(tr, "dagger: the teacher")

@@ -58,6 +58,22 @@ def test_stored_choice_is_the_best_actors_validation_score():
     assert choice["chosen"] == choice["curve"][choose(choice["curve"])]
 
 
+def test_a_stricter_validation_threshold_ends_episodes_later():
+    """Validation at coverage 0.97 (SHAC's ``validation_threshold``): an episode succeeds only
+    at that coverage, never sooner than at the default 0.95, and ends there."""
+    agent = load_agent(RUN)
+    suite = get_suite("pusht_gym/validation", 16)
+    default, strict = (run_suite(agent, suite, rho=agent.rho, success_threshold=t) for t in (None, 0.97))
+    assert sum(r["success"] for r in default) >= 8  # the chosen actor succeeds on most
+    for loose, tight in zip(default, strict):
+        if tight["success"]:
+            assert tight["final_coverage"] >= 0.97 and loose["success"]
+            assert tight["steps_to_success"] >= loose["steps_to_success"]
+        if loose["success"]:
+            assert loose["final_coverage"] >= 0.95
+    assert [r["steps"] for r in strict] != [r["steps"] for r in default]  # the threshold mattered
+
+
 def test_evaluate_says_which_iterate(capsys, tmp_path):
     from logpush_env.cli import main
 

@@ -18,7 +18,7 @@ from agents.evaluation.runs import CHOICE_FILE, EVAL_FILE, EVAL_KEYS, RUN_FILE, 
 from agents.evaluation.suites import standard_suite
 from agents.first_order.agent import FirstOrderAgent
 from agents.first_order.hyperparams import hyperparams
-from agents.first_order.iteration import Spec, init_state, iteration, wall_overshoot, window_loss
+from agents.first_order.iteration import Spec, _observe, init_state, iteration, wall_overshoot, window_loss
 from agents.first_order.train import train
 from agents.models import load_agent
 from logpush_env import functional as F
@@ -101,8 +101,8 @@ def test_iterations_lower_the_loss_on_a_fixed_box_start(spec):
 
 def test_a_saved_model_loads_and_acts_through_the_controller_interface(spec, tmp_path):
     out = tmp_path / "run"
-    summary = train("shac", BOX, 2 * spec.n_envs * spec.window, out, overrides=TINY, seed=1, eval_freq=16,
-                    n_eval_tasks=2, progress=False)
+    summary = train("shac", BOX, 2 * spec.n_envs * spec.window, out, overrides={**TINY, "validation_threshold": 0.96},
+                    seed=1, eval_freq=16, n_eval_tasks=2, progress=False)
     assert summary["env_steps"] == 2 * spec.n_envs * spec.window and summary["algo"] == "shac"
     assert str(tmp_path) not in (out / RUN_FILE).read_text()
     assert summary["curriculum"]["start"] == 1e-2 and summary["rho"] == preset("box").rho  # the preset's schedule
@@ -113,7 +113,7 @@ def test_a_saved_model_loads_and_acts_through_the_controller_interface(spec, tmp
     agent = load_agent(out)
     assert isinstance(agent, FirstOrderAgent) and agent.batched and agent.env_id == BOX and agent.iterate == "best"
     choice = json.loads((out / "best" / CHOICE_FILE).read_text())
-    assert choice["suite"] == "box/validation" and choice["index"] == choose(list(csv.DictReader((out / EVAL_FILE).open())))
+    assert choice["suite"] == "box/validation" and choice["success_threshold"] == 0.96 and choice["index"] == choose(list(csv.DictReader((out / EVAL_FILE).open())))
     obs = np.random.default_rng(0).uniform(-0.3, 0.3, (3, 4)).astype(np.float32)
     actions = agent.act(obs)
     assert actions.shape == (3, 2) and np.all(np.abs(actions) <= 1)
@@ -154,6 +154,8 @@ def test_a_command_past_the_workspace_edge_gets_a_gradient_back_inside(spec):
     (dict(overrides=dict(activation="relu")), "relu"),
     (dict(overrides=dict(wall_penalty=-1.0)), "wall_penalty"),
     (dict(overrides=dict(success_threshold=1.5)), "success_threshold"),
+    (dict(overrides=dict(validation_threshold=0.0)), "validation_threshold"),
+    (dict(overrides=dict(randomise=[("k_a", 1.0, 2.0)])), "randomise"),
     (dict(obs_type="pixels"), "obs_type"),
     (dict(timesteps=0), "timesteps"),
     (dict(env_id="CartPole-v1"), "CartPole-v1"),
@@ -163,6 +165,63 @@ def test_bad_arguments_raise_value_errors_naming_them(kwargs, name, tmp_path):
     args.update(kwargs)
     with pytest.raises(ValueError, match=name):
         train(**args)
+    assert not (tmp_path / "never").exists()
+
+
+K_A_RANGE = (30.0, 300.0)  # the box's nominal k_a is 100 N/m
+
+
+@pytest.fixture(scope="module")
+def randomised():
+    return Spec.create(preset("box"), "shac", hyperparams(BOX, {**TINY, "randomise": {"k_a": list(K_A_RANGE)}}), 300)
+
+
+def test_randomised_copies_step_with_their_own_parameters(randomised, loss_and_grad):
+    """Domain randomisation in SHAC's window: each copy's draw of k_a lies in its range, copies
+    draw apart, a copy whose episode ends draws anew, and the window of every other copy is the
+    rollout of ``env_step`` with its own k_a (its pusher in contact with the box, where k_a
+    changes the motion)."""
+    spec = randomised
+    state = init_state(spec, jnp.asarray(0))
+    values = np.asarray(state.copy_values)
+    assert values.shape == (spec.n_envs, 1) and np.all((values >= K_A_RANGE[0]) & (values <= K_A_RANGE[1]))
+    assert np.ptp(values) > 10.0
+    q = jnp.array([-0.10 - spec.params.pusher_radius - 1e-3, 0.08, -0.05, 0.08])  # pusher 1 mm left of the box
+    env = jax.vmap(lambda _: F.reset_state(spec.params, q, F.default_goal(spec.params)))(jnp.arange(spec.n_envs))
+    elapsed = jnp.array([spec.max_episode_steps - 1, 0, 0, 0], jnp.int32)  # copy 0 truncates after one step
+    state = state._replace(env=env, elapsed=elapsed)
+    rho = jnp.asarray(1e-3)
+    noise = jnp.broadcast_to(jnp.array([12.0, 0.0]), (spec.window, spec.n_envs, 2))  # pushes along +x
+    (_, ((end, _, _, after), _)), _ = loss_and_grad(state.actor, spec, state, rho, noise)
+    after = np.asarray(after)
+    assert after[0, 0] != values[0, 0] and K_A_RANGE[0] <= after[0, 0] <= K_A_RANGE[1]
+    np.testing.assert_array_equal(after[1:], values[1:])  # no other episode ended
+
+    @jax.jit
+    def rollout(k_a):
+        params = spec.params.replace(rho=rho)
+        s = env
+        for t in range(spec.window):
+            action = state.actor.sample(state.norm(_observe(params, spec.config, s)), noise[t], spec.stochastic)
+            s = jax.vmap(lambda k, x, a: F.env_step(params.replace(k_a=k), spec.config, x, a)[0])(k_a, s, action)
+        return s.q
+
+    own = np.asarray(rollout(jnp.asarray(values[:, 0])))
+    nominal = np.asarray(rollout(jnp.full(spec.n_envs, spec.params.k_a)))
+    np.testing.assert_allclose(np.asarray(end.q)[1:], own[1:], rtol=0, atol=1e-12)
+    assert np.all(np.abs(own[1:, 2] - nominal[1:, 2]) > 1e-5)  # the box moved otherwise with the nominal k_a
+    assert np.all(own[1:, 2] > q[2] + 1e-3)  # the push moved the box
+
+
+@pytest.mark.parametrize("ranges, name", [
+    ({"rho": [1e-5, 1e-4]}, "rho"),
+    ({"mass": [0.5, 2.0]}, "mass"),
+    ({"k_a": [200.0, 100.0]}, "k_a"),
+    ({"mu": [0.1, 0.5]}, "mu"),  # the box has no friction
+])
+def test_bad_randomisation_ranges_raise_value_errors_naming_them(ranges, name, tmp_path):
+    with pytest.raises(ValueError, match=name):
+        train("shac", BOX, 64, tmp_path / "never", overrides={"randomise": ranges})
     assert not (tmp_path / "never").exists()
 
 

@@ -72,9 +72,11 @@ def _mean_network(actor):
 
 
 def _one_copy(norm, env1, keys1) -> TrainState:
-    """The rollout's start for one sample: env1 with leading shape (1,), keys1 (1, 2)."""
+    """The rollout's start for one sample: env1 with leading shape (1,), keys1 (1, 2); the
+    nominal model (the study randomises nothing)."""
     return TrainState(actor=None, critic=None, target=None, actor_opt=None, critic_opt=None, norm=norm,
-                      env=env1, task_keys=keys1, elapsed=jnp.zeros(1, jnp.int32), key=None)
+                      env=env1, task_keys=keys1, elapsed=jnp.zeros(1, jnp.int32), key=None,
+                      copy_values=jnp.zeros((1, 0)))
 
 
 @eqx.filter_jit

@@ -22,6 +22,12 @@ Override any key with ``--hp key=value`` (a Python literal).  Keys:
   success bonus): above the evaluation's 0.95, the policy learns to place the T with margin.
 - ``wall_penalty``: weight of the actor loss's penalty on commands past the workspace edge,
   per step, sum over axes of (overshoot / u_max)^2 (0: none; ``iteration.wall_overshoot``).
+- ``validation_threshold``: the coverage at which validation episodes succeed and end, and so
+  the success that ``evaluations.csv`` records and ``best/`` is chosen by (None: the
+  evaluation's 0.95); above 0.95, the choice favours actors that place the T with margin.
+- ``randomise``: domain randomisation of the training copies, {parameter: [low, high]}
+  (``logpush_env.randomisation``; not rho, which the schedule sets): each copy draws its
+  parameters anew with each task.  Validation runs on the nominal model.  None: no randomisation.
 """
 from __future__ import annotations
 
@@ -59,6 +65,8 @@ DEFAULTS = dict(
     wall_penalty=1.0,
     success_threshold=0.95,
     lr_schedule="constant",
+    validation_threshold=None,
+    randomise=None,
 )
 # Box, seed 0, validation success: APG at rho 1e-4 at most 2% after 2.5M steps; SHAC from
 # rho_start 1e-2 over half of 2.5M steps 75% at 0.5M, 100% from 1.5M on (over half of 1.5M:
@@ -100,6 +108,11 @@ def _check(hp: dict) -> None:
     for key in ("actor_lr", "critic_lr", "grad_clip"):
         if not _finite(hp[key]) or hp[key] <= 0:
             raise ValueError(f"{key} must be a finite number > 0, got {hp[key]!r}")
+    if hp["validation_threshold"] is not None and (not _finite(hp["validation_threshold"])
+                                                   or not 0 < hp["validation_threshold"] <= 1):
+        raise ValueError(f"validation_threshold must be in (0, 1] or None, got {hp['validation_threshold']!r}")
+    if hp["randomise"] is not None and not isinstance(hp["randomise"], dict):
+        raise ValueError(f"randomise must be a dict {{parameter: (low, high)}} or None, got {hp['randomise']!r}")
     if hp["lr_schedule"] not in LR_SCHEDULES:
         raise ValueError(f"unknown lr_schedule {hp['lr_schedule']!r}; choose one of {list(LR_SCHEDULES)}")
     if not _finite(hp["success_threshold"]) or not 0 < hp["success_threshold"] <= 1:

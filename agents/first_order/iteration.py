@@ -53,17 +53,20 @@ class Spec(NamedTuple):
     truncation: Optional[int]
     wall_penalty: float
     actor_decay_steps: Optional[int] = None  # the linear lr schedule's length in actor updates (None: constant)
+    randomise: tuple = ()  # domain randomisation: ((parameter, low, high), ...), drawn per copy and episode
 
     @classmethod
     def create(cls, params: ModelParams, algo: str, hp: dict, max_episode_steps: int,
                iterations: Optional[int] = None) -> "Spec":
         """From checked hyperparameters (``hyperparams.hyperparams``); ``iterations``: the run's
         length, which a ``linear`` lr schedule spans."""
-        keys = [k for k in cls._fields if k not in ("params", "config", "algo", "max_episode_steps", "actor_decay_steps")]
+        keys = [k for k in cls._fields
+                if k not in ("params", "config", "algo", "max_episode_steps", "actor_decay_steps", "randomise")]
         decay = int(iterations) if hp.get("lr_schedule") == "linear" and iterations else None
         config = F.Config(reward_type=hp["reward_type"], success_threshold=float(hp["success_threshold"]))
+        randomise = tuple((name, float(low), float(high)) for name, (low, high) in (hp.get("randomise") or {}).items())
         return cls(params=params, config=config, algo=algo, max_episode_steps=int(max_episode_steps),
-                   actor_decay_steps=decay, **{k: hp[k] for k in keys})
+                   actor_decay_steps=decay, randomise=randomise, **{k: hp[k] for k in keys})
 
     @property
     def critic(self) -> bool:
@@ -72,7 +75,8 @@ class Spec(NamedTuple):
 
 class TrainState(NamedTuple):
     """Everything that changes between iterations.  env: the copies' states (N, ...);
-    task_keys (N, 2): each copy's key for its next task; elapsed (N,): episode steps."""
+    task_keys (N, 2): each copy's key for its next task; elapsed (N,): episode steps;
+    copy_values (N, len(spec.randomise)): each copy's randomised parameters in this episode."""
 
     actor: Actor
     critic: Optional[Critic]
@@ -84,6 +88,7 @@ class TrainState(NamedTuple):
     task_keys: jax.Array
     elapsed: jax.Array
     key: jax.Array
+    copy_values: jax.Array
 
 
 def n_obs(params: ModelParams, config: F.Config) -> int:
@@ -113,6 +118,20 @@ def new_tasks(params: ModelParams, config: F.Config, keys):
     return split[:, 0], jax.vmap(one)(split[:, 1])
 
 
+def draw_values(spec: Spec, keys):
+    """Each copy's randomised parameters (N, len(spec.randomise)), uniform in their ranges,
+    from the copies' task keys (N, 2) (a key folded apart from the task's own draws)."""
+    low = jnp.array([r[1] for r in spec.randomise], jnp.float64)
+    high = jnp.array([r[2] for r in spec.randomise], jnp.float64)
+    u = jax.vmap(lambda k: jax.random.uniform(jax.random.fold_in(k, 1), low.shape, jnp.float64))(keys)
+    return low + (high - low) * u
+
+
+def copy_params(spec: Spec, params: ModelParams, values) -> ModelParams:
+    """``params`` with one copy's randomised parameters ``values`` (len(spec.randomise),)."""
+    return params.replace(**{name: values[j] for j, (name, _, _) in enumerate(spec.randomise)})
+
+
 @eqx.filter_jit
 def init_state(spec: Spec, seed: int) -> TrainState:
     """Networks, optimisers, normaliser and the copies' first tasks from ``seed``."""
@@ -120,13 +139,14 @@ def init_state(spec: Spec, seed: int) -> TrainState:
     size = n_obs(spec.params, spec.config)
     actor = Actor(size, spec.hidden, spec.activation, spec.log_std_init, k_actor)
     critic = Critic(size, spec.critic_hidden, spec.activation, spec.gamma, k_critic) if spec.critic else None
-    task_keys, env = new_tasks(spec.params, spec.config, jax.random.split(k_env, spec.n_envs))
+    first_keys = jax.random.split(k_env, spec.n_envs)
+    task_keys, env = new_tasks(spec.params, spec.config, first_keys)
     return TrainState(
         actor=actor, critic=critic, target=critic,
         actor_opt=optimizer(spec.actor_lr, spec, spec.actor_decay_steps).init(eqx.filter(actor, eqx.is_array)),
         critic_opt=optimizer(spec.critic_lr, spec).init(eqx.filter(critic, eqx.is_array)) if critic else None,
         norm=Normalizer.create(size), env=env, task_keys=task_keys,
-        elapsed=jnp.zeros(spec.n_envs, jnp.int32), key=k_run)
+        elapsed=jnp.zeros(spec.n_envs, jnp.int32), key=k_run, copy_values=draw_values(spec, first_keys))
 
 
 def _observe(params, config, env):
@@ -144,21 +164,23 @@ def wall_overshoot(params: ModelParams, q, action):
 
 def window_loss(actor: Actor, spec: Spec, state: TrainState, rho, noise):
     """The actor's loss over one window from ``state`` at barrier weight ``rho`` (N m), with
-    exploration noise (window, N, 2); aux: (env, task_keys, elapsed) at the window's end and
-    the per-step records (obs, reward, done, terminated, success, next value)."""
+    exploration noise (window, N, 2); aux: (env, task_keys, elapsed, copy_values) at the
+    window's end and the per-step records (obs, reward, done, terminated, success, next value).
+    Each copy steps with its own randomised parameters (``spec.randomise``), drawn anew with
+    each task; everything else reads the nominal ``params``."""
     params = spec.params.replace(rho=rho)
     cfg, norm, target = spec.config, state.norm, state.target
-    step_env = jax.vmap(F.env_step, in_axes=(None, None, 0, 0))
+    step_env = jax.vmap(lambda values, s, a: F.env_step(copy_params(spec, params, values), cfg, s, a))
 
     def value(obs):
         return target(norm(obs)) if spec.critic else jnp.zeros(obs.shape[0])
 
     def body(carry, inputs):
-        env, task_keys, elapsed, disc, total = carry
+        env, task_keys, elapsed, values, disc, total = carry
         t, eps = inputs
         obs = _observe(params, cfg, env)
         action = actor.sample(norm(obs), eps, spec.stochastic)
-        nxt, obs_next, reward, terminated, info = step_env(params, cfg, env, action)
+        nxt, obs_next, reward, terminated, info = step_env(values, env, action)
         reward_for_actor = reward - spec.wall_penalty * wall_overshoot(params, env.q, action)
         elapsed = elapsed + 1
         done = terminated | (elapsed >= spec.max_episode_steps)
@@ -168,18 +190,19 @@ def window_loss(actor: Actor, spec: Spec, state: TrainState, rho, noise):
         disc = jnp.where(done, 1.0, disc * spec.gamma)
         next_keys, fresh = new_tasks(params, cfg, task_keys)
         env = jax.tree.map(lambda a, b: jnp.where(done.reshape((-1,) + (1,) * (a.ndim - 1)), a, b), fresh, nxt)
+        values = jnp.where(done[:, None], draw_values(spec, task_keys), values)
         task_keys = jnp.where(done[:, None], next_keys, task_keys)
         elapsed = jnp.where(done, 0, elapsed)
         if spec.truncation is not None:
             cut = (t + 1) % spec.truncation == 0
             env = jax.tree.map(lambda a: jnp.where(cut, jax.lax.stop_gradient(a), a), env)
         record = (obs, reward, done, terminated, info["is_success"], jax.lax.stop_gradient(v_next))
-        return (env, task_keys, elapsed, disc, total), jax.lax.stop_gradient(record)
+        return (env, task_keys, elapsed, values, disc, total), jax.lax.stop_gradient(record)
 
     n = spec.n_envs
-    init = (state.env, state.task_keys, state.elapsed, jnp.ones(n), jnp.zeros(n))
-    (env, task_keys, elapsed, _, total), records = jax.lax.scan(body, init, (jnp.arange(spec.window), noise))
-    return -jnp.sum(total) / (spec.window * n), ((env, task_keys, elapsed), records)
+    init = (state.env, state.task_keys, state.elapsed, state.copy_values, jnp.ones(n), jnp.zeros(n))
+    (env, task_keys, elapsed, values, _, total), records = jax.lax.scan(body, init, (jnp.arange(spec.window), noise))
+    return -jnp.sum(total) / (spec.window * n), ((env, task_keys, elapsed, values), records)
 
 
 def td_lambda(spec: Spec, reward, done, v_next):
@@ -228,7 +251,7 @@ def iteration(spec: Spec, state: TrainState, rho):
     """One iteration at training barrier weight ``rho`` (N m): (new state, metrics dict)."""
     key, k_noise, k_critic = jax.random.split(state.key, 3)
     noise = jax.random.normal(k_noise, (spec.window, spec.n_envs, 2))
-    (loss, ((env, task_keys, elapsed), records)), grads = eqx.filter_value_and_grad(window_loss, has_aux=True)(
+    (loss, ((env, task_keys, elapsed, values), records)), grads = eqx.filter_value_and_grad(window_loss, has_aux=True)(
         state.actor, spec, state, rho, noise)
     obs, reward, done, terminated, success, v_next = records
     updates, actor_opt = optimizer(spec.actor_lr, spec, spec.actor_decay_steps).update(grads, state.actor_opt,
@@ -242,5 +265,6 @@ def iteration(spec: Spec, state: TrainState, rho):
     metrics = dict(actor_loss=loss, grad_norm=optax.tree.norm(grads), critic_loss=critic_loss,
                    reward_mean=jnp.mean(reward), episodes=jnp.sum(done), successes=jnp.sum(terminated & success))
     new = TrainState(actor=actor, critic=critic, target=target, actor_opt=actor_opt, critic_opt=critic_opt,
-                     norm=state.norm.update(obs), env=env, task_keys=task_keys, elapsed=elapsed, key=key)
+                     norm=state.norm.update(obs), env=env, task_keys=task_keys, elapsed=elapsed, key=key,
+                     copy_values=values)
     return new, metrics

@@ -30,8 +30,10 @@ import numpy as np
 import optax
 from tqdm import tqdm
 
+from logpush_env import functional as F
 from logpush_env.env import check_rho
 from logpush_env.params import preset as preset_params
+from logpush_env.randomisation import check_ranges
 from logpush_env.registration import MAX_EPISODE_STEPS
 
 from .. import checkpoints
@@ -70,6 +72,11 @@ def check_train_args(algo, env_id, timesteps, n_envs, seed, rho, obs_type, overr
     if n_envs is not None:
         overrides["n_envs"] = positive_int("n_envs", n_envs)
     hp = hyperparams(env_id, overrides)
+    if hp["randomise"]:
+        if "rho" in hp["randomise"]:
+            raise ValueError("randomise: rho follows the training schedule (--rho, --rho-start), it cannot be drawn")
+        ranges = check_ranges(preset_params(preset), hp["randomise"])
+        hp["randomise"] = {name: [low, high] for name, (low, high) in ranges.items()}
     rho = check_rho(rho) if rho is not None else preset_params(preset).rho
     return algo, preset, timesteps, hp, rho
 
@@ -130,7 +137,7 @@ def train(algo: str, env_id: str, timesteps: int, out, n_envs: int | None = None
             tick = time.perf_counter()
             agent = FirstOrderAgent(state.actor, state.norm, env_id, rho)
             record_eval = {"timesteps": steps, "wall_time_s": tick - start, "train_rho": train_rho,
-                           **summarize(run_suite(agent, suite, rho=rho))}
+                           **summarize(run_suite(agent, suite, rho=rho, success_threshold=hp["validation_threshold"]))}
             history.append(record_eval)
             with (out / EVAL_FILE).open("a", newline="") as f:
                 csv.writer(f).writerow([record_eval[k] for k in EVAL_KEYS])
@@ -182,7 +189,7 @@ def train(algo: str, env_id: str, timesteps: int, out, n_envs: int | None = None
     }
     (out / RUN_FILE).write_text(json.dumps(summary, indent=2))
     shutil.copy(out / RUN_FILE, out / BEST_DIR / RUN_FILE)
-    write_choice(out, history, suite.name)
+    write_choice(out, history, suite.name, hp["validation_threshold"] or F.Config().success_threshold)
     return summary
 
 
