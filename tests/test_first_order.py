@@ -225,6 +225,14 @@ def test_bad_randomisation_ranges_raise_value_errors_naming_them(ranges, name, t
     assert not (tmp_path / "never").exists()
 
 
+def test_cli_randomise_errors_are_one_line(cli_error, tmp_path):
+    base = ["train", "--env", BOX, "--timesteps", "64", "--out", str(tmp_path / "never")]
+    assert "--randomise goes with" in cli_error([*base, "--algo", "ppo", "--randomise", "k_a=1:2"])
+    assert "rho follows the training schedule" in cli_error([*base, "--algo", "shac", "--randomise", "rho=1e-5:1e-4"])
+    assert "NAME=LOW:HIGH" in cli_error([*base, "--algo", "shac", "--randomise", "k_a"])
+    assert not (tmp_path / "never").exists()
+
+
 def test_training_success_threshold_reaches_the_training_config():
     """A threshold above 0.95 makes training episodes end (and earn the bonus) only at that coverage."""
     spec = Spec.create(preset("box"), "shac", hyperparams(BOX, {"success_threshold": 0.97}), 300)
