@@ -7,7 +7,9 @@ from .evaluation.runs import add_iterate_option
 from .executor import add_executor_arguments
 from .rl.hyperparams import ALGORITHMS, parse_overrides
 
-TRAIN_ALGOS = ALGORITHMS + ("shac", "apg", "bc", "diffusion", "diffusion_pusht", "dagger", "pose_reader")
+TRAIN_ALGOS = ALGORITHMS + ("shac", "apg", "bc", "diffusion", "diffusion_pusht", "dagger", "pose_reader",
+                             "keypoint_reader")
+READER_ALGOS = ("pose_reader", "keypoint_reader")  # readers of the state off frames, ahead of a --state-policy
 
 
 def _train(args) -> dict:
@@ -30,15 +32,17 @@ def _train(args) -> dict:
                                 planner_options=parse_overrides(args.planner_option), progress=not args.no_progress,
                                 **settings)
         return {k: v for k, v in summary.items() if k != "history"}
-    if (args.state_policy is None) == (args.algo == "pose_reader"):
-        raise ValueError("--state-policy (a stored policy on the state) goes with --algo pose_reader, "
-                         "and --algo pose_reader needs it")
-    if args.algo == "pose_reader":
+    if (args.state_policy is None) == (args.algo in READER_ALGOS):
+        raise ValueError("--state-policy (a stored policy on the state) goes with --algo pose_reader or "
+                         "keypoint_reader, and they need it")
+    if args.algo in READER_ALGOS:
+        from .keypoint_reader import train_keypoint_reader
         from .models import load_agent
         from .pose_reader import assemble_reader
 
-        return assemble_reader(load_agent(args.state_policy), args.state_policy, args.out, seed=args.seed,
-                               progress=not args.no_progress, **parse_overrides(args.hp))
+        make = assemble_reader if args.algo == "pose_reader" else train_keypoint_reader
+        return make(load_agent(args.state_policy), args.state_policy, args.out, seed=args.seed,
+                    progress=not args.no_progress, **parse_overrides(args.hp))
     if args.algo == "bc":
         from .imitation.bc import train_bc
 
@@ -129,13 +133,14 @@ def add_train(subparsers) -> None:
                          "of a --dataset), diffusion (diffusion policy of a --dataset), diffusion_pusht (diffusion "
                          "policy of a push-T zarr in Diffusion Policy's layout, acting in plain gym-pusht), or dagger (a student "
                          "of a stored --expert, on the state or on frames), or pose_reader (the block's pose read off "
-                         "gym-pusht-style frames by its colour, no training, ahead of a stored --state-policy)")
+                         "gym-pusht-style frames by its colour, no training, ahead of a stored --state-policy), or "
+                         "keypoint_reader (the same with keypoints learned on drawn frames)")
     tr.add_argument("--dataset", default=None, help="bc, diffusion: a `logpush demos` output directory or its demos.zarr")
     tr.add_argument("--expert", default=None,
                     help="dagger: the teacher, a stored agent on batched states (e.g. models/pusht_shac/seed_0), or "
                          "ilqr (the batched iLQR MPC on --env's preset)")
     tr.add_argument("--state-policy", default=None,
-                    help="pose_reader: the stored policy on pusht_gym's state that acts on the poses read (e.g. "
+                    help="pose_reader, keypoint_reader: the stored policy on pusht_gym's state that acts on the poses read (e.g. "
                          "models/student_pusht_gym_shacselected_random_state)")
     tr.add_argument("--randomise", action="append", default=[], metavar="NAME=LOW:HIGH",
                     help="dagger, shac, apg: domain randomisation, each copy's parameter NAME (k_a, inertia, com_x, "

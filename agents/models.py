@@ -56,6 +56,11 @@ def _load(algo: str, path: Path, model_dir):
         from .pose_reader import POLICY_DIR, ReaderAgent
 
         return ReaderAgent(load_agent(Path(path) / POLICY_DIR))
+    if algo == "keypoint_reader":  # learned keypoints of the block, ahead of a stored state policy
+        from .keypoint_reader import KeypointReader
+        from .pose_reader import POLICY_DIR, ReaderAgent
+
+        return ReaderAgent(load_agent(Path(path) / POLICY_DIR), KeypointReader.load(path).read_state)
     if algo == "diffusion":
         from .imitation.diffusion import DiffusionAgent
 

@@ -154,14 +154,17 @@ def sample_scenes(params, n: int, rng: np.random.Generator, near_goal: float = 0
 
 
 class ReaderAgent:
-    """The pose reader and the state policy it feeds, as a batched controller on
-    gym-pusht-style frames: ``act(frames)`` on one frame (96, 96, 3) or a batch (N, 96, 96, 3)."""
+    """A reader of the state and the state policy it feeds, as a batched controller on
+    gym-pusht-style frames: ``act(frames)`` on one frame (96, 96, 3) or a batch (N, 96, 96, 3).
+    ``read``: frames (N, 96, 96, 3) uint8 to states (N, 6) (NaN where no block shows); the
+    colour moments' ``read_state`` by default."""
 
     batched = True
     obs_type = "gym_pixels"
 
-    def __init__(self, policy):
+    def __init__(self, policy, read=None):
         self.policy, self.env_id, self.rho = policy, policy.env_id, policy.rho
+        self.read = read_state if read is None else read
 
     def reset(self) -> None:
         self.policy.reset()
@@ -171,7 +174,7 @@ class ReaderAgent:
         zero action (the pusher holds still) instead of a policy's answer to NaN."""
         frames = np.asarray(frames, np.uint8)
         single = frames.ndim == 3
-        states = read_state(frames[None] if single else frames)
+        states = self.read(check_frames(frames[None] if single else frames))
         seen = np.all(np.isfinite(states), axis=1)
         action = np.zeros((len(states), 2))
         if seen.any():
@@ -196,28 +199,45 @@ def assemble_reader(policy, state_policy, out, seed: int = 0, progress: bool = T
     errors on ``val_frames`` scenes drawn with ``seed`` and its success on ``eval_tasks``
     LogPush test tasks (frames in gym-pusht's style) go into run.json, whose dict it returns."""
     s = check_settings(**settings)
+    start = time.perf_counter()
+    store_policy(policy, state_policy, out)
+    params = preset(PRESET)
+    q = sample_scenes(params, s["val_frames"], np.random.default_rng(int(seed)))
+    read = read_state(draw_scenes(params, q))
+    summary = {"algo": "pose_reader", "env_id": policy.env_id, "preset": PRESET, "rho": float(policy.rho),
+               "obs_type": "gym_pixels", "reader": "colour moments (no training)", "state_policy": Path(state_policy).name,
+               "seed": int(seed), "settings": s, "samples": 0, "validation": reading_errors(read, q),
+               "wall_time_s": time.perf_counter() - start}
+    return score_on_tests(ReaderAgent(policy), out, summary, s["eval_tasks"], progress)
+
+
+def draw_scenes(params, q) -> np.ndarray:
+    """gym-pusht-style frames (N, 96, 96, 3) uint8 of configurations ``q`` (N, 5) with the goal."""
+    return render_gym_frames(params, q, np.array([0.0, 0.0, GOAL_ANGLE]))
+
+
+def store_policy(policy, state_policy, out) -> None:
+    """Copy the stored state policy ``state_policy`` (loaded as ``policy``; on pusht_gym's state,
+    else a ValueError names it) into ``out/state_policy``."""
     source, out = Path(state_policy), Path(out)
     if getattr(policy, "obs_type", "state") != "state" or "PushTGym" not in policy.env_id:
         raise ValueError(f"--state-policy must be a stored policy on pusht_gym's state, got {str(source)!r} "
                          f"({policy.env_id}, obs_type {getattr(policy, 'obs_type', 'state')!r})")
-    start = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
     if (out / POLICY_DIR).exists():
         shutil.rmtree(out / POLICY_DIR)
     shutil.copytree(source, out / POLICY_DIR, ignore=shutil.ignore_patterns("checkpoint*", "*.tmp", "*.png", "*.gif"))
-    params = preset(PRESET)
-    q = sample_scenes(params, s["val_frames"], np.random.default_rng(int(seed)))
-    frames = render_gym_frames(params, q, np.array([0.0, 0.0, GOAL_ANGLE]))
-    read = read_state(frames)
-    summary = {"algo": "pose_reader", "env_id": policy.env_id, "preset": PRESET, "rho": float(policy.rho),
-               "obs_type": "gym_pixels", "reader": "colour moments (no training)", "state_policy": source.name,
-               "seed": int(seed), "settings": s, "samples": 0, "validation": reading_errors(read, q),
-               "wall_time_s": time.perf_counter() - start}
+
+
+def score_on_tests(agent, out, summary: dict, eval_tasks: int, progress: bool) -> dict:
+    """Write ``summary`` to ``out/run.json``, then with the agent's success on ``eval_tasks``
+    LogPush test tasks (frames in gym-pusht's style; none for 0); returns it."""
+    out = Path(out)
     (out / RUN_FILE).write_text(json.dumps(summary, indent=2))
-    if s["eval_tasks"]:
+    if eval_tasks:
         from .imitation.bc import evaluate_loaded
 
-        result = evaluate_loaded(ReaderAgent(policy), out, s["eval_tasks"], progress=progress)
+        result = evaluate_loaded(agent, out, eval_tasks, progress=progress)
         summary["test_success"], summary["test_success_ci95"] = result["success_rate"], result["success_rate_ci95"]
         (out / RUN_FILE).write_text(json.dumps(summary, indent=2))
     return summary

@@ -67,12 +67,14 @@ STORED_FOLDERS = {"ppo 10M": "{preset}_ppo_none_10M", "shac": "{preset}_shac",  
                   "shac 128 copies": "{preset}_shac_128",  # SHAC on twice the env copies
                   "shac 16M": "{preset}_shac_16M",  # SHAC on twice the steps, the same rho schedule
                   "shac 16M, margin": "{preset}_shac_16M_margin",  # the same, training episodes ending at coverage 0.97
+                  "shac 16M, margin, randomised": "{preset}_shac_16M_margin_random",  # the same, each copy's model drawn
                   "student of shac best": "student_{preset}_shacbest_state",  # students of the chosen SHAC actor
                   "student of shac best, randomised": "student_{preset}_shacbest_random_state",
                   "student of shac best, noise": "student_{preset}_shacbest_noise_state",
                   "student of shac selected, randomised": "student_{preset}_shacselected_random_state",  # teacher: gym-pusht 0-99
                   "pixel student of shac best": "student_{preset}_shacbest_gym_pixels",
                   "pose reader + selected student": "reader_{preset}_shacselected_gym_pixels",  # frames, read as poses
+                  "keypoint reader + selected student": "keypoints_{preset}_shacselected_gym_pixels",  # learned reading
                   "student of ilqr": "student_{preset}_ilqr_state",  # students of the batched iLQR MPC
                   "pixel student of ilqr": "student_{preset}_ilqr_gym_pixels"}
 RESULT_KEYS = ("method", "train_seed", "exec_rho") + EPISODE_KEYS  # exec_rho: in gym-pusht, the planners' model rho
@@ -228,7 +230,7 @@ def stored_methods(preset: str, quick: bool, models: Path, names, iterate: str =
                 method = Method(name, make, False, run["wall_time_s"] + teacher_s, run["samples"],
                                 f"stored model {folder.name}; DAgger from {run['teacher']} ({teacher_s:.0f} s "
                                 f"training), {run['samples']} labelled states, {run['wall_time_s']:.0f} s")
-            elif run["algo"] == "pose_reader":  # a reader (no training) ahead of a state policy: the policy's training
+            elif run["algo"] in ("pose_reader", "keypoint_reader"):  # a reader ahead of a state policy: with its training
                 from ..pose_reader import POLICY_DIR
 
                 student = json.loads((run_dir / POLICY_DIR / "run.json").read_text())

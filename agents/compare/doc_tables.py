@@ -295,7 +295,9 @@ def gym_table(root, name: str, against=None) -> str:
 
 GYM_SWEEPS = (("pusht_gym_shac", "gym_pusht_calibrated", "shac"), ("pusht_gym_shac", "gym_pusht_fair", "shac"),
               ("pusht_gym_shac_16M", "gym_pusht_fair", "shac 16M"),
-              ("pusht_gym_shac_16M_margin", "gym_pusht_fair", "shac 16M, margin"), ("pusht_gym_shac_rho3.4e-5", None, None),
+              ("pusht_gym_shac_16M_margin", "gym_pusht_fair", "shac 16M, margin"),
+              ("pusht_gym_shac_16M_margin_random", "gym_pusht_fair", "shac 16M, margin, randomised"),
+              ("pusht_gym_shac_rho3.4e-5", None, None),
               ("pusht_shac", "gym_pusht", "shac"))  # (SHAC sweep, the gym-pusht comparison that ran it, if one did, its method)
 
 
@@ -554,11 +556,11 @@ def frame_style_table(root=".") -> str:
 
 def pose_reading_table(root=".") -> str:
     """docs/gym_pusht.md's table of ``benchmarks/pose_reading.py`` (docs/gym_pusht/pose_reading.csv):
-    the pose reader's errors on LogPush's drawn frames and on gym-pusht's own."""
+    each reader's errors on LogPush's drawn frames and on gym-pusht's own."""
     def spread(name):
         return lambda r: f"{float(r[name + '_mean']):.2f} / {float(r[name + '_p95']):.2f} / {float(r[name + '_max']):.2f}"
 
-    return markdown_table([("frames", itemgetter("frames")), ("n", itemgetter("n")),
+    return markdown_table([("reader", itemgetter("reader")), ("frames", itemgetter("frames")), ("n", itemgetter("n")),
                            ("block position, px: mean / p95 / max", spread("block_px")),
                            ("block angle, deg: mean / p95 / max", spread("angle_deg")),
                            ("pusher position, px: mean / p95 / max", spread("pusher_px")),

@@ -4,12 +4,12 @@ PLANNER_NAMES = ("planner open-loop", "planner MPC")  # IPOPT (the transcription
 SHOOTING_NAMES = ("iLQR MPC", "MPPI")  # on the differentiable step
 RL_NAMES = tuple(f"{algo}{'+curriculum' if curriculum else ''}" for algo, curriculum in RL_METHODS)
 LONG_RL_NAMES = ("ppo 10M",)  # PPO's full-budget sweep, where one is stored (push-T)
-FIRST_ORDER_NAMES = ("shac", "shac 128 copies", "shac 16M", "shac 16M, margin")  # learning through the smoothed step
+FIRST_ORDER_NAMES = ("shac", "shac 128 copies", "shac 16M", "shac 16M, margin", "shac 16M, margin, randomised")  # learning through the smoothed step
 IMITATION_NAMES = ("bc", "dagger", "diffusion")
 TEACHER_NAMES = ("dagger student", "dagger student pixels", "dagger student gym pixels", "diffusion teacher",
                  "diffusion teacher pixels", "student of shac best", "student of shac best, randomised",
                  "student of shac best, noise", "student of shac selected, randomised", "student of ilqr", "pixel student of shac best",
-                 "pixel student of ilqr", "pose reader + selected student")  # imitation of a teacher (agents.student_training, agents.teacher)
+                 "pixel student of ilqr", "pose reader + selected student", "keypoint reader + selected student")  # imitation of a teacher (agents.student_training, agents.teacher)
 METHOD_NAMES = (PLANNER_NAMES + SHOOTING_NAMES + RL_NAMES + LONG_RL_NAMES + FIRST_ORDER_NAMES + IMITATION_NAMES
                 + TEACHER_NAMES)
 METHOD_GROUPS = {"all": METHOD_NAMES, "planner": PLANNER_NAMES, "shooting": SHOOTING_NAMES,

@@ -18,15 +18,16 @@ from .method_names import METHOD_NAMES
 
 MISSION_TASKS = 3
 # left out: the learners stored for pusht_gym only (the gym-pusht mission's) or not at all (shac 128 copies)
-NOT_STORED_FOR_PUSHT = ("dagger student gym pixels", "shac 128 copies", "shac 16M", "shac 16M, margin", "student of shac best",
+NOT_STORED_FOR_PUSHT = ("dagger student gym pixels", "shac 128 copies", "shac 16M", "shac 16M, margin",
+                        "shac 16M, margin, randomised", "student of shac best",
                         "student of shac best, randomised", "student of shac best, noise", "pixel student of shac best",
                         "student of shac selected, randomised", "student of ilqr", "pixel student of ilqr",
-                        "pose reader + selected student")
+                        "pose reader + selected student", "keypoint reader + selected student")
 MISSION_METHODS = tuple(n for n in METHOD_NAMES if n not in ("planner open-loop", "ppo+curriculum", "sac+curriculum")
                         + NOT_STORED_FOR_PUSHT)
 WORLD_MISSION_METHODS = ("planner MPC", "iLQR MPC", "MPPI", "ppo", "shac", "student of shac best",
                          "student of shac selected, randomised", "pixel student of shac best",
-                         "pose reader + selected student")  # stored for pusht_gym
+                         "pose reader + selected student", "keypoint reader + selected student")  # stored for pusht_gym
 PRECISION_COST = {"w_position": 30, "w_angle": 30}  # the planners' cost in gym-pusht (docs/gym_pusht.md)
 WORLDS = ("logpush", "gym-pusht")
 MISSION_WORKERS = 4  # at most: worker processes side by side (each imports and compiles anew)

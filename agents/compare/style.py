@@ -30,11 +30,13 @@ STYLES = {  # display name -> (colour, marker): planners squares and diamonds, l
     "shac 128 copies": ("#5254a3", "^"),
     "shac 16M": ("#8c6d31", "^"),
     "shac 16M, margin": ("#e7cb94", "v"),
+    "shac 16M, margin, randomised": ("#d6616b", "v"),
     "student of shac best": ("#6b6ecf", "P"),  # the fifth stage's students: tab20b's blues, greens, reds
     "student of shac best, randomised": ("#8ca252", "P"),
     "student of shac best, noise": ("#bd9e39", "P"),
     "student of shac selected, randomised": ("#e7969c", "D"),
     "pose reader + selected student": ("#7b4173", "P"),
+    "keypoint reader + selected student": ("#ce6dbd", "P"),
     "pixel student of shac best": ("#9c9ede", "P"),
     "student of ilqr": ("#ad494a", "P"),
     "pixel student of ilqr": ("#843c39", "P"),
