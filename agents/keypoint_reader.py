@@ -88,7 +88,8 @@ def _inputs(frames) -> torch.Tensor:
 
 class KeypointReader:
     """A trained ``KeypointNet`` as a reader: ``read_state(frames)`` gives LogPush's state
-    observation (N, 6) float32 (pusher x, y, block x, y, cos, sin; m) of frames (N, 96, 96, 3) uint8."""
+    observation (N, 6) float32 (pusher x, y, block x, y, cos, sin; m) of frames (N, 96, 96, 3) uint8.
+    Unlike the colour moments, it cannot tell that a frame shows no block: it reads a pose anyway."""
 
     def __init__(self, net: KeypointNet):
         self.net = net.eval()
