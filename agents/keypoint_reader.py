@@ -131,12 +131,14 @@ def check_settings(**settings) -> dict:
 
 
 def draw_training_set(params, n: int, rng, progress: bool = True):
-    """``n`` scenes (``sample_scenes``) and their frames, drawn CHUNK at a time: (q (n, 5), frames (n, 96, 96, 3))."""
+    """``n`` scenes (``sample_scenes``) and their frames, drawn CHUNK (or n) at a time: (q (n, 5),
+    frames (n, 96, 96, 3))."""
     q = sample_scenes(params, n, rng)
     frames = np.empty((n, SIZE, SIZE, 3), np.uint8)
-    for i in tqdm(range(0, n, CHUNK), desc="drawing frames", unit="chunk", disable=not progress):
-        chunk = q[i:i + CHUNK]
-        padded = np.concatenate([chunk, np.repeat(chunk[-1:], CHUNK - len(chunk), axis=0)])  # one shape
+    size = min(CHUNK, n)
+    for i in tqdm(range(0, n, size), desc="drawing frames", unit="chunk", disable=not progress):
+        chunk = q[i:i + size]
+        padded = np.concatenate([chunk, np.repeat(chunk[-1:], size - len(chunk), axis=0)])  # one shape
         frames[i:i + CHUNK] = draw_scenes(params, padded)[:len(chunk)]
     return q, frames
 

@@ -76,15 +76,15 @@ def test_the_nets_keypoints_lie_on_the_frame():
 @pytest.fixture(scope="module")
 def short_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("keypoints")
-    summary = train_keypoint_reader(StudentAgent.load(STUDENT), STUDENT, out, progress=False, frames=256, updates=30,
-                                    channels=8, val_frames=64, eval_tasks=0)
+    summary = train_keypoint_reader(StudentAgent.load(STUDENT), STUDENT, out, progress=False, frames=64, updates=30,
+                                    channels=8, val_frames=64, eval_tasks=0)  # one drawn shape, as the tests' scenes
     return out, summary
 
 
 def test_a_short_training_stores_a_reader_that_acts_as_its_policy(short_run):
     out, summary = short_run
     assert summary["final_loss"] < np.log(576)  # below the uniform maps' cross-entropy
-    assert summary["validation"]["n"] == 64 and summary["samples"] == 256
+    assert summary["validation"]["n"] == 64 and summary["samples"] == 64
     assert (out / POLICY_DIR / "model.pt").is_file() and str(out) not in (out / "run.json").read_text()
     agent = load_agent(out)
     assert isinstance(agent, ReaderAgent) and agent.env_id == "logpush_env/PushTGym-v0"
