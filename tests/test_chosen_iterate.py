@@ -74,6 +74,18 @@ def test_a_stricter_validation_threshold_ends_episodes_later():
     assert [r["steps"] for r in strict] != [r["steps"] for r in default]  # the threshold mattered
 
 
+def test_a_randomised_validation_draws_the_same_models_every_time():
+    """Validation on randomised models (SHAC's ``validation_randomise``): two calls see the
+    same draws, and the draws change the episodes against the nominal model's."""
+    agent = load_agent(RUN)
+    suite = get_suite("pusht_gym/validation", 16)
+    ranges = {"k_a": (1500.0, 2271.0), "com_y": (-0.0067, -0.0044)}
+    first, again = (run_suite(agent, suite, rho=agent.rho, randomise=ranges) for _ in range(2))
+    nominal = run_suite(agent, suite, rho=agent.rho)
+    assert first == again
+    assert [r["final_coverage"] for r in first] != [r["final_coverage"] for r in nominal]
+
+
 def test_evaluate_says_which_iterate(capsys, tmp_path):
     from logpush_env.cli import main
 

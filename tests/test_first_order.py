@@ -219,9 +219,10 @@ def test_randomised_copies_step_with_their_own_parameters(randomised, loss_and_g
     ({"k_a": [200.0, 100.0]}, "k_a"),
     ({"mu": [0.1, 0.5]}, "mu"),  # the box has no friction
 ])
-def test_bad_randomisation_ranges_raise_value_errors_naming_them(ranges, name, tmp_path):
+@pytest.mark.parametrize("key", ["randomise", "validation_randomise"])
+def test_bad_randomisation_ranges_raise_value_errors_naming_them(ranges, name, key, tmp_path):
     with pytest.raises(ValueError, match=name):
-        train("shac", BOX, 64, tmp_path / "never", overrides={"randomise": ranges})
+        train("shac", BOX, 64, tmp_path / "never", overrides={key: ranges})
     assert not (tmp_path / "never").exists()
 
 

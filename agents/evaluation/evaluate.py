@@ -20,10 +20,13 @@ ROW_KEYS = ("seed", "success", "steps_to_success", "steps", "return", "final_cov
             "final_angle_error", "max_coverage")
 
 
-def run_suite(agent, suite: Suite, rho=None, progress: bool = False, success_threshold: float | None = None) -> list[dict]:
+def run_suite(agent, suite: Suite, rho=None, progress: bool = False, success_threshold: float | None = None,
+              randomise=None) -> list[dict]:
     """Run ``agent`` (``reset()``, ``act(obs) -> action``) once on every task of ``suite``
     at ``rho`` (N m; the suite's, else the env's); episodes succeed and end at coverage
-    ``success_threshold`` (None: the env's 0.95).  Agents with ``batched = True`` get all
+    ``success_threshold`` (None: the env's 0.95); ``randomise``: each task's model drawn from
+    these ranges (``logpush_env.randomisation``), the same draws on every call (seeded by the
+    tasks' seeds).  Agents with ``batched = True`` get all
     tasks at once (obs (N, n_obs)), others one task at a time (obs (n_obs,)); observations
     are of the agent's ``obs_type`` (``state`` when it has none).
     Rows: ROW_KEYS (errors in m and rad; steps_to_success is None on failure; max_coverage:
@@ -38,7 +41,8 @@ def run_suite(agent, suite: Suite, rho=None, progress: bool = False, success_thr
             if chunk != list(range(chunk[0], chunk[0] + len(chunk))):
                 raise ValueError(f"batched evaluation needs consecutive seeds, got {chunk!r}")
             env = make_batched(preset_of(suite.env_id), len(chunk), rho=rho,
-                               obs_type=getattr(agent, "obs_type", "state"),
+                               obs_type=getattr(agent, "obs_type", "state"), randomise=randomise,
+                               randomise_seed=chunk[0],
                                **({} if success_threshold is None else {"success_threshold": success_threshold}))
             env.seed(chunk[0])
             rows += _rollout(agent, env, chunk, bar)

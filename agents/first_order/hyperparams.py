@@ -25,6 +25,9 @@ Override any key with ``--hp key=value`` (a Python literal).  Keys:
 - ``validation_threshold``: the coverage at which validation episodes succeed and end, and so
   the success that ``evaluations.csv`` records and ``best/`` is chosen by (None: the
   evaluation's 0.95); above 0.95, the choice favours actors that place the T with margin.
+- ``validation_randomise``: the validation suite's tasks each on a model drawn from these
+  ranges ({parameter: [low, high]}, not rho; the same draws at every evaluation), so that
+  ``best/`` is chosen for robustness to the model (None: the nominal model).
 - ``randomise``: domain randomisation of the training copies, {parameter: [low, high]}
   (``logpush_env.randomisation``; not rho, which the schedule sets): each copy draws its
   parameters anew with each task.  Validation runs on the nominal model.  None: no randomisation.
@@ -66,6 +69,7 @@ DEFAULTS = dict(
     success_threshold=0.95,
     lr_schedule="constant",
     validation_threshold=None,
+    validation_randomise=None,
     randomise=None,
 )
 # Box, seed 0, validation success: APG at rho 1e-4 at most 2% after 2.5M steps; SHAC from
@@ -111,8 +115,9 @@ def _check(hp: dict) -> None:
     if hp["validation_threshold"] is not None and (not _finite(hp["validation_threshold"])
                                                    or not 0 < hp["validation_threshold"] <= 1):
         raise ValueError(f"validation_threshold must be in (0, 1] or None, got {hp['validation_threshold']!r}")
-    if hp["randomise"] is not None and not isinstance(hp["randomise"], dict):
-        raise ValueError(f"randomise must be a dict {{parameter: (low, high)}} or None, got {hp['randomise']!r}")
+    for key in ("randomise", "validation_randomise"):
+        if hp[key] is not None and not isinstance(hp[key], dict):
+            raise ValueError(f"{key} must be a dict {{parameter: (low, high)}} or None, got {hp[key]!r}")
     if hp["lr_schedule"] not in LR_SCHEDULES:
         raise ValueError(f"unknown lr_schedule {hp['lr_schedule']!r}; choose one of {list(LR_SCHEDULES)}")
     if not _finite(hp["success_threshold"]) or not 0 < hp["success_threshold"] <= 1:

@@ -72,11 +72,12 @@ def check_train_args(algo, env_id, timesteps, n_envs, seed, rho, obs_type, overr
     if n_envs is not None:
         overrides["n_envs"] = positive_int("n_envs", n_envs)
     hp = hyperparams(env_id, overrides)
-    if hp["randomise"]:
-        if "rho" in hp["randomise"]:
-            raise ValueError("randomise: rho follows the training schedule (--rho, --rho-start), it cannot be drawn")
-        ranges = check_ranges(preset_params(preset), hp["randomise"])
-        hp["randomise"] = {name: [low, high] for name, (low, high) in ranges.items()}
+    for key in ("randomise", "validation_randomise"):
+        if hp[key]:
+            if "rho" in hp[key]:
+                raise ValueError(f"{key}: rho follows the training schedule (--rho, --rho-start), it cannot be drawn")
+            ranges = check_ranges(preset_params(preset), hp[key])
+            hp[key] = {name: [low, high] for name, (low, high) in ranges.items()}
     rho = check_rho(rho) if rho is not None else preset_params(preset).rho
     return algo, preset, timesteps, hp, rho
 
@@ -137,7 +138,8 @@ def train(algo: str, env_id: str, timesteps: int, out, n_envs: int | None = None
             tick = time.perf_counter()
             agent = FirstOrderAgent(state.actor, state.norm, env_id, rho)
             record_eval = {"timesteps": steps, "wall_time_s": tick - start, "train_rho": train_rho,
-                           **summarize(run_suite(agent, suite, rho=rho, success_threshold=hp["validation_threshold"]))}
+                           **summarize(run_suite(agent, suite, rho=rho, success_threshold=hp["validation_threshold"],
+                                                 randomise=hp["validation_randomise"]))}
             history.append(record_eval)
             with (out / EVAL_FILE).open("a", newline="") as f:
                 csv.writer(f).writerow([record_eval[k] for k in EVAL_KEYS])
