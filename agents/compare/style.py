@@ -32,6 +32,7 @@ STYLES = {  # display name -> (colour, marker): planners squares and diamonds, l
     "shac 16M, margin": ("#e7cb94", "v"),
     "shac 16M, margin, randomised": ("#d6616b", "v"),
     "shac 16M, margin, chosen at 0.97": ("#b5cf6b", "v"),
+    "shac 16M, margin, chosen on drawn models": ("#31a354", "<"),
     "student of shac best": ("#6b6ecf", "P"),  # the fifth stage's students: tab20b's blues, greens, reds
     "student of shac best, randomised": ("#8ca252", "P"),
     "student of shac best, noise": ("#bd9e39", "P"),
