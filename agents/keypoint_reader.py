@@ -25,7 +25,7 @@ from tqdm import tqdm
 from logpush_env.coverage import outline
 from logpush_env.params import preset
 
-from .pose_reader import (PIXEL_POINTS, PRESET, SIZE, ReaderAgent, check_frames, draw_scenes,
+from .pose_reader import (BATCH, PIXEL_POINTS, PRESET, SIZE, ReaderAgent, check_frames, draw_scenes,
                           reading_errors, sample_scenes, score_on_tests, store_policy)
 
 MODEL_FILE = "reader.pt"
@@ -104,7 +104,7 @@ class KeypointReader:
     def keypoints(self, frames) -> np.ndarray:
         frames = check_frames(frames)
         with torch.no_grad():
-            found = [self.net(_inputs(frames[i:i + 256]))[1] for i in range(0, len(frames), 256)]
+            found = [self.net(_inputs(frames[i:i + BATCH]))[1] for i in range(0, len(frames), BATCH)]
         return torch.cat(found).double().numpy() if found else np.zeros((0, len(BODY) + 1, 2))
 
     def read_state(self, frames) -> np.ndarray:
@@ -158,16 +158,15 @@ def train_keypoint_reader(policy, state_policy, out, seed: int = 0, progress: bo
     params = preset(PRESET)
     q, frames = draw_training_set(params, s["frames"], rng, progress)
     targets = torch.as_tensor(keypoints(q), dtype=torch.float32)
-    cells = torch.as_tensor(CELLS, dtype=torch.float32)
     net = KeypointNet(s["channels"])
     opt = torch.optim.Adam(net.parameters(), s["lr"])
     schedule = torch.optim.lr_scheduler.CosineAnnealingLR(opt, s["updates"])
     drawn = time.perf_counter()
     bar = tqdm(range(s["updates"]), desc="keypoint reader", unit="update", disable=not progress)
     for _ in bar:
-        idx = torch.from_numpy(rng.integers(0, len(q), s["batch_size"]))
-        logits, _ = net(_inputs(frames[idx.numpy()]))
-        gap2 = ((targets[idx][:, :, None] - cells[None, None]) ** 2).sum(-1)
+        idx = rng.integers(0, len(q), s["batch_size"])
+        logits, _ = net(_inputs(frames[idx]))
+        gap2 = ((targets[torch.from_numpy(idx)][:, :, None] - net.cells[None, None]) ** 2).sum(-1)
         loss = -(torch.softmax(-gap2 / (2 * SIGMA**2), -1) * torch.log_softmax(logits, -1)).sum(-1).mean()
         opt.zero_grad()
         loss.backward()

@@ -190,7 +190,8 @@ def window_loss(actor: Actor, spec: Spec, state: TrainState, rho, noise):
         disc = jnp.where(done, 1.0, disc * spec.gamma)
         next_keys, fresh = new_tasks(params, cfg, task_keys)
         env = jax.tree.map(lambda a, b: jnp.where(done.reshape((-1,) + (1,) * (a.ndim - 1)), a, b), fresh, nxt)
-        values = jnp.where(done[:, None], draw_values(spec, task_keys), values)
+        if spec.randomise:  # static: a run without randomisation draws nothing
+            values = jnp.where(done[:, None], draw_values(spec, task_keys), values)
         task_keys = jnp.where(done[:, None], next_keys, task_keys)
         elapsed = jnp.where(done, 0, elapsed)
         if spec.truncation is not None:
