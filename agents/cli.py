@@ -90,6 +90,11 @@ def _with_randomise(settings: dict, items) -> dict:
 def _evaluate(args) -> dict:
     from .evaluation.runs import saved_algo
 
+    if args.substeps < 1:
+        raise ValueError(f"--substeps must be >= 1, got {args.substeps}")
+    if args.substeps != 1 and (args.world is not None or saved_algo(args.model) in ("bc", "diffusion", "diffusion_pusht")):
+        raise ValueError("--substeps applies to LogPush's suites with a stored RL or first-order learner, "
+                         "not to --world or to bc and diffusion models")
     if args.world is not None and saved_algo(args.model) == "diffusion_pusht":  # acts in plain gym-pusht
         from .imitation.pusht_policy import evaluate_plain
 
@@ -119,7 +124,7 @@ def _evaluate(args) -> dict:
 
     return evaluate_model(args.model, iterate=args.iterate, suite=args.suite, n_tasks=args.n_tasks, rho=args.rho, out=args.out,
                           progress=not args.no_progress, executor=args.executor, workers=args.workers,
-                          address=args.address)
+                          address=args.address, substeps=args.substeps)
 
 
 def add_train(subparsers) -> None:
@@ -182,6 +187,9 @@ def add_evaluate(subparsers) -> None:
     ev.add_argument("--suite", default=None, help="'<preset>/<split>', split test or validation (model env's test)")
     ev.add_argument("--n-tasks", type=int, default=None, help="first tasks of the suite (all)")
     ev.add_argument("--rho", type=float, default=None, help="barrier weight, N m (the model's training rho)")
+    ev.add_argument("--substeps", type=int, default=1,
+                    help="contact linearised anew this many times per step (with a small --rho, e.g. 8 and 1e-8: "
+                         "the near-hard check of docs/gym_pusht.md)")
     ev.add_argument("--out", default=None, help="output directory (logpush_out/eval/<model dir name>)")
     ev.add_argument("--world", default=None, choices=["gym-pusht"],
                     help="run in an independent world instead of the suite: gym-pusht (pymunk, through the bridge)")

@@ -78,5 +78,5 @@ def agent_loader(iterate: str = "chosen"):
 def evaluate_model(model_dir, iterate: str = "chosen", **kwargs) -> dict:
     """``agents.evaluation.evaluate.evaluate_model`` with the agent of ``model_dir``'s learner
     (``iterate``: as ``load_agent``; keywords: suite, n_tasks, rho, out, progress, executor,
-    workers, address)."""
+    workers, address, substeps)."""
     return evaluate.evaluate_model(model_dir, agent_loader(iterate), **kwargs)

@@ -68,7 +68,8 @@ class LogPushEnv(gym.Env):
     ``raster`` in the same jitted call as the physics).
     Reward: ``progress`` (default), ``dense`` or ``coverage`` (gym-pusht's), see ``functional.reward``.
     Terminates when coverage >= ``success_threshold``.  ``smoothing`` (m, default 0:
-    exact) rounds the contact geometry, see ``ModelParams``.
+    exact) rounds the contact geometry, and ``substeps`` (default 1) linearises the contact
+    anew within a step, see ``ModelParams``.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
@@ -84,6 +85,7 @@ class LogPushEnv(gym.Env):
         render_mode: str | None = None,
         draw_forces: bool = False,
         smoothing: float = 0.0,
+        substeps: int = 1,
     ):
         check_not_forked()
         if preset not in PRESETS:
@@ -97,6 +99,8 @@ class LogPushEnv(gym.Env):
         if not 0 < float(success_threshold) <= 1:
             raise ValueError(f"success_threshold must be in (0, 1], got {success_threshold!r}")
         overrides = {"smoothing": smoothing} if smoothing else {}
+        if substeps != 1:
+            overrides["substeps"] = substeps
         if rho is not None:
             overrides["rho"] = check_rho(rho)
         self.params = preset_params(preset, **overrides)

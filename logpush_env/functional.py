@@ -152,20 +152,42 @@ def contact_forces(params: ModelParams, q, u, lam):
     return per_pair
 
 
+def substepped(params: ModelParams, q, u, sigma):
+    """The physics of one env step: ``params.substeps`` solves, each moving the pusher
+    ``u / substeps`` and linearising the contact at its own start.  Returns (q_next,
+    sigma, contact forces on the block averaged over the solves (n_pairs, 2) N,
+    iterations summed, the largest residual, converged in every solve)."""
+    if params.substeps == 1:
+        result = physics_step(params, q, u, sigma)
+        return (result.q_next, result.sigma, contact_forces(params, q, u, result.lam), result.iterations,
+                result.residual, result.converged)
+    part = u / params.substeps
+
+    def solve(carry, _):
+        q, sigma = carry
+        result = physics_step(params, q, part, sigma)
+        forces = contact_forces(params, q, part, result.lam)
+        return (result.q_next, result.sigma), (forces, result.iterations, result.residual, result.converged)
+
+    (q, sigma), (forces, iterations, residual, converged) = jax.lax.scan(solve, (q, sigma), None,
+                                                                           length=params.substeps)
+    return q, sigma, forces.mean(axis=0), iterations.sum(), residual.max(), converged.all()
+
+
 def env_step(params: ModelParams, config: Config, state: State, action):
     """One env step: (next state, observation, reward, terminated, info arrays)."""
     u = command(params, state.q, jnp.asarray(action, jnp.float64))
-    result = physics_step(params, state.q, u, state.sigma)
-    nxt = State(q=result.q_next, sigma=result.sigma, goal=state.goal)
+    q_next, sigma, forces, iterations, residual, converged = substepped(params, state.q, u, state.sigma)
+    nxt = State(q=q_next, sigma=sigma, goal=state.goal)
     metrics = task_metrics(params, config, nxt)
     info = dict(
         coverage=metrics[0],
         pos_error=metrics[1],
         angle_error=metrics[2],
         is_success=metrics[3],
-        contact_forces=contact_forces(params, state.q, u, result.lam),
-        solver_iterations=result.iterations,
-        solver_residual=result.residual,
-        solver_converged=result.converged,
+        contact_forces=forces,
+        solver_iterations=iterations,
+        solver_residual=residual,
+        solver_converged=converged,
     )
     return nxt, observe(params, config, nxt), reward(params, config, state, nxt, metrics), metrics[3], info

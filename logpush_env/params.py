@@ -16,7 +16,7 @@ import numpy as np
 Box = Tuple[float, float, float, float]  # (centre x, centre y, half-width, half-height), block frame, m
 
 _LEAVES = ("h", "k_a", "mass", "inertia", "mu", "rho", "pusher_radius", "u_max", "com_x", "com_y")
-_STATIC = ("boxes", "rotation", "friction", "fixed_angle", "workspace", "smoothing", "name")
+_STATIC = ("boxes", "rotation", "friction", "fixed_angle", "workspace", "smoothing", "substeps", "name")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -36,6 +36,12 @@ class ModelParams:
     the exact signed distance, or a length (m) on which the distance outside
     the boxes is made infinitely differentiable (corners rounded on that
     scale; see ``geometry.disk_box``); useful for gradient-based planners.
+    substeps: how many times a step linearises the contact anew, each solve moving the
+    pusher ``u / substeps`` with the same quadratic cost (1: the paper's single solve).  The
+    single solve linearises the gaps at the step's start, so a pusher that sweeps past a
+    corner can push through the corner's tangent line without touching the block; more
+    substeps shrink that, while a force at a distance (``rho`` / gap) acts once per substep.
+    The planners transcribe one solve per step and take only ``substeps = 1``.
     """
 
     h: float = 0.1
@@ -54,6 +60,7 @@ class ModelParams:
     fixed_angle: float = 0.0
     workspace: float = 0.4
     smoothing: float = 0.0
+    substeps: int = 1
     name: str = "custom"
 
     def __post_init__(self):
@@ -64,6 +71,9 @@ class ModelParams:
             _check_positive("inertia", self.inertia)
         if not (_is_number(self.smoothing) and math.isfinite(self.smoothing) and self.smoothing >= 0):
             raise ValueError(f"smoothing must be a finite length >= 0 (m), got {self.smoothing!r}")
+        if not (isinstance(self.substeps, (int, np.integer)) and not isinstance(self.substeps, bool)
+                and self.substeps >= 1):
+            raise ValueError(f"substeps must be an integer >= 1, got {self.substeps!r}")
         for field in ("com_x", "com_y"):
             value = getattr(self, field)
             if _is_number(value) and not math.isfinite(value):

@@ -247,10 +247,14 @@ def make_vector_env(num_envs: int, preset: str = "pusht", **kwargs) -> LogPushVe
 
 
 def make_batched(preset: str = "pusht", num_envs: int = 1, rho=None, max_episode_steps: int = 300,
-                 obs_type: str = "state", randomise=None, randomise_seed: int | None = None, **config):
+                 obs_type: str = "state", randomise=None, randomise_seed: int | None = None, substeps: int = 1,
+                 **config):
     """A ``BatchedEnv`` for a preset (``randomise``: per-copy parameter ranges, as
-    ``BatchedEnv``); ``config`` as ``functional.Config``."""
-    params = preset_params(preset) if rho is None else preset_params(preset, rho=check_rho(rho))
+    ``BatchedEnv``; ``substeps``: as ``ModelParams``); ``config`` as ``functional.Config``."""
+    overrides = {} if rho is None else {"rho": check_rho(rho)}
+    if substeps != 1:
+        overrides["substeps"] = substeps
+    params = preset_params(preset, **overrides)
     return BatchedEnv(params, F.Config(**config), num_envs, max_episode_steps, obs_type, randomise, randomise_seed)
 
 

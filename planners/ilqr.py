@@ -33,8 +33,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from logpush_env.dynamics import step
-from logpush_env.functional import command
+from logpush_env.functional import command, substepped
 from logpush_env.linalg import spd_solve
 from logpush_env.ops import JAX_OPS
 
@@ -94,9 +93,9 @@ class ILQROptions(CostWeights):
 # --- the model -----------------------------------------------------------------------
 def dynamics(params, q, u, sigma):
     """(q_next, sigma_next) of the env's step from ``q`` with control ``u`` (2,), m
-    (clipped to |u_i| <= u_max and to the workspace like the env's action)."""
-    result = step(params, q, command(params, q, u / params.u_max), sigma)
-    return result.q_next, result.sigma
+    (clipped to |u_i| <= u_max and to the workspace like the env's action; its substeps)."""
+    q_next, sigma_next = substepped(params, q, command(params, q, u / params.u_max), sigma)[:2]
+    return q_next, sigma_next
 
 
 def rollout(params, q0, controls, sigma0):

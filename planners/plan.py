@@ -94,6 +94,8 @@ def plan(env, start=None, goal=None, guess=None, options: Optional[PlanOptions] 
     clock = time.perf_counter()
     base = env.unwrapped
     params = base.params
+    if params.substeps != 1:
+        raise ValueError(f"IPOPT transcribes one contact solve per step; the model has substeps={params.substeps}")
     start = np.asarray(base.q if start is None else start, float)
     if start.shape != (params.nq,) or not np.all(np.isfinite(start)):
         raise ValueError(f"start must be a finite array of shape ({params.nq},), got {start!r}")

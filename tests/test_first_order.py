@@ -101,7 +101,8 @@ def test_iterations_lower_the_loss_on_a_fixed_box_start(spec):
 
 def test_a_saved_model_loads_and_acts_through_the_controller_interface(spec, tmp_path):
     out = tmp_path / "run"
-    summary = train("shac", BOX, 2 * spec.n_envs * spec.window, out, overrides={**TINY, "validation_threshold": 0.96},
+    validation = {"validation_threshold": 0.96, "validation_rho": 1e-6, "validation_substeps": 2}
+    summary = train("shac", BOX, 2 * spec.n_envs * spec.window, out, overrides={**TINY, **validation},
                     seed=1, eval_freq=16, n_eval_tasks=2, progress=False)
     assert summary["env_steps"] == 2 * spec.n_envs * spec.window and summary["algo"] == "shac"
     assert str(tmp_path) not in (out / RUN_FILE).read_text()
@@ -114,6 +115,7 @@ def test_a_saved_model_loads_and_acts_through_the_controller_interface(spec, tmp
     assert isinstance(agent, FirstOrderAgent) and agent.batched and agent.env_id == BOX and agent.iterate == "best"
     choice = json.loads((out / "best" / CHOICE_FILE).read_text())
     assert choice["suite"] == "box/validation" and choice["success_threshold"] == 0.96 and choice["index"] == choose(list(csv.DictReader((out / EVAL_FILE).open())))
+    assert (choice["rho"], choice["substeps"]) == (1e-6, 2)  # the model validation ran on
     obs = np.random.default_rng(0).uniform(-0.3, 0.3, (3, 4)).astype(np.float32)
     actions = agent.act(obs)
     assert actions.shape == (3, 2) and np.all(np.abs(actions) <= 1)
@@ -155,6 +157,8 @@ def test_a_command_past_the_workspace_edge_gets_a_gradient_back_inside(spec):
     (dict(overrides=dict(wall_penalty=-1.0)), "wall_penalty"),
     (dict(overrides=dict(success_threshold=1.5)), "success_threshold"),
     (dict(overrides=dict(validation_threshold=0.0)), "validation_threshold"),
+    (dict(overrides=dict(validation_rho=0.0)), "validation_rho"),
+    (dict(overrides=dict(validation_substeps=0)), "validation_substeps"),
     (dict(overrides=dict(randomise=[("k_a", 1.0, 2.0)])), "randomise"),
     (dict(obs_type="pixels"), "obs_type"),
     (dict(timesteps=0), "timesteps"),

@@ -21,12 +21,12 @@ ROW_KEYS = ("seed", "success", "steps_to_success", "steps", "return", "final_cov
 
 
 def run_suite(agent, suite: Suite, rho=None, progress: bool = False, success_threshold: float | None = None,
-              randomise=None) -> list[dict]:
+              randomise=None, substeps: int = 1) -> list[dict]:
     """Run ``agent`` (``reset()``, ``act(obs) -> action``) once on every task of ``suite``
     at ``rho`` (N m; the suite's, else the env's); episodes succeed and end at coverage
     ``success_threshold`` (None: the env's 0.95); ``randomise``: each task's model drawn from
     these ranges (``logpush_env.randomisation``), the same draws on every call (seeded by the
-    tasks' seeds).  Agents with ``batched = True`` get all
+    tasks' seeds); ``substeps``: the model's (``ModelParams``).  Agents with ``batched = True`` get all
     tasks at once (obs (N, n_obs)), others one task at a time (obs (n_obs,)); observations
     are of the agent's ``obs_type`` (``state`` when it has none).
     Rows: ROW_KEYS (errors in m and rad; steps_to_success is None on failure; max_coverage:
@@ -42,7 +42,7 @@ def run_suite(agent, suite: Suite, rho=None, progress: bool = False, success_thr
                 raise ValueError(f"batched evaluation needs consecutive seeds, got {chunk!r}")
             env = make_batched(preset_of(suite.env_id), len(chunk), rho=rho,
                                obs_type=getattr(agent, "obs_type", "state"), randomise=randomise,
-                               randomise_seed=chunk[0],
+                               randomise_seed=chunk[0], substeps=substeps,
                                **({} if success_threshold is None else {"success_threshold": success_threshold}))
             env.seed(chunk[0])
             rows += _rollout(agent, env, chunk, bar)
@@ -111,39 +111,43 @@ def write_csv(rows: list[dict], path, keys=ROW_KEYS) -> Path:
     return path
 
 
-def evaluate_agent(agent, suite: str | None = None, n_tasks: int | None = None, rho=None, progress: bool = True):
+def evaluate_agent(agent, suite: str | None = None, n_tasks: int | None = None, rho=None, progress: bool = True,
+                   substeps: int = 1):
     """Run a loaded agent (one with ``env_id`` and ``rho``) on ``suite`` (default: its env's test
-    suite) at ``rho`` (N m; default: the agent's): (suite, rho, rows, wall time s)."""
+    suite) at ``rho`` (N m; default: the agent's) with ``substeps`` (``ModelParams``): (suite,
+    rho, rows, wall time s)."""
     chosen = standard_suite(agent.env_id, "test", n_tasks) if suite is None else get_suite(suite, n_tasks)
     rho = agent.rho if rho is None else rho
     start = time.perf_counter()
-    rows = run_suite(agent, chosen, rho=rho, progress=progress)
+    rows = run_suite(agent, chosen, rho=rho, progress=progress, substeps=substeps)
     return chosen, rho, rows, time.perf_counter() - start
 
 
 def evaluate_model(model_dir, load, suite: str | None = None, n_tasks: int | None = None, rho=None, out=None,
                    progress: bool = True, executor: str = "local", workers: int | None = None,
-                   address: str | None = None) -> dict:
+                   address: str | None = None, substeps: int = 1) -> dict:
     """Evaluate the model saved in ``model_dir`` (``load(model_dir)`` gives the agent: a
     module-level function, so that executor workers can run it) on ``suite`` (default: the
-    test suite of its env) at ``rho`` (default: the rho it was trained for); writes the
+    test suite of its env) at ``rho`` (default: the rho it was trained for) with ``substeps``
+    (``ModelParams``; more than 1 with a small rho is the near-hard check); writes the
     per-task CSV ``eval_<preset>_<split>.csv`` into ``out`` (default
     ``logpush_out/eval/<model dir name>``, never into the model directory unless asked) and
     returns the summary.  On a sweep directory (``seed_<k>/`` runs) see ``evaluate_sweep``."""
     out = Path(out) if out is not None else DEFAULT_OUT / Path(model_dir).resolve().name
     runs = seed_dirs(model_dir)
     if runs:
-        return evaluate_sweep(model_dir, load, runs, suite, n_tasks, rho, out, progress, executor, workers, address)
+        return evaluate_sweep(model_dir, load, runs, suite, n_tasks, rho, out, progress, executor, workers, address,
+                              substeps)
     agent = load(model_dir)
-    chosen, rho, rows, wall = evaluate_agent(agent, suite, n_tasks, rho, progress)
+    chosen, rho, rows, wall = evaluate_agent(agent, suite, n_tasks, rho, progress, substeps)
     path = write_csv(rows, out / f"eval_{chosen.name.replace('/', '_')}.csv")
     return {"model": str(model_dir), "iterate": getattr(agent, "iterate", "last"), "suite": chosen.name,
-            "env_id": chosen.env_id, "rho": rho,
+            "env_id": chosen.env_id, "rho": rho, "substeps": substeps,
             **summarize(rows), "wall_time_s": wall, "csv": str(path)}
 
 
 def evaluate_sweep(model_dir, load, runs, suite, n_tasks, rho, out: Path, progress: bool, executor: str = "local",
-                   workers: int | None = None, address: str | None = None) -> dict:
+                   workers: int | None = None, address: str | None = None, substeps: int = 1) -> dict:
     """Every seed's run in ``runs`` on the same suite (each one a job of ``executor``, its CSV
     in ``out/seed_<k>/``), aggregated over seeds: IQM and mean success with 95% stratified
     bootstrap intervals (``agents.evaluation.statistics``), ``out/summary.json`` and
@@ -151,14 +155,14 @@ def evaluate_sweep(model_dir, load, runs, suite, n_tasks, rho, out: Path, progre
     from ..executor import run_jobs
     from .statistics import interval_estimates, plot_performance_profiles
 
-    jobs = [dict(model_dir=str(run), load=load, suite=suite, n_tasks=n_tasks, rho=rho, out=str(out / run.name), progress=False)
-            for run in runs]
+    jobs = [dict(model_dir=str(run), load=load, suite=suite, n_tasks=n_tasks, rho=rho, out=str(out / run.name), progress=False,
+                 substeps=substeps) for run in runs]
     per_seed = run_jobs(evaluate_model, jobs, executor=executor, workers=workers, address=address,
                         progress=progress, desc=f"evaluate {Path(model_dir).name}")
     name = Path(model_dir).resolve().name
     success = [[r["success_rate"]] for r in per_seed]
     summary = {"model": str(model_dir), "suite": per_seed[0]["suite"], "env_id": per_seed[0]["env_id"],
-               "rho": per_seed[0]["rho"], "seeds": [int(run.name.split("_")[-1]) for run in runs],
+               "rho": per_seed[0]["rho"], "substeps": substeps, "seeds": [int(run.name.split("_")[-1]) for run in runs],
                "per_seed": per_seed, "success_rate": interval_estimates({name: success})[name]}
     out.mkdir(parents=True, exist_ok=True)
     summary["performance_profile"] = str(plot_performance_profiles({name: success}, out / "performance_profile.png",

@@ -51,10 +51,12 @@ def choose(history) -> int:
     return max(range(len(scores)), key=lambda i: (scores[i], -i))
 
 
-def write_choice(run_dir, history, suite: str, success_threshold: float = 0.95) -> dict:  # 0.95: the env's default
+def write_choice(run_dir, history, suite: str, success_threshold: float = 0.95,  # 0.95: the env's default
+                 rho: float | None = None, substeps: int = 1) -> dict:
     """``run_dir/best/choice.json``: the rule, the validation suite it read (its episodes
-    succeeding at coverage ``success_threshold``), the chosen evaluation and the whole
-    validation curve (timesteps, success rate, mean final coverage)."""
+    succeeding at coverage ``success_threshold``, at ``rho`` (N m; None: the run's) with
+    ``substeps``), the chosen evaluation and the whole validation curve (timesteps, success
+    rate, mean final coverage)."""
     if not suite.endswith("/validation"):
         raise ValueError(f"the iterate is chosen on a validation suite, got {suite!r}")
     index = choose(history)
@@ -63,7 +65,7 @@ def write_choice(run_dir, history, suite: str, success_threshold: float = 0.95) 
                 "final_coverage_mean": float(h["final_coverage_mean"])}
 
     choice = {"rule": "first evaluation with the largest (success_rate, final_coverage_mean)", "suite": suite,
-              "success_threshold": float(success_threshold), "index": index, "chosen": point(history[index]),
+              "success_threshold": float(success_threshold), "rho": rho, "substeps": int(substeps), "index": index, "chosen": point(history[index]),
               "curve": [point(h) for h in history]}
     path = Path(run_dir) / BEST_DIR / CHOICE_FILE
     path.parent.mkdir(parents=True, exist_ok=True)

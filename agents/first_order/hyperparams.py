@@ -28,6 +28,10 @@ Override any key with ``--hp key=value`` (a Python literal).  Keys:
 - ``validation_randomise``: the validation suite's tasks each on a model drawn from these
   ranges ({parameter: [low, high]}, not rho; the same draws at every evaluation), so that
   ``best/`` is chosen for robustness to the model (None: the nominal model).
+- ``validation_rho``, ``validation_substeps``: the model that validation episodes (and so
+  the choice of ``best/``) run on: rho (N m; None: the run's rho) and substeps
+  (``ModelParams``).  1e-8 and 8 are the near-hard check: no force at a distance and no
+  contact through a corner's tangent, so ``best/`` is an actor that pushes the block.
 - ``randomise``: domain randomisation of the training copies, {parameter: [low, high]}
   (``logpush_env.randomisation``; not rho, which the schedule sets): each copy draws its
   parameters anew with each task.  Validation runs on the nominal model.  None: no randomisation.
@@ -70,6 +74,8 @@ DEFAULTS = dict(
     lr_schedule="constant",
     validation_threshold=None,
     validation_randomise=None,
+    validation_rho=None,
+    validation_substeps=1,
     randomise=None,
 )
 # Box, seed 0, validation success: APG at rho 1e-4 at most 2% after 2.5M steps; SHAC from
@@ -115,6 +121,9 @@ def _check(hp: dict) -> None:
     if hp["validation_threshold"] is not None and (not _finite(hp["validation_threshold"])
                                                    or not 0 < hp["validation_threshold"] <= 1):
         raise ValueError(f"validation_threshold must be in (0, 1] or None, got {hp['validation_threshold']!r}")
+    if hp["validation_rho"] is not None and (not _finite(hp["validation_rho"]) or hp["validation_rho"] <= 0):
+        raise ValueError(f"validation_rho must be a finite number > 0 or None, got {hp['validation_rho']!r}")
+    positive_int("validation_substeps", hp["validation_substeps"])
     for key in ("randomise", "validation_randomise"):
         if hp[key] is not None and not isinstance(hp[key], dict):
             raise ValueError(f"{key} must be a dict {{parameter: (low, high)}} or None, got {hp[key]!r}")

@@ -101,6 +101,7 @@ def train(algo: str, env_id: str, timesteps: int, out, n_envs: int | None = None
     rho_at = schedule(rho, rho_start, curriculum_fraction)
     eval_freq = positive_int("eval_freq", eval_freq) if eval_freq is not None else max(timesteps // 20, 1)
     suite = standard_suite(env_id, "validation", n_eval_tasks)
+    validation_rho = rho if hp["validation_rho"] is None else hp["validation_rho"]
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
 
@@ -138,8 +139,9 @@ def train(algo: str, env_id: str, timesteps: int, out, n_envs: int | None = None
             tick = time.perf_counter()
             agent = FirstOrderAgent(state.actor, state.norm, env_id, rho)
             record_eval = {"timesteps": steps, "wall_time_s": tick - start, "train_rho": train_rho,
-                           **summarize(run_suite(agent, suite, rho=rho, success_threshold=hp["validation_threshold"],
-                                                 randomise=hp["validation_randomise"]))}
+                           **summarize(run_suite(agent, suite, rho=validation_rho, success_threshold=hp["validation_threshold"],
+                                                 randomise=hp["validation_randomise"],
+                                                 substeps=hp["validation_substeps"]))}
             history.append(record_eval)
             with (out / EVAL_FILE).open("a", newline="") as f:
                 csv.writer(f).writerow([record_eval[k] for k in EVAL_KEYS])
@@ -191,7 +193,8 @@ def train(algo: str, env_id: str, timesteps: int, out, n_envs: int | None = None
     }
     (out / RUN_FILE).write_text(json.dumps(summary, indent=2))
     shutil.copy(out / RUN_FILE, out / BEST_DIR / RUN_FILE)
-    write_choice(out, history, suite.name, hp["validation_threshold"] or F.Config().success_threshold)
+    write_choice(out, history, suite.name, hp["validation_threshold"] or F.Config().success_threshold, validation_rho,
+                 hp["validation_substeps"])
     return summary
 
 
