@@ -303,26 +303,78 @@ GYM_SWEEPS = (("pusht_gym_shac", "gym_pusht_calibrated", "shac"), ("pusht_gym_sh
               ("pusht_shac", "gym_pusht", "shac"))  # (SHAC sweep, the gym-pusht comparison that ran it, if one did, its method)
 
 
+NEAR_HARD = "near_hard"  # a sweep's folder of `logpush evaluate --rho 1e-8 --substeps 8` (the near-hard check)
+
+
+def gym_per_seed(root, sweep: dict, comparison: str, method: str) -> list:
+    """The gym-pusht success of each of ``sweep``'s seeds in ``comparison`` (results.csv)."""
+    seeds = episode_successes(root, comparison, method)
+    return [sum(seeds[str(k)]) / len(seeds[str(k)]) for k in sweep["seeds"]]
+
+
+def near_hard(root, name: str) -> dict | None:
+    """The near-hard check's summary.json of the stored sweep ``name``, or None."""
+    path = Path(root) / MODELS / name / NEAR_HARD / "summary.json"
+    return read_json(path) if path.is_file() else None
+
+
 def gym_sweep_table(root=".") -> str:
     """docs/gym_pusht.md's SHAC sweeps: gym-pusht success per seed (results.csv) and its IQM
-    (summary.csv) in each comparison that ran the sweep, and the LogPush test success per seed and IQM."""
+    (summary.csv) in each comparison that ran the sweep, the LogPush test success per seed and
+    IQM, and the near-hard check per seed (``NEAR_HARD``)."""
     rows = []
     for name, comparison, method in GYM_SWEEPS:
         if not (Path(root) / MODELS / name).is_dir():
             continue  # a sweep not stored (yet)
         sweep = stored_sweep(root, name)
+        hard = near_hard(root, name)
+        hard = "-" if hard is None else per_seed(hard)
         if comparison is None:
-            rows.append((sweep, "-", "-"))
+            rows.append((sweep, "-", "-", hard))
             continue
-        seeds = episode_successes(root, comparison, method)
-        gym = ", ".join(f"{sum(seeds[str(k)]) / len(seeds[str(k)]):.2f}" for k in sweep["seeds"])
+        gym = ", ".join(f"{value:.2f}" for value in gym_per_seed(root, sweep, comparison, method))
         rows.append((sweep, f"{gym} ({comparison})",
-                     read_summary(Path(root) / COMPARE / comparison / "summary.csv")[method]["success_ci"]))
+                     read_summary(Path(root) / COMPARE / comparison / "summary.csv")[method]["success_ci"], hard))
     return markdown_table([
         ("sweep", lambda r: f"`models/{r[0]['name']}`"), ("gym-pusht success per seed", itemgetter(1)),
         ("gym-pusht IQM [95% CI]", itemgetter(2)),
         ("LogPush test suite, per seed", lambda r: f"{per_seed(r[0])} (`{r[0]['suite']}`)"),
-        ("LogPush IQM", lambda r: f"{r[0]['success_rate']['iqm']:.2f}")], rows)
+        ("LogPush IQM", lambda r: f"{r[0]['success_rate']['iqm']:.2f}"),
+        ("near-hard check, per seed", itemgetter(3))], rows)
+
+
+def near_hard_figure(root, path, comparison: str = "gym_pusht_fair") -> Path:
+    """gym-pusht success (``comparison``) against LogPush's test success, nominal and under the
+    near-hard check, one point per seed of every stored SHAC sweep that both ran; saved at
+    ``path`` (PNG)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    points = {"LogPush test, nominal model": [], "LogPush test, near-hard check": []}
+    for name, where, method in GYM_SWEEPS:
+        hard = near_hard(root, name)
+        if where != comparison or hard is None:
+            continue
+        sweep = stored_sweep(root, name)
+        gym = gym_per_seed(root, sweep, comparison, method)
+        points["LogPush test, nominal model"] += [(r["success_rate"], g) for r, g in zip(sweep["per_seed"], gym)]
+        points["LogPush test, near-hard check"] += [(r["success_rate"], g) for r, g in zip(hard["per_seed"], gym)]
+    fig, ax = plt.subplots(figsize=(4.6, 4.2))
+    for (label, xy), marker in zip(points.items(), ("x", "o")):
+        if xy:
+            ax.scatter(*zip(*xy), marker=marker, label=label, alpha=0.8)
+    ax.plot([0, 1], [0, 1], color="gray", linewidth=0.8, linestyle=":")
+    ax.set(xlim=(-0.02, 1.02), ylim=(-0.02, 1.02), xlabel="success in LogPush (100 test tasks)",
+           ylabel="success in gym-pusht (500 episodes, fair protocol)", title="SHAC seeds: what predicts the transfer")
+    ax.legend(fontsize=7, loc="upper left")
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
 
 
 HELD_OUT = Path("docs/imitation_teacher/gym_pusht_100-199")

@@ -55,7 +55,8 @@ BLOCKS = (
     ("docs/data_engine.md", "planner demonstrations", tables.planner_demos_table),
     ("docs/data_engine.md", "data engine benchmark", tables.data_engine_table),
 )
-FIGURES = (("docs/data_engine/dp_scaling.png", tables.planner_demos_figure),)  # (path, draw(root, path)): redrawn
+FIGURES = (("docs/data_engine/dp_scaling.png", tables.planner_demos_figure),
+           ("docs/gym_pusht/near_hard.png", tables.near_hard_figure))  # (path, draw(root, path)): redrawn
 
 
 def markers(name: str) -> tuple:
