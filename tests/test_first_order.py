@@ -18,7 +18,8 @@ from agents.evaluation.runs import CHOICE_FILE, EVAL_FILE, EVAL_KEYS, RUN_FILE, 
 from agents.evaluation.suites import standard_suite
 from agents.first_order.agent import FirstOrderAgent
 from agents.first_order.hyperparams import hyperparams
-from agents.first_order.iteration import Spec, _observe, init_state, iteration, wall_overshoot, window_loss
+from agents.first_order.iteration import (Spec, _observe, init_state, iteration, surrogate_step, wall_overshoot,
+                                         window_loss)
 from agents.first_order.train import train
 from agents.models import load_agent
 from logpush_env import functional as F
@@ -159,6 +160,8 @@ def test_a_command_past_the_workspace_edge_gets_a_gradient_back_inside(spec):
     (dict(overrides=dict(validation_threshold=0.0)), "validation_threshold"),
     (dict(overrides=dict(validation_rho=0.0)), "validation_rho"),
     (dict(overrides=dict(validation_substeps=0)), "validation_substeps"),
+    (dict(overrides=dict(forward_rho=-1e-8)), "forward_rho"),
+    (dict(overrides=dict(forward_substeps=4)), "forward_substeps needs forward_rho"),
     (dict(overrides=dict(randomise=[("k_a", 1.0, 2.0)])), "randomise"),
     (dict(obs_type="pixels"), "obs_type"),
     (dict(timesteps=0), "timesteps"),
@@ -170,6 +173,31 @@ def test_bad_arguments_raise_value_errors_naming_them(kwargs, name, tmp_path):
     with pytest.raises(ValueError, match=name):
         train(**args)
     assert not (tmp_path / "never").exists()
+
+
+def test_the_surrogate_step_has_the_hard_models_value_and_the_smooth_models_derivative():
+    """Straight-through: past a corner (no contact, by shapely in test_substeps) the near-hard
+    model leaves the box where it is, the smoothed one pushes it; the surrogate step's state
+    is the first, its Jacobian with respect to the action the second's."""
+    smooth = preset("box", rho=1e-4, u_max=0.06)
+    forward = dict(rho=1e-8, substeps=4)
+    config = F.Config("dense")
+    state = F.reset_state(smooth, jnp.array([0.04, 0.083, 0.0, 0.0]), F.default_goal(smooth))
+    action = jnp.array([1.0, -1 / 3])  # the sweep past the corner
+
+    def q_next(step, a):
+        return step(a)[0].q
+
+    surrogate = jax.jit(lambda a: surrogate_step(smooth, forward, config, state, a))
+    hard = jax.jit(lambda a: F.env_step(smooth.replace(**forward), config, state, a))
+    soft = jax.jit(lambda a: F.env_step(smooth, config, state, a))
+    np.testing.assert_allclose(q_next(surrogate, action), q_next(hard, action), rtol=0, atol=1e-12)
+    assert np.linalg.norm(q_next(soft, action)[2:] - state.q[2:]) > 0.003  # the smoothed step pushes
+    jac = jax.jacobian(lambda a: q_next(surrogate, a))(action)
+    np.testing.assert_allclose(jac, jax.jacobian(lambda a: q_next(soft, a))(action), rtol=1e-9, atol=1e-12)
+    out, reference = surrogate(action), hard(action)
+    np.testing.assert_allclose(out[1], reference[1], atol=1e-6)  # observation (float32)
+    np.testing.assert_allclose(out[2], reference[2], rtol=1e-12)  # reward
 
 
 K_A_RANGE = (30.0, 300.0)  # the box's nominal k_a is 100 N/m

@@ -32,6 +32,11 @@ Override any key with ``--hp key=value`` (a Python literal).  Keys:
   the choice of ``best/``) run on: rho (N m; None: the run's rho) and substeps
   (``ModelParams``).  1e-8 and 8 are the near-hard check: no force at a distance and no
   contact through a corner's tangent, so ``best/`` is an actor that pushes the block.
+- ``forward_rho``, ``forward_substeps``: the rollout's states follow the model at this rho
+  (N m) with these substeps, while the actor's gradient flows through the schedule's
+  smoothed step at the same states (``iteration.surrogate_step``; None: the smoothed step
+  throughout).  1e-8 and 4: training meets neither force at a distance nor contact through a
+  tangent, which the smoothed step has and gym-pusht has not.
 - ``randomise``: domain randomisation of the training copies, {parameter: [low, high]}
   (``logpush_env.randomisation``; not rho, which the schedule sets): each copy draws its
   parameters anew with each task.  Validation runs on the nominal model.  None: no randomisation.
@@ -76,6 +81,8 @@ DEFAULTS = dict(
     validation_randomise=None,
     validation_rho=None,
     validation_substeps=1,
+    forward_rho=None,
+    forward_substeps=1,
     randomise=None,
 )
 # Box, seed 0, validation success: APG at rho 1e-4 at most 2% after 2.5M steps; SHAC from
@@ -124,6 +131,11 @@ def _check(hp: dict) -> None:
     if hp["validation_rho"] is not None and (not _finite(hp["validation_rho"]) or hp["validation_rho"] <= 0):
         raise ValueError(f"validation_rho must be a finite number > 0 or None, got {hp['validation_rho']!r}")
     positive_int("validation_substeps", hp["validation_substeps"])
+    if hp["forward_rho"] is not None and (not _finite(hp["forward_rho"]) or hp["forward_rho"] <= 0):
+        raise ValueError(f"forward_rho must be a finite number > 0 or None, got {hp['forward_rho']!r}")
+    positive_int("forward_substeps", hp["forward_substeps"])
+    if hp["forward_substeps"] != 1 and hp["forward_rho"] is None:
+        raise ValueError("forward_substeps needs forward_rho (the surrogate step's forward model)")
     for key in ("randomise", "validation_randomise"):
         if hp[key] is not None and not isinstance(hp[key], dict):
             raise ValueError(f"{key} must be a dict {{parameter: (low, high)}} or None, got {hp[key]!r}")

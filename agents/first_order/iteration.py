@@ -54,6 +54,8 @@ class Spec(NamedTuple):
     wall_penalty: float
     actor_decay_steps: Optional[int] = None  # the linear lr schedule's length in actor updates (None: constant)
     randomise: tuple = ()  # domain randomisation: ((parameter, low, high), ...), drawn per copy and episode
+    forward_rho: Optional[float] = None  # the rollout's states follow this rho (N m), gradients the schedule's
+    forward_substeps: int = 1  # ... and these substeps (``surrogate_step``)
 
     @classmethod
     def create(cls, params: ModelParams, algo: str, hp: dict, max_episode_steps: int,
@@ -61,12 +63,14 @@ class Spec(NamedTuple):
         """From checked hyperparameters (``hyperparams.hyperparams``); ``iterations``: the run's
         length, which a ``linear`` lr schedule spans."""
         keys = [k for k in cls._fields
-                if k not in ("params", "config", "algo", "max_episode_steps", "actor_decay_steps", "randomise")]
+                if k not in ("params", "config", "algo", "max_episode_steps", "actor_decay_steps", "randomise",
+                             "forward_rho", "forward_substeps")]
         decay = int(iterations) if hp.get("lr_schedule") == "linear" and iterations else None
         config = F.Config(reward_type=hp["reward_type"], success_threshold=float(hp["success_threshold"]))
         randomise = tuple((name, float(low), float(high)) for name, (low, high) in (hp.get("randomise") or {}).items())
         return cls(params=params, config=config, algo=algo, max_episode_steps=int(max_episode_steps),
-                   actor_decay_steps=decay, randomise=randomise, **{k: hp[k] for k in keys})
+                   actor_decay_steps=decay, randomise=randomise, forward_rho=hp.get("forward_rho"),
+                   forward_substeps=int(hp.get("forward_substeps", 1)), **{k: hp[k] for k in keys})
 
     @property
     def critic(self) -> bool:
@@ -162,15 +166,37 @@ def wall_overshoot(params: ModelParams, q, action):
     return jnp.sum((over / params.u_max) ** 2, axis=-1)
 
 
+def surrogate_step(params: ModelParams, forward: dict, config: F.Config, state: F.State, action):
+    """``functional.env_step``'s outputs for a step whose value is that of the model
+    ``params.replace(**forward)`` (e.g. near-hard: rho 1e-8, 4 substeps) and whose derivative
+    is that of ``params`` (the smoothed step), at the same state (straight-through): the
+    rollout meets no force at a distance and no contact through a tangent, and the actor's
+    gradient is the smoothed model's.  info: ``is_success`` only."""
+    hard = params.replace(**forward)
+    u = F.command(params, state.q, jnp.asarray(action, jnp.float64))
+    same_gaps = 0.5 * jnp.log(hard.rho / params.rho)  # sigma of the hard solve -> the smooth one's, gaps kept
+    q_smooth = F.substepped(params, state.q, u, state.sigma + same_gaps)[0]
+    q_hard, sigma = F.substepped(hard, state.q, u, state.sigma)[:2]
+    nxt = F.State(q=q_smooth + jax.lax.stop_gradient(q_hard - q_smooth), sigma=sigma, goal=state.goal)
+    metrics = F.task_metrics(params, config, nxt)
+    return (nxt, F.observe(params, config, nxt), F.reward(params, config, state, nxt, metrics), metrics[3],
+            {"is_success": metrics[3]})
+
+
 def window_loss(actor: Actor, spec: Spec, state: TrainState, rho, noise):
     """The actor's loss over one window from ``state`` at barrier weight ``rho`` (N m), with
     exploration noise (window, N, 2); aux: (env, task_keys, elapsed, copy_values) at the
     window's end and the per-step records (obs, reward, done, terminated, success, next value).
     Each copy steps with its own randomised parameters (``spec.randomise``), drawn anew with
-    each task; everything else reads the nominal ``params``."""
+    each task; everything else reads the nominal ``params``.  With ``spec.forward_rho`` the
+    steps are ``surrogate_step``s."""
     params = spec.params.replace(rho=rho)
     cfg, norm, target = spec.config, state.norm, state.target
-    step_env = jax.vmap(lambda values, s, a: F.env_step(copy_params(spec, params, values), cfg, s, a))
+    if spec.forward_rho is None:
+        step_env = jax.vmap(lambda values, s, a: F.env_step(copy_params(spec, params, values), cfg, s, a))
+    else:
+        forward = dict(rho=spec.forward_rho, substeps=spec.forward_substeps)
+        step_env = jax.vmap(lambda values, s, a: surrogate_step(copy_params(spec, params, values), forward, cfg, s, a))
 
     def value(obs):
         return target(norm(obs)) if spec.critic else jnp.zeros(obs.shape[0])
