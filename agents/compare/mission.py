@@ -20,7 +20,8 @@ MISSION_TASKS = 3
 # left out: the learners stored for pusht_gym only (the gym-pusht mission's) or not at all (shac 128 copies)
 NOT_STORED_FOR_PUSHT = ("dagger student gym pixels", "shac 128 copies", "shac 16M", "shac 16M, margin",
                         "shac 16M, margin, randomised", "shac 16M, margin, chosen at 0.97",
-                        "shac 16M, margin, chosen on drawn models", "student of shac best",
+                        "shac 16M, margin, chosen on drawn models", "shac 16M, tracking, chosen near-hard",
+                        "shac 16M, tracking, surrogate step", "student of shac best",
                         "student of shac best, randomised", "student of shac best, noise", "pixel student of shac best",
                         "student of shac selected, randomised", "student of ilqr", "pixel student of ilqr",
                         "pose reader + selected student", "keypoint reader + selected student")

@@ -33,6 +33,8 @@ STYLES = {  # display name -> (colour, marker): planners squares and diamonds, l
     "shac 16M, margin, randomised": ("#d6616b", "v"),
     "shac 16M, margin, chosen at 0.97": ("#b5cf6b", "v"),
     "shac 16M, margin, chosen on drawn models": ("#31a354", "<"),
+    "shac 16M, tracking, chosen near-hard": ("#3182bd", ">"),
+    "shac 16M, tracking, surrogate step": ("#e6550d", ">"),
     "student of shac best": ("#6b6ecf", "P"),  # the fifth stage's students: tab20b's blues, greens, reds
     "student of shac best, randomised": ("#8ca252", "P"),
     "student of shac best, noise": ("#bd9e39", "P"),
