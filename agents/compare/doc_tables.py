@@ -345,15 +345,9 @@ def gym_sweep_table(root=".") -> str:
         ("near-hard check, per seed", itemgetter(3))], rows)
 
 
-def near_hard_figure(root, path, comparison: str = "gym_pusht_fair") -> Path:
-    """gym-pusht success (``comparison``) against LogPush's test success, nominal and under the
-    near-hard check, one point per seed of every stored SHAC sweep that both ran; saved at
-    ``path`` (PNG)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+def transfer_points(root, comparison: str = "gym_pusht_fair") -> dict:
+    """(LogPush test success, gym-pusht success in ``comparison``) per seed of every stored SHAC
+    sweep that both ran, for the nominal model and the near-hard check."""
     points = {"LogPush test, nominal model": [], "LogPush test, near-hard check": []}
     for name, where, method in GYM_SWEEPS:
         hard = near_hard(root, name)
@@ -363,6 +357,34 @@ def near_hard_figure(root, path, comparison: str = "gym_pusht_fair") -> Path:
         gym = gym_per_seed(root, sweep, comparison, method)
         points["LogPush test, nominal model"] += [(r["success_rate"], g) for r, g in zip(sweep["per_seed"], gym)]
         points["LogPush test, near-hard check"] += [(r["success_rate"], g) for r, g in zip(hard["per_seed"], gym)]
+    return points
+
+
+def near_hard_table(root=".") -> str:
+    """docs/gym_pusht.md's table of how well LogPush's test success predicts gym-pusht's, per
+    seed (``transfer_points``): the correlation and the mean absolute difference."""
+    import numpy as np
+
+    def row(item):
+        x, y = np.array(item[1]).T
+        return item[0], len(x), np.corrcoef(x, y)[0, 1], np.mean(np.abs(x - y))
+
+    return markdown_table([
+        ("predictor", itemgetter(0)), ("seeds", lambda r: str(r[1])),
+        ("Pearson correlation with gym-pusht success per seed", lambda r: f"{r[2]:.2f}"),
+        ("mean absolute difference", lambda r: f"{r[3]:.2f}")],
+        [row(item) for item in transfer_points(root).items()], rule=["---", "---:", "---:", "---:"])
+
+
+def near_hard_figure(root, path, comparison: str = "gym_pusht_fair") -> Path:
+    """gym-pusht success (``comparison``) against LogPush's test success, nominal and under the
+    near-hard check (``transfer_points``); saved at ``path`` (PNG)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    points = transfer_points(root, comparison)
     fig, ax = plt.subplots(figsize=(4.6, 4.2))
     for (label, xy), marker in zip(points.items(), ("x", "o")):
         if xy:

@@ -26,6 +26,7 @@ BLOCKS = (
     ("docs/gym_pusht.md", "calibrated comparison",
      partial(tables.gym_table, name="gym_pusht_calibrated", against="gym_pusht")),
     ("docs/gym_pusht.md", "calibrated SHAC sweeps", tables.gym_sweep_table),
+    ("docs/gym_pusht.md", "near-hard check", tables.near_hard_table),
     ("docs/gym_pusht.md", "pose reading", tables.pose_reading_table),
     ("docs/first_order.md", "SHAC sweeps", partial(tables.sweep_table, names=tables.SHAC_SWEEPS)),
     ("docs/first_order.md", "SHAC validation", partial(tables.validation_table, name="pusht_shac")),
