@@ -35,6 +35,8 @@ STYLES = {  # display name -> (colour, marker): planners squares and diamonds, l
     "shac 16M, margin, chosen on drawn models": ("#31a354", "<"),
     "shac 16M, tracking, chosen near-hard": ("#3182bd", ">"),
     "shac 16M, tracking, surrogate step": ("#e6550d", ">"),
+    "shac 16M, tracking, chosen near-hard, seeds 5-9": ("#6baed6", ">"),
+    "shac 16M, margin, chosen near-hard": ("#fdae6b", "v"),
     "student of shac best": ("#6b6ecf", "P"),  # the fifth stage's students: tab20b's blues, greens, reds
     "student of shac best, randomised": ("#8ca252", "P"),
     "student of shac best, noise": ("#bd9e39", "P"),
