@@ -74,6 +74,7 @@ STORED_FOLDERS = {"ppo 10M": "{preset}_ppo_none_10M", "shac": "{preset}_shac",  
                   "shac 16M, tracking, surrogate step": "{preset}_shac_16M_surrogate",  # the same, near-hard rollouts
                   "shac 16M, tracking, chosen near-hard, seeds 5-9": "{preset}_shac_16M_track_hard_5-9",  # five more seeds
                   "shac 16M, margin, chosen near-hard": "{preset}_shac_16M_margin_hard",  # the margin sweep, near-hard choice
+                  "shac 16M, margin, chosen near-hard, seeds 5-9": "{preset}_shac_16M_margin_hard_5-9",
                   "student of shac best": "student_{preset}_shacbest_state",  # students of the chosen SHAC actor
                   "student of shac best, randomised": "student_{preset}_shacbest_random_state",
                   "student of shac best, noise": "student_{preset}_shacbest_noise_state",

@@ -303,6 +303,7 @@ GYM_SWEEPS = (("pusht_gym_shac", "gym_pusht_calibrated", "shac"), ("pusht_gym_sh
               ("pusht_gym_shac_16M_surrogate", "gym_pusht_fair", "shac 16M, tracking, surrogate step"),
               ("pusht_gym_shac_16M_track_hard_5-9", "gym_pusht_fair", "shac 16M, tracking, chosen near-hard, seeds 5-9"),
               ("pusht_gym_shac_16M_margin_hard", "gym_pusht_fair", "shac 16M, margin, chosen near-hard"),
+              ("pusht_gym_shac_16M_margin_hard_5-9", "gym_pusht_fair", "shac 16M, margin, chosen near-hard, seeds 5-9"),
               ("pusht_gym_shac_rho3.4e-5", None, None),
               ("pusht_shac", "gym_pusht", "shac"))  # (SHAC sweep, the gym-pusht comparison that ran it, if one did, its method)
 

@@ -7,7 +7,8 @@ LONG_RL_NAMES = ("ppo 10M",)  # PPO's full-budget sweep, where one is stored (pu
 FIRST_ORDER_NAMES = ("shac", "shac 128 copies", "shac 16M", "shac 16M, margin", "shac 16M, margin, randomised",
                      "shac 16M, margin, chosen at 0.97", "shac 16M, margin, chosen on drawn models",
                      "shac 16M, tracking, chosen near-hard", "shac 16M, tracking, surrogate step",
-                     "shac 16M, tracking, chosen near-hard, seeds 5-9", "shac 16M, margin, chosen near-hard")  # learning through the smoothed step
+                     "shac 16M, tracking, chosen near-hard, seeds 5-9", "shac 16M, margin, chosen near-hard",
+                     "shac 16M, margin, chosen near-hard, seeds 5-9")  # learning through the smoothed step
 IMITATION_NAMES = ("bc", "dagger", "diffusion")
 TEACHER_NAMES = ("dagger student", "dagger student pixels", "dagger student gym pixels", "diffusion teacher",
                  "diffusion teacher pixels", "student of shac best", "student of shac best, randomised",

@@ -22,7 +22,8 @@ NOT_STORED_FOR_PUSHT = ("dagger student gym pixels", "shac 128 copies", "shac 16
                         "shac 16M, margin, randomised", "shac 16M, margin, chosen at 0.97",
                         "shac 16M, margin, chosen on drawn models", "shac 16M, tracking, chosen near-hard",
                         "shac 16M, tracking, surrogate step", "shac 16M, tracking, chosen near-hard, seeds 5-9",
-                        "shac 16M, margin, chosen near-hard", "student of shac best",
+                        "shac 16M, margin, chosen near-hard", "shac 16M, margin, chosen near-hard, seeds 5-9",
+                        "student of shac best",
                         "student of shac best, randomised", "student of shac best, noise", "pixel student of shac best",
                         "student of shac selected, randomised", "student of ilqr", "pixel student of ilqr",
                         "pose reader + selected student", "keypoint reader + selected student")

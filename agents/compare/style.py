@@ -37,6 +37,7 @@ STYLES = {  # display name -> (colour, marker): planners squares and diamonds, l
     "shac 16M, tracking, surrogate step": ("#e6550d", ">"),
     "shac 16M, tracking, chosen near-hard, seeds 5-9": ("#6baed6", ">"),
     "shac 16M, margin, chosen near-hard": ("#fdae6b", "v"),
+    "shac 16M, margin, chosen near-hard, seeds 5-9": ("#fdd0a2", "v"),
     "student of shac best": ("#6b6ecf", "P"),  # the fifth stage's students: tab20b's blues, greens, reds
     "student of shac best, randomised": ("#8ca252", "P"),
     "student of shac best, noise": ("#bd9e39", "P"),
