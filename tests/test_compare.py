@@ -39,6 +39,11 @@ def test_quick_compare_writes_every_file_with_the_right_columns(tmp_path, capsys
     assert tuple(columns) == RESULT_KEYS
     assert len(rows) == len(methods) * 2  # one task at the standard rho and at the swept one
     assert rows[:len(planner_rows)] == planner_rows  # kept through two appends, cell for cell
+    failed = {r["method"] for r in rows if r["success"] == "False" and float(r["exec_rho"]) == 1e-4}
+    with np.load(tmp_path / "trajectories.npz") as stored:  # failures.png's episodes, kept through the appends
+        kept = {key.split(" ", 3)[3]: stored[key].shape for key in stored.files if key.startswith("failed ")}
+    assert set(kept) == failed and {"ppo", "sac+curriculum"} <= failed  # 25 steps of a 256-step training fail
+    assert all(shape[1] == 4 and shape[0] > 1 for shape in kept.values())  # states (T+1, nq) of the box
     curves = json.loads((tmp_path / "run.json").read_text())["curves"]  # the RL runs', kept by the last append
     assert {"ppo", "sac+curriculum"} <= set(curves)
     assert all(len(wall) == len(success) > 0 and all(0 <= v <= 1 for v in success) for wall, success in curves.values())

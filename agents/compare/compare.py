@@ -415,18 +415,35 @@ def read_results(path: Path) -> list:
                 for row in csv.DictReader(f)]
 
 
+FAILED_KEY = "failed"  # trajectories.npz's key of a failed episode: "failed <k> <seed> <method>"
+FAILED_KEPT = 3  # failed episodes kept per method (failures.png draws them)
+
+
+def failed_arrays(failed: dict) -> dict:
+    """The first ``FAILED_KEPT`` failed episodes of each method (method -> [(seed, states)]) as
+    trajectories.npz entries."""
+    return {f"{FAILED_KEY} {k} {seed} {name}": states for name, episodes in failed.items()
+            for k, (seed, states) in enumerate(episodes[:FAILED_KEPT])}
+
+
 def previous_run(out: Path, keep) -> tuple:
-    """Results, summary rows, first-task trajectories and training curves of the methods in
-    ``keep`` from an earlier run written to ``out`` (its run.json, results.csv and
-    trajectories.npz; nothing when there is none)."""
+    """Results, summary rows, first-task trajectories, training curves and failed episodes
+    (method -> [(seed, states)]) of the methods in ``keep`` from an earlier run written to
+    ``out`` (its run.json, results.csv and trajectories.npz; nothing when there is none)."""
     if not (out / "run.json").is_file():
-        return [], [], {}, {}
+        return [], [], {}, {}, {}
     run = json.loads((out / "run.json").read_text())
+    failed = {}
     with np.load(out / "trajectories.npz") as stored:
         trajectories = {name: stored[name] for name in stored.files if name in keep}
+        for key in sorted(stored.files):  # "failed 0 ...", "failed 1 ...": in the order they were kept
+            if key.startswith(f"{FAILED_KEY} "):
+                _, _, seed, name = key.split(" ", 3)
+                if name in keep:
+                    failed.setdefault(name, []).append((int(seed), stored[key]))
     results = [r for r in read_results(out / "results.csv") if r["method"] in keep]
     curves = {name: curve for name, curve in run.get("curves", {}).items() if name in keep}
-    return results, [r for r in run["summary"] if r["method"] in keep], trajectories, curves
+    return results, [r for r in run["summary"] if r["method"] in keep], trajectories, curves, failed
 
 
 def training_curves(methods) -> dict:
@@ -506,7 +523,7 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
     if append and not (out / "run.json").is_file():
         raise ValueError(f"append: no earlier run to keep in {str(out)!r} (its run.json, results.csv and "
                          f"trajectories.npz are missing), so the other methods' results would be lost; run without --append")
-    results, summary, trajectories, curves = previous_run(out, kept)
+    results, summary, trajectories, curves, failed = previous_run(out, kept)
     if results and json.loads((out / "run.json").read_text())["settings"] != settings:
         raise ValueError(f"append: the earlier run in {str(out)!r} has other settings than {settings}")
     methods = planner_methods(None if in_world else base_rho, horizon, names, planner_options) + rl_methods(
@@ -533,7 +550,7 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
              progress=progress, desc=f"compare {preset}", on_result=lambda i, result: journal.add(f"job_{todo[i]}", result))
     finished = journal.done()
     done = [finished[f"job_{i}"] for i in range(len(jobs))]
-    computed, failed = [], {}
+    computed = []
     for k, (method, rho) in enumerate(cells):
         episodes = [episode for owner, chunk in zip(owners, done) if owner == k for episode in chunk]
         rows = [row for row, _ in episodes]
@@ -553,7 +570,7 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
     curves.update(training_curves(methods))
     # run.json, results.csv and trajectories.npz together are what --append reads back
     write_text(out / "run.json", json.dumps({"settings": settings, "summary": summary, "curves": curves}))
-    np.savez(out / "trajectories.tmp.npz", **trajectories)
+    np.savez(out / "trajectories.tmp.npz", **trajectories, **failed_arrays(failed))
     os.replace(out / "trajectories.tmp.npz", out / "trajectories.npz")
     files = {
         "results": write_csv(out / "results.csv", results, RESULT_KEYS),
@@ -603,18 +620,19 @@ def redraw(out) -> dict:
     """Draw the figures and write summary.md of the comparison stored in ``out`` again from its
     files (run.json, results.csv, rho_sweep.csv, trajectories.npz), in the current style and
     names; returns their paths."""
-    from .plots import plot_all
+    from .plots import failures, plot_all
 
     out = Path(out)
     if not (out / "run.json").is_file():
         raise ValueError(f"redraw: {str(out)!r} holds no comparison (no run.json)")
     settings = json.loads((out / "run.json").read_text())["settings"]
-    results, summary, trajectories, curves = previous_run(out, METHOD_NAMES)
+    results, summary, trajectories, curves, failed = previous_run(out, METHOD_NAMES)
     with (out / "rho_sweep.csv").open(newline="") as f:
         sweep_rows = [dict(method=r["method"], exec_rho=float(r["exec_rho"]), success_rate=float(r["success_rate"]))
                       for r in csv.DictReader(f)]
     files = plot_all(out, settings["preset"], summary, results, sweep_rows, trajectories, settings["rhos"][0], curves,
                      settings.get("world", "logpush"))
+    files.update(failures(out, preset_params(settings["preset"]), results, settings["rhos"][0], failed))
     first = settings.get("first_seed", 0)
     seeds = list(range(first, first + settings["tasks"])) if "world" in settings else [None]
     files["summary_md"] = write_text(out / "summary.md", summary_markdown(settings, summary, results, seeds))
