@@ -98,9 +98,7 @@ class LogPushEnv(gym.Env):
             raise ValueError(f"unknown render_mode {render_mode!r}; choose one of {self.metadata['render_modes']}")
         if not 0 < float(success_threshold) <= 1:
             raise ValueError(f"success_threshold must be in (0, 1], got {success_threshold!r}")
-        overrides = {"smoothing": smoothing} if smoothing else {}
-        if substeps != 1:
-            overrides["substeps"] = substeps
+        overrides = {"substeps": substeps, **({"smoothing": smoothing} if smoothing else {})}
         if rho is not None:
             overrides["rho"] = check_rho(rho)
         self.params = preset_params(preset, **overrides)

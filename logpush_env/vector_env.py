@@ -251,10 +251,7 @@ def make_batched(preset: str = "pusht", num_envs: int = 1, rho=None, max_episode
                  **config):
     """A ``BatchedEnv`` for a preset (``randomise``: per-copy parameter ranges, as
     ``BatchedEnv``; ``substeps``: as ``ModelParams``); ``config`` as ``functional.Config``."""
-    overrides = {} if rho is None else {"rho": check_rho(rho)}
-    if substeps != 1:
-        overrides["substeps"] = substeps
-    params = preset_params(preset, **overrides)
+    params = preset_params(preset, substeps=substeps, **({} if rho is None else {"rho": check_rho(rho)}))
     return BatchedEnv(params, F.Config(**config), num_envs, max_episode_steps, obs_type, randomise, randomise_seed)
 
 

@@ -12,6 +12,7 @@ import json
 from operator import itemgetter
 from pathlib import Path
 
+from ..evaluation.figures import save_figure
 from ..imitation.demo_scaling import EVAL_DIR, scaling_figure, scaling_rows, scaling_table as demo_table
 from .method_names import TEACHER_NAMES
 from .style import display_name
@@ -396,12 +397,7 @@ def near_hard_figure(root, path, comparison: str = "gym_pusht_fair") -> Path:
     ax.set(xlim=(-0.02, 1.02), ylim=(-0.02, 1.02), xlabel="success in LogPush (100 test tasks)",
            ylabel="success in gym-pusht (500 episodes, fair protocol)", title="SHAC seeds: what predicts the transfer")
     ax.legend(fontsize=7, loc="upper left")
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=120)
 
 
 HELD_OUT = Path("docs/imitation_teacher/gym_pusht_100-199")

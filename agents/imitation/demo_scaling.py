@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from ..evaluation.figures import save_figure
 from ..evaluation.runs import RUN_FILE
 
 EVAL_DIR = "gym_pusht_eval"
@@ -63,9 +64,4 @@ def scaling_figure(rows, path) -> Path:
     ax.set(xscale="log" if rows else "linear", xlabel="demonstration episodes", ylabel="score in gym-pusht", ylim=(0, 1.02),
            title="Diffusion Policy (keypoints) in plain gym-pusht")
     ax.legend(fontsize=7, loc="lower right")
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=120)
