@@ -106,6 +106,12 @@ SOURCES = (  # (column title, summary.csv under docs/compare)
 )
 
 
+README_METHODS = ("planner MPC", "iLQR MPC", "MPPI", "ppo", "ppo 10M", "shac", "shac 16M, margin",
+                  "shac 16M, margin, chosen near-hard", "shac 16M, tracking, chosen near-hard", "diffusion",
+                  "dagger student", "student of shac selected, randomised", "pixel student of shac best",
+                  "pose reader + selected student", "keypoint reader + selected student")  # the README's rows
+
+
 def headline_compute(row: dict) -> str:
     """A row's compute: planning s per task for a planner, else training (and demonstrations) s."""
     if row.get("planning_s_per_task"):

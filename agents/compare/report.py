@@ -14,7 +14,8 @@ from pathlib import Path
 from . import doc_tables as tables
 
 BLOCKS = (
-    ("README.md", "headline", tables.headline_table),
+    ("README.md", "headline", partial(tables.headline_table, only=tables.README_METHODS)),
+    ("docs/results.md", "every method", tables.headline_table),
     ("models/README.md", "sweep", tables.sweep_table),
     ("docs/calibration.md", "bootstrap", tables.bootstrap_table),
     ("docs/compare.md", "box comparison", partial(tables.comparison_table, name="box")),
