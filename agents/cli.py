@@ -18,10 +18,10 @@ def _train(args) -> dict:
     if (args.expert is None) == (args.algo == "dagger"):
         raise ValueError("--expert (a stored teacher) goes with --algo dagger, and --algo dagger needs it")
     if args.algo == "dagger":
-        from .student_training import train_student
+        from .teaching.student_training import train_student
 
         from .evaluation.suites import preset_of
-        from .teacher import PLANNER_EXPERTS
+        from .teaching.teacher import PLANNER_EXPERTS
 
         planner = args.expert in PLANNER_EXPERTS
         if args.planner_option and not planner:
@@ -36,9 +36,9 @@ def _train(args) -> dict:
         raise ValueError("--state-policy (a stored policy on the state) goes with --algo pose_reader or "
                          "keypoint_reader, and they need it")
     if args.algo in READER_ALGOS:
-        from .keypoint_reader import train_keypoint_reader
+        from .perception.keypoint_reader import train_keypoint_reader
         from .models import load_agent
-        from .pose_reader import assemble_reader
+        from .perception.pose_reader import assemble_reader
 
         make = assemble_reader if args.algo == "pose_reader" else train_keypoint_reader
         return make(load_agent(args.state_policy), args.state_policy, args.out, seed=args.seed,

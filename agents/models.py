@@ -53,12 +53,12 @@ def _load(algo: str, path: Path, model_dir):
 
         return StudentAgent.load(path)
     if algo == "pose_reader":  # the block's pose read off frames, ahead of a stored state policy
-        from .pose_reader import POLICY_DIR, ReaderAgent
+        from .perception.pose_reader import POLICY_DIR, ReaderAgent
 
         return ReaderAgent(load_agent(Path(path) / POLICY_DIR))
     if algo == "keypoint_reader":  # learned keypoints of the block, ahead of a stored state policy
-        from .keypoint_reader import KeypointReader
-        from .pose_reader import POLICY_DIR, ReaderAgent
+        from .perception.keypoint_reader import KeypointReader
+        from .perception.pose_reader import POLICY_DIR, ReaderAgent
 
         return ReaderAgent(load_agent(Path(path) / POLICY_DIR), KeypointReader.load(path).read_state)
     if algo == "diffusion":

@@ -32,7 +32,7 @@ import logpush_env  # noqa: F401
 from agents.imitation.gym_demos import export_logpush, record_in_gym
 from agents.imitation.pusht_zarr import episode_slices, read_pusht_zarr, replay_error, replay_in_gym
 from agents.evaluation.runs import stored_path
-from agents.teacher import teacher_demos
+from agents.teaching.teacher import teacher_demos
 
 TEACHER = "models/pusht_gym_shac/seed_0"
 PRECISION = {"w_position": 30, "w_angle": 30}

@@ -19,7 +19,7 @@ import numpy as np
 
 import logpush_env  # noqa: F401
 from agents.evaluation.suites import get_suite
-from agents.teacher import teacher_actions
+from agents.teaching.teacher import teacher_actions
 from logpush_env.vector_env import make_batched
 from planners.expert import ILQRExpert
 from planners.ilqr import ILQRController

@@ -22,7 +22,7 @@ import numpy as np
 
 from agents.evaluation.runs import saved_algo
 from agents.models import load_agent
-from agents.pose_reader import PRESET, draw_scenes, reading_errors, sample_scenes
+from agents.perception.pose_reader import PRESET, draw_scenes, reading_errors, sample_scenes
 from logpush_env.gym_pusht import GymPushTEnv
 from logpush_env.params import preset
 

@@ -15,10 +15,10 @@ from shapely.geometry import box as shapely_box
 from shapely.ops import unary_union
 
 from agents.imitation.student_policy import StudentAgent
-from agents.keypoint_reader import (CELLS, KeypointNet, KeypointReader, check_settings, fit_pose, keypoints,
+from agents.perception.keypoint_reader import (CELLS, KeypointNet, KeypointReader, check_settings, fit_pose, keypoints,
                                     train_keypoint_reader)
 from agents.models import load_agent
-from agents.pose_reader import POLICY_DIR, ReaderAgent, draw_scenes, reading_errors, sample_scenes
+from agents.perception.pose_reader import POLICY_DIR, ReaderAgent, draw_scenes, reading_errors, sample_scenes
 from logpush_env.params import preset
 
 PARAMS = preset("pusht_gym")

@@ -129,7 +129,7 @@ def test_each_command_parses_with_only_its_own_imports():
 def test_the_flat_agents_modules_are_gone():
     moved = ("compare_plots", "suites", "evaluate", "statistics", "plots", "demos", "datasets", "lerobot_export",
              "imitation", "dagger", "vec_env", "hyperparams", "train", "sweep", "callbacks", "curriculum", "policy",
-             "pixel_encoder")
+             "pixel_encoder", "teacher", "student_training", "pose_reader", "keypoint_reader")
     assert not [m for m in moved if (ROOT / "agents" / f"{m}.py").exists()]
 
 

@@ -6,7 +6,7 @@ import pytest
 
 import logpush_env  # noqa: F401
 from agents.evaluation.suites import get_suite
-from agents.teacher import load_teacher, teacher_actions
+from agents.teaching.teacher import load_teacher, teacher_actions
 from logpush_env.vector_env import make_batched
 from planners.ilqr import ILQRController
 

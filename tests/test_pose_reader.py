@@ -11,7 +11,7 @@ from shapely.geometry import Point
 from shapely.geometry import box as shapely_box
 from shapely.ops import unary_union
 
-from agents.pose_reader import (POLICY_DIR, ReaderAgent, assemble_reader, block_shares, check_settings, read_block,
+from agents.perception.pose_reader import (POLICY_DIR, ReaderAgent, assemble_reader, block_shares, check_settings, read_block,
                                 read_pusher, read_state, reading_errors, pusher_gaps, sample_scenes)
 from agents.imitation.student_policy import StudentAgent
 from logpush_env.gym_frame import SCALE, points_to_gym, points_to_logpush

@@ -78,7 +78,7 @@ def test_logpush_demonstrations_convert_to_gym_pushts_units(tmp_path):
     angle wrapped), and each target, sent to gym-pusht's PD agent from the stored position
     with the velocity carried from the targets before it, lands it where LogPush commanded."""
     from agents.imitation.datasets import read_zarr
-    from agents.teacher import teacher_demos
+    from agents.teaching.teacher import teacher_demos
     from logpush_env.gym_frame import points_to_gym, state_to_gym
     from logpush_env.gym_pusht import pd_substeps
 

@@ -109,7 +109,7 @@ def test_sb3_killed_at_random_moments_resumes_to_the_full_budget(tmp_path, kill_
 @pytest.fixture(scope="module")
 def teacher_data(tmp_path_factory):
     """Six push-T teacher demonstrations (no frames): a dataset a subprocess can read."""
-    from agents.teacher import teacher_demos
+    from agents.teaching.teacher import teacher_demos
 
     out = tmp_path_factory.mktemp("teacher")
     teacher_demos("models/pusht_shac/seed_0", 6, out, max_steps=60, images=False, batch=6, progress=False)
@@ -169,7 +169,7 @@ def test_demos_killed_at_random_moments_keep_their_episodes_and_finish(tmp_path,
 def test_a_rerun_of_demos_with_other_arguments_is_refused(tmp_path, monkeypatch):
     """A run killed after its episodes (the journal stays) and rerun with another argument."""
     import agents.imitation.demos as demos
-    import agents.teacher as teacher
+    import agents.teaching.teacher as teacher
 
     def killed(*args, **kwargs):
         raise KeyboardInterrupt

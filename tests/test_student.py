@@ -10,7 +10,7 @@ import torch
 
 from agents.imitation.student_policy import StudentAgent, StudentPolicy
 from agents.models import load_agent
-from agents.student_training import collect, mixture_beta, train_student
+from agents.teaching.student_training import collect, mixture_beta, train_student
 from logpush_env.raster import render_frames
 
 TEACHER = "models/pusht_shac/seed_0"

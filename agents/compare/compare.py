@@ -52,7 +52,7 @@ from ..evaluation.statistics import (
 from ..evaluation.episodes import EPISODE_KEYS, max_reward, run_episode, world_id
 from ..evaluation.suites import standard_suite
 from ..checkpoints import Journal, write_text
-from ..teacher import PLANNER_EXPERTS
+from ..teaching.teacher import PLANNER_EXPERTS
 from ..executor import add_executor_arguments, check_executor, chunks, run_jobs
 from .method_names import METHOD_GROUPS, METHOD_NAMES, PLANNER_NAMES, RL_METHODS, RL_NAMES, SHOOTING_NAMES
 from .style import display_name
@@ -238,7 +238,7 @@ def stored_methods(preset: str, quick: bool, models: Path, names, iterate: str =
                                 f"stored model {folder.name}; DAgger from {run['teacher']} ({teacher_s:.0f} s "
                                 f"training), {run['samples']} labelled states, {run['wall_time_s']:.0f} s")
             elif run["algo"] in ("pose_reader", "keypoint_reader"):  # a reader ahead of a state policy: with its training
-                from ..pose_reader import POLICY_DIR
+                from ..perception.pose_reader import POLICY_DIR
 
                 student = json.loads((run_dir / POLICY_DIR / "run.json").read_text())
                 before = student["wall_time_s"] + teacher_seconds(models, student)

@@ -13,7 +13,7 @@ IMITATION_NAMES = ("bc", "dagger", "diffusion")
 TEACHER_NAMES = ("dagger student", "dagger student pixels", "dagger student gym pixels", "diffusion teacher",
                  "diffusion teacher pixels", "student of shac best", "student of shac best, randomised",
                  "student of shac best, noise", "student of shac selected, randomised", "student of ilqr", "pixel student of shac best",
-                 "pixel student of ilqr", "pose reader + selected student", "keypoint reader + selected student")  # imitation of a teacher (agents.student_training, agents.teacher)
+                 "pixel student of ilqr", "pose reader + selected student", "keypoint reader + selected student")  # imitation of a teacher (agents.teaching)
 METHOD_NAMES = (PLANNER_NAMES + SHOOTING_NAMES + RL_NAMES + LONG_RL_NAMES + FIRST_ORDER_NAMES + IMITATION_NAMES
                 + TEACHER_NAMES)
 METHOD_GROUPS = {"all": METHOD_NAMES, "planner": PLANNER_NAMES, "shooting": SHOOTING_NAMES,

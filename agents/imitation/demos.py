@@ -157,7 +157,7 @@ def _run(args) -> dict:
 
 
 def add_subcommands(subparsers):
-    """Add ``demos`` to an argparse subparsers object; returns its parser (``agents.teacher``
+    """Add ``demos`` to an argparse subparsers object; returns its parser (``agents.teaching.teacher``
     adds ``--expert`` to it)."""
     from ..executor import add_executor_arguments
 

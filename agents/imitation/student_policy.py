@@ -1,5 +1,5 @@
 """A DAgger student of a stored teacher as a network and a controller (trained by
-``agents.student_training``): ``StudentPolicy`` maps the env's state observations or 96 x 96 frames
+``agents.teaching.student_training``): ``StudentPolicy`` maps the env's state observations or 96 x 96 frames
 (LogPush's ``pixels`` or gym-pusht-style ``gym_pixels``) to actions, ``StudentAgent`` loads
 one from its run folder (``model.pt``, ``run.json``) and acts on one observation or a batch.
 """

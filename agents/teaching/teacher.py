@@ -24,11 +24,11 @@ from logpush_env.env import check_rho
 from logpush_env.params import preset as preset_params
 from logpush_env.vector_env import make_batched
 
-from .evaluation.runs import stored_path
-from .evaluation.suites import get_suite, preset_of
-from . import checkpoints
-from .imitation.datasets import episode_arrays, full_state
-from .imitation.demos import JOURNAL, SUMMARY_FILE, write_demo_files
+from ..evaluation.runs import stored_path
+from ..evaluation.suites import get_suite, preset_of
+from .. import checkpoints
+from ..imitation.datasets import episode_arrays, full_state
+from ..imitation.demos import JOURNAL, SUMMARY_FILE, write_demo_files
 
 
 
@@ -39,7 +39,7 @@ def load_teacher(expert, iterate: str = "chosen", preset: str | None = None, pla
     """The teacher named by ``expert``: ``ilqr`` (``planners.expert.ILQRExpert`` on ``preset``,
     default ``pusht_gym``, with ``planner_options``) or a stored agent's run folder
     (``load_agent(expert, iterate)``) that acts on batches of state observations."""
-    from .models import load_agent
+    from ..models import load_agent
 
     if str(expert) in PLANNER_EXPERTS:
         from planners.expert import ILQRExpert
@@ -154,7 +154,7 @@ def episode_record(params, seed, qs, actions, goal, success, labelling_s, images
 def add_demos(subparsers) -> None:
     """Add ``demos`` (planner demonstrations, ``agents.imitation.demos``, and with
     ``--expert`` teacher ones) to an argparse subparsers object."""
-    from .imitation.demos import add_subcommands
+    from ..imitation.demos import add_subcommands
 
     add_expert_option(add_subcommands(subparsers))
 
@@ -171,17 +171,17 @@ def add_expert_option(demos) -> None:
                        help="--expert ilqr: where the episodes run; gym-pusht writes Diffusion Policy's push-T zarr "
                             "(gym-pusht's seeds from --first-seed)")
     demos.add_argument("--first-seed", type=int, default=0, help="--world gym-pusht: the first episode's seed")
-    from .evaluation.runs import add_iterate_option
+    from ..evaluation.runs import add_iterate_option
 
     add_iterate_option(demos, "--expert: the teacher")
 
     def run(args) -> dict:
         if args.expert is None:
             return planner_demos(args)
-        from .rl.hyperparams import parse_overrides
+        from ..rl.hyperparams import parse_overrides
 
         if args.world == "gym-pusht":
-            from .imitation.gym_demos import record_in_gym
+            from ..imitation.gym_demos import record_in_gym
 
             if args.expert not in PLANNER_EXPERTS or args.preset not in (None, "pusht_gym"):
                 raise ValueError("--world gym-pusht records the iLQR MPC planning on pusht_gym: --expert ilqr")

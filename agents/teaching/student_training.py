@@ -41,11 +41,11 @@ from tqdm import tqdm
 from logpush_env.compiled import FRAME_TYPES
 from logpush_env.vector_env import make_batched
 
-from . import checkpoints
-from .evaluation.runs import RUN_FILE
-from .evaluation.suites import get_suite, preset_of
+from .. import checkpoints
+from ..evaluation.runs import RUN_FILE
+from ..evaluation.suites import get_suite, preset_of
 from .teacher import load_teacher, teacher_actions, teacher_name
-from .imitation.student_policy import MODEL_FILE, StudentAgent, StudentPolicy, check_obs_type
+from ..imitation.student_policy import MODEL_FILE, StudentAgent, StudentPolicy, check_obs_type
 
 DEFAULTS = dict(rounds=6, episodes=128, max_steps=300, beta=1.0, decay=0.5, updates=2000, batch_size=256, lr=1e-3,
                 hidden=(256, 256), channels=32, shift=2, polish=2000, eval_tasks=100, randomise=None,
@@ -154,10 +154,10 @@ def train_round(policy: StudentPolicy, optimizer, obs, labels, updates: int, bat
 
 def train_student(expert, out, obs_type: str = "state", seed: int = 0, progress: bool = True, iterate: str = "chosen",
                   preset: str | None = None, planner_options=None, **settings) -> dict:
-    """DAgger from the teacher ``expert`` (``agents.teacher.load_teacher``: a stored agent, its
+    """DAgger from the teacher ``expert`` (``load_teacher``: a stored agent, its
     ``best/`` actor unless ``iterate`` is ``last``; or ``ilqr`` on ``preset``) into ``out``
     (module docstring); settings: DEFAULTS.  Returns run.json's dict."""
-    from .imitation.bc import evaluate_loaded
+    from ..imitation.bc import evaluate_loaded
     s, obs_type = check_settings(**settings), check_obs_type(obs_type)
     teacher = load_teacher(expert, iterate, preset, planner_options)
     preset, rho = preset_of(teacher.env_id), float(teacher.rho)

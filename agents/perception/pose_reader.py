@@ -29,8 +29,8 @@ from logpush_env.gym_frame import SCALE, points_to_logpush
 from logpush_env.gym_raster import COLORS, SCREEN, render_gym_frames
 from logpush_env.params import GOAL_ANGLE, preset
 
-from .evaluation.runs import RUN_FILE
-from .rl.pixel_encoder import pusher_from_frames
+from ..evaluation.runs import RUN_FILE
+from ..rl.pixel_encoder import pusher_from_frames
 
 POLICY_DIR = "state_policy"  # the copy of the state policy the reader feeds
 PRESET = "pusht_gym"  # the model whose frames are gym-pusht's
@@ -235,7 +235,7 @@ def score_on_tests(agent, out, summary: dict, eval_tasks: int, progress: bool) -
     out = Path(out)
     (out / RUN_FILE).write_text(json.dumps(summary, indent=2))
     if eval_tasks:
-        from .imitation.bc import evaluate_loaded
+        from ..imitation.bc import evaluate_loaded
 
         result = evaluate_loaded(agent, out, eval_tasks, progress=progress)
         summary["test_success"], summary["test_success_ci95"] = result["success_rate"], result["success_rate_ci95"]
