@@ -9,12 +9,16 @@ from .rl.hyperparams import ALGORITHMS, parse_overrides
 
 TRAIN_ALGOS = ALGORITHMS + ("shac", "apg", "bc", "diffusion", "diffusion_pusht", "dagger", "pose_reader",
                              "keypoint_reader")
+COMPILED_ALGOS = ("ppo", "sac")  # agents.compiled_rl.hyperparams.ALGOS (not imported here: it imports rejax)
 READER_ALGOS = ("pose_reader", "keypoint_reader")  # readers of the state off frames, ahead of a --state-policy
 
 
 def _train(args) -> dict:
-    if args.randomise and args.algo not in ("dagger", "shac", "apg"):
-        raise ValueError(f"--randomise goes with --algo dagger, shac or apg, not {args.algo}")
+    compiled = args.backend == "rejax"
+    if compiled and args.algo not in COMPILED_ALGOS:
+        raise ValueError(f"--backend rejax trains --algo {' or '.join(COMPILED_ALGOS)}, not {args.algo}")
+    if args.randomise and args.algo not in ("dagger", "shac", "apg") and not compiled:
+        raise ValueError(f"--randomise goes with --algo dagger, shac or apg (or --backend rejax), not {args.algo}")
     if (args.expert is None) == (args.algo == "dagger"):
         raise ValueError("--expert (a stored teacher) goes with --algo dagger, and --algo dagger needs it")
     if args.algo == "dagger":
@@ -68,6 +72,9 @@ def _train(args) -> dict:
     if args.algo in ("shac", "apg"):  # the first-order learners (JAX)
         from .first_order.sweep import sweep
         from .first_order.train import train
+    elif compiled:  # PPO, SAC compiled with the env (rejax)
+        from .compiled_rl.sweep import sweep
+        from .compiled_rl.train import train
     else:
         from .rl.sweep import sweep
         from .rl.train import train
@@ -140,6 +147,9 @@ def add_train(subparsers) -> None:
                          "of a stored --expert, on the state or on frames), or pose_reader (the block's pose read off "
                          "gym-pusht-style frames by its colour, no training, ahead of a stored --state-policy), or "
                          "keypoint_reader (the same with keypoints learned on drawn frames)")
+    tr.add_argument("--backend", default="sb3", choices=("sb3", "rejax"),
+                    help="ppo, sac: the library that runs them, sb3 (Stable-Baselines3, torch; the reference) or rejax "
+                         "(compiled with the env into one JAX program, the `rl` extra; docs/rl.md)")
     tr.add_argument("--dataset", default=None, help="bc, diffusion: a `logpush demos` output directory or its demos.zarr")
     tr.add_argument("--expert", default=None,
                     help="dagger: the teacher, a stored agent on batched states (e.g. models/pusht_shac/seed_0), or "
@@ -148,7 +158,7 @@ def add_train(subparsers) -> None:
                     help="pose_reader, keypoint_reader: the stored policy on pusht_gym's state that acts on the poses read (e.g. "
                          "models/student_pusht_gym_shacselected_random_state)")
     tr.add_argument("--randomise", action="append", default=[], metavar="NAME=LOW:HIGH",
-                    help="dagger, shac, apg: domain randomisation, each copy's parameter NAME (k_a, inertia, com_x, "
+                    help="dagger, shac, apg, --backend rejax: domain randomisation, each copy's parameter NAME (k_a, inertia, com_x, "
                          "com_y, mu; dagger also rho) drawn uniformly in [LOW, HIGH] with every task "
                          "(docs/calibration.md gives the fitted spread), repeatable")
     tr.add_argument("--planner-option", action="append", default=[], metavar="KEY=VALUE",

@@ -12,16 +12,19 @@ from .evaluation.runs import RUN_FILE, chosen_dir, seed_dirs
 
 SB3_ALGOS = ("ppo", "sac", "tqc", "crossq")  # agents.rl.hyperparams.ALGORITHMS (not imported here: it imports SB3)
 FIRST_ORDER_ALGOS = ("shac", "apg")
+COMPILED_ALGOS = ("rejax_ppo", "rejax_sac")  # PPO and SAC compiled with the env (agents.compiled_rl)
 
 
 def run_algo(model_dir) -> str:
-    """The ``algo`` recorded in ``model_dir/run.json`` (a sweep: its first seed's); a
-    ValueError names a directory that is not a training output."""
+    """The ``algo`` recorded in ``model_dir/run.json`` (a sweep: its first seed's), prefixed
+    ``rejax_`` for a learner compiled with the env (run.json's ``backend``); a ValueError names
+    a directory that is not a training output."""
     model_dir = Path(model_dir)
     run_path = (seed_dirs(model_dir) or [model_dir])[0] / RUN_FILE
     if not run_path.is_file():
         raise ValueError(f"no {RUN_FILE} in model directory {str(model_dir)!r}: not a `logpush train` output")
-    return json.loads(run_path.read_text())["algo"]
+    run = json.loads(run_path.read_text())
+    return f"{run['backend']}_{run['algo']}" if run.get("backend") == "rejax" else run["algo"]
 
 
 def load_agent(model_dir, iterate: str = "chosen"):
@@ -40,6 +43,10 @@ def _load(algo: str, path: Path, model_dir):
         from .rl.policy import SB3Agent
 
         return SB3Agent.load(path)
+    if algo in COMPILED_ALGOS:
+        from .compiled_rl.agent import CompiledAgent
+
+        return CompiledAgent.load(path)
     if algo == "bc":  # behaviour cloning and DAgger
         from .imitation.bc import BCAgent
 

@@ -69,3 +69,15 @@ def run_seeds(train_fn, algo: str, env_id: str, timesteps: int, out, seeds, exec
     out.mkdir(parents=True, exist_ok=True)
     (out / SWEEP_FILE).write_text(json.dumps(summary, indent=2))
     return summary
+
+
+def checked_sweep(check_train_args, train_fn, algo: str, env_id: str, timesteps: int, out, seeds,
+                  executor: str = "local", workers: int | None = None, address: str | None = None,
+                  progress: bool = True, **train_kwargs) -> dict:
+    """``run_seeds`` of ``train_fn`` after ``check_train_args`` (algo, env_id, timesteps, n_envs,
+    seed, rho, obs_type, overrides) has checked the settings, before any job starts: the sweep
+    of the JAX learners (``agents.first_order.sweep``, ``agents.compiled_rl.sweep``)."""
+    check_train_args(algo, env_id, timesteps, train_kwargs.get("n_envs"), 0, train_kwargs.get("rho"),
+                     train_kwargs.get("obs_type", "state"), train_kwargs.get("overrides"))
+    return run_seeds(train_fn, algo, env_id, timesteps, out, seeds, executor, workers, address, progress,
+                     **train_kwargs)

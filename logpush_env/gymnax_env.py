@@ -1,0 +1,127 @@
+"""LogPush as a gymnax ``Environment``: the interface of the JAX RL ecosystem's compiled
+trainers (rejax; PureJaxRL-style loops), over the same pure step as every other env
+(``functional.env_step``).
+
+``GymnaxPushEnv(preset, ...)`` takes the Gymnasium env's options (rho, substeps,
+reward_type, random_goal, success_threshold) and per-copy domain randomisation
+(``randomise``: {parameter: (low, high)}, ``logpush_env.randomisation``), each episode drawing
+its own parameters at reset.  ``step`` autoresets (gymnax's contract): ``done`` is
+terminated (coverage reached) or truncated (``max_steps_in_episode``, 300 as the registered
+ids), and ``info`` tells them apart.  The model parameters travel in ``EnvParams.model`` (a
+pytree: rho can change between compiled calls without a new compile).  Observations and
+rewards are float32 (what the networks take); the physics stays float64.
+"""
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+from flax import struct
+from gymnax.environments import environment, spaces
+
+from . import functional as F
+from .env import check_rho
+from .params import PRESETS, ModelParams
+from .params import preset as preset_params
+from .randomisation import check_ranges
+from .registration import MAX_EPISODE_STEPS
+
+
+@struct.dataclass
+class EnvState:
+    """physics: the functional state; time: steps in this episode; values: this episode's
+    randomised parameters (len(randomise),)."""
+
+    physics: F.State
+    time: jax.Array
+    values: jax.Array
+
+
+@struct.dataclass
+class EnvParams:
+    """model: the (nominal) model parameters; max_steps_in_episode: the truncation length."""
+
+    model: ModelParams
+    max_steps_in_episode: int = MAX_EPISODE_STEPS
+
+
+class GymnaxPushEnv(environment.Environment):
+    """Push-T (or any preset) for gymnax-style trainers; the arguments as ``LogPushEnv``'s,
+    ``randomise`` as the vector env's, ``max_episode_steps`` the truncation."""
+
+    def __init__(self, preset: str = "pusht", rho: float | None = None, reward_type: str = "progress",
+                 random_goal: bool = False, success_threshold: float = 0.95, substeps: int = 1,
+                 randomise: dict | None = None, max_episode_steps: int = MAX_EPISODE_STEPS):
+        if preset not in PRESETS:
+            raise ValueError(f"unknown preset {preset!r}; choose one of {PRESETS}")
+        if reward_type not in F.REWARD_TYPES:
+            raise ValueError(f"unknown reward_type {reward_type!r}; choose one of {F.REWARD_TYPES}")
+        if not 0 < float(success_threshold) <= 1:
+            raise ValueError(f"success_threshold must be in (0, 1], got {success_threshold!r}")
+        if isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps, int) or max_episode_steps < 1:
+            raise ValueError(f"max_episode_steps must be an integer >= 1, got {max_episode_steps!r}")
+        overrides = {"substeps": substeps, **({"rho": check_rho(rho)} if rho is not None else {})}
+        self.model = preset_params(preset, **overrides)
+        self.config = F.Config(reward_type, bool(random_goal), float(success_threshold))
+        ranges = check_ranges(self.model, randomise)
+        self.randomised = tuple(ranges)
+        self._low = tuple(low for low, _ in ranges.values())
+        self._high = tuple(high for _, high in ranges.values())
+        self.max_episode_steps = max_episode_steps
+        self.n_obs = int(F.observe(self.model, self.config, F.reset_state(self.model, jnp.zeros(self.model.nq),
+                                                                          jnp.zeros(3))).shape[0])
+
+    @property
+    def default_params(self) -> EnvParams:
+        return EnvParams(model=self.model, max_steps_in_episode=self.max_episode_steps)
+
+    def copy_model(self, model: ModelParams, values) -> ModelParams:
+        """``model`` with one episode's randomised ``values`` (len(randomised),)."""
+        return model.replace(**{name: values[j] for j, name in enumerate(self.randomised)})
+
+    def draw_values(self, key) -> jax.Array:
+        """One episode's randomised parameters, uniform in their ranges (len(randomised),)."""
+        low, high = jnp.array(self._low, jnp.float64), jnp.array(self._high, jnp.float64)
+        return low + (high - low) * jax.random.uniform(key, low.shape, jnp.float64)
+
+    def start(self, q, goal, values=None) -> EnvState:
+        """The state of an episode from a given start ``q`` (nq,) and ``goal`` (3,) (a task of a suite)."""
+        values = jnp.zeros(len(self.randomised)) if values is None else jnp.asarray(values, jnp.float64)
+        return EnvState(physics=F.reset_state(self.model, q, goal), time=jnp.asarray(0, jnp.int32), values=values)
+
+    def reset_env(self, key, params: EnvParams):
+        k_task, k_values = jax.random.split(key)
+        q, goal = F.sample_task(params.model, k_task, self.config.random_goal)
+        state = EnvState(physics=F.reset_state(params.model, q, goal), time=jnp.asarray(0, jnp.int32),
+                         values=self.draw_values(k_values))
+        return self.get_obs(state, params), state
+
+    def step_env(self, key, state: EnvState, action, params: EnvParams):
+        model = self.copy_model(params.model, state.values)
+        physics, obs, reward, terminated, info = F.env_step(model, self.config, state.physics, action)
+        time = state.time + 1
+        truncated = (time >= params.max_steps_in_episode) & ~terminated
+        info = {k: info[k] for k in ("coverage", "is_success", "solver_converged")}
+        info.update(terminated=terminated, truncated=truncated)
+        new = EnvState(physics=physics, time=time, values=state.values)
+        return obs, new, reward.astype(jnp.float32), terminated | truncated, info
+
+    def get_obs(self, state: EnvState, params=None, key=None) -> jax.Array:
+        return F.observe(self.model, self.config, state.physics)
+
+    def is_terminal(self, state: EnvState, params: EnvParams) -> jax.Array:
+        metrics = F.task_metrics(params.model, self.config, state.physics)
+        return metrics[3] | (state.time >= params.max_steps_in_episode)
+
+    @property
+    def name(self) -> str:
+        return f"LogPush-{self.model.name}"
+
+    @property
+    def num_actions(self) -> int:
+        return 2
+
+    def action_space(self, params=None) -> spaces.Box:
+        return spaces.Box(-1.0, 1.0, (2,), jnp.float32)
+
+    def observation_space(self, params=None) -> spaces.Box:
+        return spaces.Box(-jnp.inf, jnp.inf, (self.n_obs,), jnp.float32)
