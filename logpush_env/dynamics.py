@@ -12,6 +12,9 @@ Q is diagonal, so r1 = 0 gives dq = Q^-1 (J' lambda - b) exactly and the solve i
 Newton's method on sigma alone (Permenter 2022), with steps capped at one in the
 max-norm, which needs no feasible start: it converged on all of 750,000 random
 states (24-44% of them penetrating, rho from 1e-6 to 1e-2), in at most 32 iterations.
+The walls' and obstacles' pairs (``geometry.world_contacts``) add rows after the pusher's;
+with more rows than nq, Newton's system is solved over the configuration instead (the
+Woodbury identity: an nq x nq system however many rows, see ``_direction``).
 Gradients of the answer use the implicit function theorem (``jax.lax.custom_root``).
 """
 from __future__ import annotations
@@ -21,7 +24,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from .geometry import block_contacts
+from .geometry import Pair, block_contacts, world_contacts
 from .linalg import spd_solve
 from .ops import JAX_OPS
 from .params import ModelParams
@@ -58,7 +61,8 @@ def to_origin(ops, params: ModelParams, q, dz):
 
 
 def constraint_rows(ops, params: ModelParams, q):
-    """Gaps ``phi`` (m, one per row) and Jacobian rows ``J`` (nq each) at ``q``.
+    """Gaps ``phi`` (m, one per row) and Jacobian rows ``J`` (nq each) of the pusher-block
+    pairs at ``q``.
 
     Without friction each contact pair has one row, its normal.  With friction
     (Anitescu's relaxation, cone written by its two edges) a pair gives
@@ -66,22 +70,42 @@ def constraint_rows(ops, params: ModelParams, q):
     so that JAX and CasADi trace the same code.  The rows are in the coordinates of
     ``to_com`` (the angle's column takes the lever arm from the centre of mass).
     """
+    return _rows(ops, params, q, _pusher_pairs(ops, params, q))
+
+
+def all_rows(ops, params: ModelParams, q):
+    """Every row of the step: those of ``constraint_rows``, then those of the contacts with
+    the walls and obstacles (``geometry.world_contacts``), built alike (n_rows in all)."""
+    return _rows(ops, params, q, _pusher_pairs(ops, params, q) + world_contacts(ops, params, q))
+
+
+def _pusher_pairs(ops, params: ModelParams, q):
+    """The pusher-block contacts (``geometry.block_contacts``) as pairs that move both bodies."""
+    return [Pair(c, pusher=True, block=True) for c in block_contacts(ops, params, q)]
+
+
+def _rows(ops, params: ModelParams, q, pairs):
+    """Gaps and Jacobian rows of ``pairs`` (``geometry.Pair``): for a pair with normal n (from
+    the block to the other body) and lever arm r (from the centre of mass), the normal row is
+    [n, -n, -(r x n)] over (pusher, block, angle), with the columns of a body the pair does not
+    move zero; with friction the cone's edges add +- mu times the same row of t = z x n."""
     phi, rows = [], []
     com = com_offset(ops, params, q) if params.rotation else (0.0, 0.0)
-    for c in block_contacts(ops, params, q):
-        c = c._replace(rx=c.rx - com[0], ry=c.ry - com[1])
-        j_n = [c.nx, c.ny, -c.nx, -c.ny]
-        if not params.rotation:
-            phi.append(c.phi)
-            rows.append(j_n)
-            continue
-        j_n.append(-(c.rx * c.ny - c.ry * c.nx))
+    for c, pusher, block in pairs:
+        rx, ry = c.rx - com[0], c.ry - com[1]
+
+        def row(vx, vy):
+            out = ([vx, vy] if pusher else [0.0, 0.0]) + ([-vx, -vy] if block else [0.0, 0.0])
+            if params.rotation:
+                out.append(-(rx * vy - ry * vx) if block else 0.0)
+            return out
+
+        j_n = row(c.nx, c.ny)
         if not params.friction:
             phi.append(c.phi)
             rows.append(j_n)
             continue
-        tx, ty = -c.ny, c.nx  # t = z x n
-        j_t = [tx, ty, -tx, -ty, -(c.rx * ty - c.ry * tx)]
+        j_t = row(-c.ny, c.nx)  # t = z x n
         for sign in (1.0, -1.0):
             phi.append(c.phi)
             rows.append([a + sign * params.mu * t for a, t in zip(j_n, j_t)])
@@ -105,7 +129,7 @@ def kkt_residual(ops, params: ModelParams, q, u, dq, sigma):
     dynamics constraints, so env and planner share one model."""
     dq = to_com(ops, params, q, dq)
     q_diag, b = cost_terms(params, u)
-    phi, rows = constraint_rows(ops, params, q)
+    phi, rows = all_rows(ops, params, q)
     root = ops.sqrt(params.rho)
     lam = [root * ops.exp(-sg) for sg in sigma]
     gap = [root * ops.exp(sg) for sg in sigma]
@@ -124,7 +148,7 @@ def problem_data(params: ModelParams, q, u):
     Returns ``(Q, b, phi, J)``: Q (nq, nq) N/m, b (nq,) N, phi (n_rows,) m, J (n_rows, nq).
     """
     q_diag, b = cost_terms(params, u)
-    phi, rows = constraint_rows(JAX_OPS, params, [q[i] for i in range(params.nq)])
+    phi, rows = all_rows(JAX_OPS, params, [q[i] for i in range(params.nq)])
     return (
         jnp.diag(jnp.stack(jnp.broadcast_arrays(*q_diag))),
         jnp.stack(jnp.broadcast_arrays(*b)),
@@ -149,46 +173,83 @@ class StepResult(NamedTuple):
     converged: jax.Array
 
 
-def _reduced(params, q, u):
-    """r2(sigma) = c + M lambda(sigma) - s(sigma), with M = J Q^-1 J' and c = phi - J Q^-1 b;
-    also the map sigma -> dq."""
+class _Reduced(NamedTuple):
+    """The step as Newton's method on sigma alone: r2(sigma) (``gap_residual``), the map
+    sigma -> dq, the diagonal of M = J Q^-1 J' (n_rows,), what Newton's linear system is built
+    from (``_direction``) and sqrt(rho)."""
+
+    gap_residual: object
+    dq_of: object
+    m_diag: jax.Array
+    parts: tuple
+    root: jax.Array
+
+
+def _row_space(params: ModelParams) -> bool:
+    """Whether Newton's system is solved over the rows (n_rows <= nq: the pusher's pairs alone)
+    rather than over the configuration (nq x nq, however many rows the world adds)."""
+    return params.n_rows <= params.nq
+
+
+def _reduced(params, q, u) -> _Reduced:
+    """r2(sigma) = c + M lambda(sigma) - s(sigma), with M = J Q^-1 J' and c = phi - J Q^-1 b
+    (M formed only when Newton's system is solved over the rows); also the map sigma -> dq."""
     Q, b, phi, J = problem_data(params, q, u)
     q_inv = 1.0 / jnp.diag(Q)
     JQ = J * q_inv
-    M = JQ @ J.T
     c = phi - JQ @ b
     root = jnp.sqrt(params.rho)
-
-    def gap_residual(sigma):
-        return c + jnp.sum(M * (root * jnp.exp(-sigma)), axis=1) - root * jnp.exp(sigma)
 
     def dq_of(sigma):
         dz = q_inv * (J.T @ (root * jnp.exp(-sigma)) - b)
         return jnp.stack(to_origin(JAX_OPS, params, q, [dz[i] for i in range(params.nq)]))
 
-    return gap_residual, dq_of, M, root
+    if _row_space(params):
+        M = JQ @ J.T
+
+        def gap_residual(sigma):
+            return c + jnp.sum(M * (root * jnp.exp(-sigma)), axis=1) - root * jnp.exp(sigma)
+
+        return _Reduced(gap_residual, dq_of, jnp.diag(M), (M,), root)
+
+    def gap_residual(sigma):
+        return c + JQ @ (J.T @ (root * jnp.exp(-sigma))) - root * jnp.exp(sigma)
+
+    return _Reduced(gap_residual, dq_of, jnp.sum(JQ * J, axis=1), (jnp.diag(Q), J), root)
 
 
-def _predict(gap_residual, M, root, sigma):
+def _direction(params, parts, lam, s, r2):
+    """Newton's step in sigma, (M Lambda + S) d = r2, from ``_Reduced.parts``: over the rows in
+    the symmetric form (M + diag(s / lam)) y = r2, d = y / lam; over the configuration with the
+    normal matrix (Q + J' diag(lam / s) J) v = J' diag(lam / s) r2, d = (r2 - J v) / s."""
+    if _row_space(params):
+        (M,) = parts
+        return spd_solve(M + jnp.diag(s / lam), r2) / lam
+    q_diag, J = parts
+    w = lam / s
+    v = spd_solve(jnp.diag(q_diag) + (J.T * w) @ J, J.T @ (w * r2))
+    return (r2 - J @ v) / s
+
+
+def _predict(reduced: _Reduced, sigma):
     """Warm start: rows whose gap hardly depends on their own force (open contacts)
     take the gap they would have if all forces stayed as in ``sigma``; others keep it."""
+    root = reduced.root
     lam, s = root * jnp.exp(-sigma), root * jnp.exp(sigma)
-    s_fixed = gap_residual(sigma) + s  # c + M lambda
-    open_row = (jnp.diag(M) * lam < s) & (s_fixed > 0.5 * s)
+    s_fixed = reduced.gap_residual(sigma) + s  # c + M lambda
+    open_row = (reduced.m_diag * lam < s) & (s_fixed > 0.5 * s)
     predicted = jnp.log(jnp.where(open_row, s_fixed, s) / root)
     return jnp.clip(predicted, -SIGMA_MAX, SIGMA_MAX)
 
 
-def _newton(gap_residual, M, root, sigma0, rtol, atol, max_iter):
-    """Damped Newton on sigma: (M Lambda + S) d = r2, step scaled to max |d| <= 1."""
+def _newton(params, gap_residual, parts, root, sigma0, rtol, atol, max_iter):
+    """Damped Newton on sigma: (M Lambda + S) d = r2 (``_direction``), step scaled to max |d| <= 1."""
 
     def body(state):
         sigma, it, _ = state
         r2 = gap_residual(sigma)
         lam, s = root * jnp.exp(-sigma), root * jnp.exp(sigma)
-        # symmetric form: (M + diag(s/lam)) y = r2, d = y / lam
-        y = spd_solve(M + jnp.diag(s / lam), r2)
-        d = y / lam
+        d = _direction(params, parts, lam, s, r2)
         alpha = jnp.minimum(1.0, 1.0 / jnp.maximum(jnp.max(jnp.abs(d)), 1e-300))
         sigma = jnp.clip(sigma + alpha * d, -SIGMA_MAX, SIGMA_MAX)
         return sigma, it + 1, excess(sigma)
@@ -218,11 +279,13 @@ def step(
     u = jnp.asarray(u, jnp.float64)
     if sigma0 is None:
         sigma0 = jnp.zeros(params.n_rows, jnp.float64)
-    gap_residual, dq_of, M, root = _reduced(params, q, u)
-    sigma0 = _predict(gap_residual, M, root, jax.lax.stop_gradient(sigma0))
+    reduced = _reduced(params, q, u)
+    gap_residual, dq_of, root = reduced.gap_residual, reduced.dq_of, reduced.root
+    sigma0 = _predict(reduced, jax.lax.stop_gradient(sigma0))
+    parts = tuple(jax.lax.stop_gradient(p) for p in reduced.parts)
 
     def solve(f, x0):
-        return _newton(f, jax.lax.stop_gradient(M), jax.lax.stop_gradient(root), x0, rtol, atol, max_iter)
+        return _newton(params, f, parts, jax.lax.stop_gradient(root), x0, rtol, atol, max_iter)
 
     def tangent_solve(g, y):
         return jnp.linalg.solve(jax.jacobian(g)(y), y)

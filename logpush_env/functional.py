@@ -144,10 +144,12 @@ def command(params: ModelParams, q, action):
 
 
 def contact_forces(params: ModelParams, q, u, lam):
-    """Force of each pair on the block (n_pairs, 2), N, world frame, for the step from
-    ``q`` with command ``u`` whose row forces are ``lam``."""
+    """Force of each pusher-block pair on the block (n_pairs, 2), N, world frame, for the step
+    from ``q`` with command ``u`` whose row forces are ``lam`` (the walls' and obstacles' rows
+    come after the pusher's and are left out)."""
     J = problem_data(params, q, u)[3]  # the step's own Jacobian (XLA computes it once)
-    per_row = J[:, 2:4] * lam[:, None]  # generalised force on the block position, per row
+    pusher_rows = params.n_pairs * (2 if params.friction else 1)
+    per_row = J[:pusher_rows, 2:4] * lam[:pusher_rows, None]  # generalised force on the block position, per row
     per_pair = per_row.reshape(params.n_pairs, -1, 2).sum(axis=1)
     return per_pair
 

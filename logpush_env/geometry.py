@@ -1,9 +1,12 @@
-"""Signed distance between the disk pusher and the block's boxes.
+"""Signed distances of the contact pairs: the disk pusher against the block's boxes, and
+the world's fixed geometry (half-plane walls, disk and convex polygon obstacles) against
+block and pusher.
 
 Scalar, branch-free code written against an ``ops`` namespace (``logpush_env.ops``)
 so that JAX and CasADi trace the same function.  Conventions: block frame origin
 at the block's area centroid, angles counterclockwise, normals point from the
-block to the pusher, distances in metres and negative in penetration.
+block to the other body (from an obstacle to the pusher for that pair), distances
+in metres and negative in penetration.
 """
 from __future__ import annotations
 
@@ -126,14 +129,141 @@ def disk_box(ops, px, py, bx, by, cos_t, sin_t, box, radius, blocked=(None,) * 4
     )
 
 
+def block_angle(ops, params, q):
+    """Cosine and sine of the block's angle in configuration ``q``."""
+    if params.rotation:
+        return ops.cos(q[4]), ops.sin(q[4])
+    return math.cos(params.fixed_angle), math.sin(params.fixed_angle)
+
+
 def block_contacts(ops, params, q) -> List[Contact]:
     """All disk-box contacts of configuration ``q`` (a sequence of scalars), one per box."""
-    if params.rotation:
-        cos_t, sin_t = ops.cos(q[4]), ops.sin(q[4])
-    else:
-        cos_t, sin_t = math.cos(params.fixed_angle), math.sin(params.fixed_angle)
+    cos_t, sin_t = block_angle(ops, params, q)
     faces = inner_faces(params.boxes)
     return [
         disk_box(ops, q[0], q[1], q[2], q[3], cos_t, sin_t, box, params.pusher_radius, blocked, params.smoothing)
         for box, blocked in zip(params.boxes, faces)
     ]
+
+
+def hull_vertices(boxes) -> Tuple[Tuple[float, float], ...]:
+    """The vertices of the convex hull of a union of boxes (block frame, m, counterclockwise).
+
+    A half-plane meets a polygon first at a vertex of its hull, so these are the block's only
+    points that can touch a wall: the square's 4 corners, the T's 6 (the stem's top corners lie
+    on the bar's bottom face, inside the hull)."""
+    points = sorted(box_corners(boxes))
+
+    def chain(points):
+        out = []
+        for p in points:
+            while len(out) >= 2 and ((out[-1][0] - out[-2][0]) * (p[1] - out[-2][1])
+                                     - (out[-1][1] - out[-2][1]) * (p[0] - out[-2][0])) <= 1e-15:
+                out.pop()
+            out.append(p)
+        return out[:-1]
+
+    return tuple(chain(points) + chain(points[::-1]))
+
+
+def box_corners(boxes) -> Tuple[Tuple[float, float], ...]:
+    """Every distinct corner of the block's boxes (block frame, m): the points a convex obstacle
+    can first touch, the T's inner corners included (a polygon's edge can cross them alone)."""
+    return tuple(dict.fromkeys((cx + sx * hx, cy + sy * hy) for cx, cy, hx, hy in boxes
+                               for sx in (-1.0, 1.0) for sy in (-1.0, 1.0)))
+
+
+def disk_disk(ops, px, py, ox, oy, radius) -> Contact:
+    """Contact between a disk of ``radius`` (both radii summed, m) centred at ``px, py`` and a
+    point ``ox, oy``: the gap, the unit normal from the point to the disk; no lever arm."""
+    dx, dy = px - ox, py - oy
+    dist = ops.sqrt(dx * dx + dy * dy + _EPS)
+    return Contact(phi=dist - radius, nx=dx / dist, ny=dy / dist, rx=0.0, ry=0.0)
+
+
+def point_polygon(ops, px, py, vertices):
+    """Signed distance (m, negative inside) from the point ``px, py`` to a convex polygon
+    (``vertices`` counterclockwise, world frame) and its gradient, the unit normal out of the
+    polygon: outside, from the nearest point of the nearest edge; inside, the least deep
+    edge's outward normal."""
+    n = len(vertices)
+    d_in = n_in_x = n_in_y = d2 = gx = gy = None
+    for i in range(n):
+        (ax, ay), (bx, by) = vertices[i], vertices[(i + 1) % n]
+        ex, ey = bx - ax, by - ay
+        length = math.hypot(ex, ey)
+        depth = (ey * (px - ax) - ex * (py - ay)) / length  # outward normal (ey, -ex) / |e|
+        t = ops.minimum(ops.maximum(((px - ax) * ex + (py - ay) * ey) / length**2, 0.0), 1.0)
+        dx, dy = px - (ax + t * ex), py - (ay + t * ey)
+        dd = dx * dx + dy * dy
+        if i == 0:
+            d_in, n_in_x, n_in_y, d2, gx, gy = depth, ey / length, -ex / length, dd, dx, dy
+            continue
+        deeper, nearer = depth > d_in, dd < d2
+        d_in = ops.where(deeper, depth, d_in)
+        n_in_x = ops.where(deeper, ey / length, n_in_x)
+        n_in_y = ops.where(deeper, -ex / length, n_in_y)
+        d2, gx, gy = ops.where(nearer, dd, d2), ops.where(nearer, dx, gx), ops.where(nearer, dy, gy)
+    inside = d_in <= 0
+    d_out = ops.sqrt(ops.where(inside, 1.0, d2 + _EPS))  # safe inside, where it is discarded
+    return (ops.where(inside, d_in, d_out), ops.where(inside, n_in_x, gx / d_out),
+            ops.where(inside, n_in_y, gy / d_out))
+
+
+class Pair(NamedTuple):
+    """A contact and the bodies it moves: the pusher, the block (each True or False)."""
+
+    contact: Contact
+    pusher: bool
+    block: bool
+
+
+def world_pair_count(params) -> int:
+    """How many pairs ``world_contacts`` gives for the walls and obstacles of ``params``."""
+    n_boxes, n_corners = len(params.boxes), len(box_corners(params.boxes))
+    return (len(params.walls) * len(hull_vertices(params.boxes)) + len(params.disks) * (n_boxes + 1)
+            + sum(n_corners + len(vertices) * n_boxes + 1 for vertices in params.polygons))
+
+
+def world_contacts(ops, params, q) -> List[Pair]:
+    """The contacts of configuration ``q`` with the walls and obstacles of ``params``, normals
+    from the block (or, for the pusher's pairs, from the obstacle) to the other body:
+
+    - every wall (n, d) against every hull vertex of the block: phi = n . c - d, with
+      c = x_b + R(theta) c_local, normal -n, lever arm R(theta) c_local;
+    - every disk against every box of the block (the pusher's formula, ``disk_box``), then
+      against the pusher (centre distance less both radii);
+    - every convex polygon against every box corner of the block (``point_polygon``), each of
+      its vertices against every box (``disk_box`` of radius 0), then against the pusher.
+    """
+    cos_t, sin_t = block_angle(ops, params, q)
+    faces = inner_faces(params.boxes)
+
+    def on_block(vx, vy):  # a block-frame point's lever arm (world, from the block origin)
+        return cos_t * vx - sin_t * vy, sin_t * vx + cos_t * vy
+
+    pairs = []
+    for nx, ny, d in params.walls:
+        for vx, vy in hull_vertices(params.boxes):
+            rx, ry = on_block(vx, vy)
+            phi = nx * (q[2] + rx) + ny * (q[3] + ry) - d
+            pairs.append(Pair(Contact(phi=phi, nx=-nx, ny=-ny, rx=rx, ry=ry), pusher=False, block=True))
+    for ox, oy, radius in params.disks:
+        for box, blocked in zip(params.boxes, faces):
+            contact = disk_box(ops, ox, oy, q[2], q[3], cos_t, sin_t, box, radius, blocked, params.smoothing)
+            pairs.append(Pair(contact, pusher=False, block=True))
+        pairs.append(Pair(disk_disk(ops, q[0], q[1], ox, oy, radius + params.pusher_radius), pusher=True,
+                          block=False))
+    for vertices in params.polygons:
+        for vx, vy in box_corners(params.boxes):
+            rx, ry = on_block(vx, vy)
+            phi, gx, gy = point_polygon(ops, q[2] + rx, q[3] + ry, vertices)
+            pairs.append(Pair(Contact(phi=phi, nx=-gx, ny=-gy, rx=rx, ry=ry), pusher=False, block=True))
+        for ox, oy in vertices:
+            for box, blocked in zip(params.boxes, faces):
+                pairs.append(Pair(disk_box(ops, ox, oy, q[2], q[3], cos_t, sin_t, box, 0.0, blocked), pusher=False,
+                                  block=True))
+        phi, gx, gy = point_polygon(ops, q[0], q[1], vertices)
+        pairs.append(Pair(Contact(phi=phi - params.pusher_radius, nx=gx, ny=gy, rx=0.0, ry=0.0), pusher=True,
+                          block=False))
+    return pairs

@@ -13,10 +13,17 @@ from typing import Tuple
 import jax
 import numpy as np
 
+from .geometry import world_pair_count
+from .gym_frame import WALLS_PX, points_to_logpush
+
 Box = Tuple[float, float, float, float]  # (centre x, centre y, half-width, half-height), block frame, m
+Wall = Tuple[float, float, float]  # (normal x, normal y, d): the free side n . x >= d, world frame, unit n, d in m
+Disk = Tuple[float, float, float]  # (centre x, centre y, radius): a fixed disk obstacle, world frame, m
+Polygon = Tuple[Tuple[float, float], ...]  # a fixed convex obstacle's vertices, counterclockwise, world frame, m
 
 _LEAVES = ("h", "k_a", "mass", "inertia", "mu", "rho", "pusher_radius", "u_max", "com_x", "com_y")
-_STATIC = ("boxes", "rotation", "friction", "fixed_angle", "workspace", "smoothing", "substeps", "name")
+_STATIC = ("boxes", "rotation", "friction", "fixed_angle", "workspace", "smoothing", "substeps", "walls", "disks",
+           "polygons", "name")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -42,6 +49,12 @@ class ModelParams:
     corner can push through the corner's tangent line without touching the block; more
     substeps shrink that, while a force at a distance (``rho`` / gap) acts once per substep.
     The planners transcribe one solve per step and take only ``substeps = 1``.
+    walls: fixed half-planes the block stays in (``Wall``: unit normal into the free side and
+    offset, m; the pusher passes through them, as gym-pusht's kinematic agent does).  disks,
+    polygons: fixed obstacles (``Disk``, convex ``Polygon``) that neither block nor pusher
+    enters.  All are further contact pairs of the same step (``geometry.world_contacts``),
+    frictional with the same ``mu`` when ``friction``; default none, and then the step is
+    exactly the one without them.
     """
 
     h: float = 0.1
@@ -61,6 +74,9 @@ class ModelParams:
     workspace: float = 0.4
     smoothing: float = 0.0
     substeps: int = 1
+    walls: Tuple[Wall, ...] = ()
+    disks: Tuple[Disk, ...] = ()
+    polygons: Tuple[Polygon, ...] = ()
     name: str = "custom"
 
     def __post_init__(self):
@@ -82,6 +98,9 @@ class ModelParams:
             raise ValueError(f"mu must be a finite number >= 0, got {self.mu!r}")
         if self.friction and not self.rotation:
             raise ValueError("friction needs rotation=True (a translating block needs no tangential force)")
+        object.__setattr__(self, "walls", tuple(_check_wall(w) for w in _sequence("walls", self.walls)))
+        object.__setattr__(self, "disks", tuple(_check_disk(d) for d in _sequence("disks", self.disks)))
+        object.__setattr__(self, "polygons", tuple(_check_polygon(p) for p in _sequence("polygons", self.polygons)))
 
     @property
     def pusher_bound(self) -> float:
@@ -95,13 +114,20 @@ class ModelParams:
 
     @property
     def n_pairs(self) -> int:
-        """Number of contact pairs (one per box of the block)."""
+        """Number of pusher-block contact pairs (one per box of the block): the pairs whose
+        forces the env reports."""
         return len(self.boxes)
 
     @property
+    def n_world_pairs(self) -> int:
+        """Number of contact pairs with the walls and obstacles (``geometry.world_contacts``)."""
+        return world_pair_count(self)
+
+    @property
     def n_rows(self) -> int:
-        """Number of constraint rows: one per pair, or two friction-cone edges per pair."""
-        return self.n_pairs * (2 if self.friction else 1)
+        """Number of constraint rows, the pusher-block pairs' first: one per pair, or two
+        friction-cone edges per pair."""
+        return (self.n_pairs + self.n_world_pairs) * (2 if self.friction else 1)
 
     def replace(self, **changes) -> "ModelParams":
         """A copy with some fields changed (validated again)."""
@@ -113,6 +139,58 @@ class ModelParams:
 
 def _is_number(value) -> bool:
     return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
+
+
+def _sequence(field, value) -> tuple:
+    """``value`` as a tuple, or a ValueError naming ``field`` when it is not a sequence."""
+    if isinstance(value, (str, bytes)) or not hasattr(value, "__iter__"):
+        raise ValueError(f"{field} must be a sequence, got {value!r}")
+    return tuple(value)
+
+
+def _check_wall(wall) -> Wall:
+    """A wall as a tuple of floats, or a ValueError naming it."""
+    values = _floats("wall", wall, 3, "(normal x, normal y, d)")
+    if abs(math.hypot(values[0], values[1]) - 1.0) > 1e-9:
+        raise ValueError(f"a wall's normal must be a unit vector, got wall {wall!r} (|n| = {math.hypot(*values[:2])})")
+    return values
+
+
+def _check_disk(disk) -> Disk:
+    """A disk obstacle as a tuple of floats, or a ValueError naming it."""
+    values = _floats("disk", disk, 3, "(centre x, centre y, radius)")
+    if not values[2] > 0:
+        raise ValueError(f"a disk's radius must be > 0 (m), got disk {disk!r}")
+    return values
+
+
+def _check_polygon(polygon) -> Polygon:
+    """A convex polygon obstacle as a tuple of (x, y) float pairs, or a ValueError naming it:
+    at least 3 vertices, counterclockwise, every turn strictly convex."""
+    try:
+        vertices = tuple(_floats("polygon vertex", v, 2, "(x, y)") for v in polygon)
+    except TypeError:
+        raise ValueError(f"a polygon must be a sequence of (x, y) vertices, got {polygon!r}") from None
+    n = len(vertices)
+    if n < 3:
+        raise ValueError(f"a polygon needs at least 3 vertices, got polygon {polygon!r}")
+    for i in range(n):
+        (ax, ay), (bx, by), (cx, cy) = vertices[i], vertices[(i + 1) % n], vertices[(i + 2) % n]
+        if (bx - ax) * (cy - by) - (by - ay) * (cx - bx) <= 1e-12:
+            raise ValueError(f"a polygon must be convex with its vertices counterclockwise, got polygon {polygon!r} "
+                             f"(vertex {(i + 1) % n} does not turn left)")
+    return vertices
+
+
+def _floats(kind, value, n, layout) -> tuple:
+    """``n`` finite numbers as floats, or a ValueError naming ``value``."""
+    try:
+        values = tuple(value)
+    except TypeError:
+        values = ()
+    if len(values) != n or not all(_is_number(v) and math.isfinite(v) for v in values):
+        raise ValueError(f"a {kind} must be {n} finite numbers {layout}, got {value!r}")
+    return tuple(float(v) for v in values)
 
 
 def _check_positive(name, value):
@@ -146,6 +224,16 @@ def t_boxes(bar=(0.20, 0.05), stem=(0.05, 0.15)) -> Tuple[Box, Box]:
     bar_y, stem_y = sh + bh / 2, sh / 2
     centroid = (bw * bh * bar_y + sw * sh * stem_y) / (bw * bh + sw * sh)
     return ((0.0, bar_y - centroid, bw / 2, bh / 2), (0.0, stem_y - centroid, sw / 2, sh / 2))
+
+
+def gym_arena_walls() -> Tuple[Wall, Wall, Wall, Wall]:
+    """gym-pusht's arena as LogPush walls: the inner faces of its four wall segments
+    (``gym_frame.WALLS_PX``) mapped to LogPush's frame (m), normals pointing into the arena.
+    Usable with every preset: ``preset(name, walls=gym_arena_walls())``."""
+    low, high = points_to_logpush(np.full(2, WALLS_PX[0])), points_to_logpush(np.full(2, WALLS_PX[1]))
+    # the map reflects through a point: gym-pusht's faces at 7 px bound LogPush's x and y from above
+    return ((1.0, 0.0, float(high[0])), (-1.0, 0.0, -float(low[0])),
+            (0.0, 1.0, float(high[1])), (0.0, -1.0, -float(low[1])))
 
 
 PRESETS = ("box", "pusht_norot", "pusht", "pusht_gym")
