@@ -95,43 +95,20 @@ def _with_randomise(settings: dict, items) -> dict:
 
 
 def _evaluate(args) -> dict:
-    from .evaluation.runs import saved_algo
-
+    """Every stored learner by one path: ``agents.models.evaluate_model`` (its registry's agent)."""
     if args.substeps < 1:
         raise ValueError(f"--substeps must be >= 1, got {args.substeps}")
-    if args.substeps != 1 and (args.world is not None or saved_algo(args.model) in ("bc", "diffusion", "diffusion_pusht")):
-        raise ValueError("--substeps applies to LogPush's suites with a stored RL or first-order learner, "
-                         "not to --world or to bc and diffusion models")
-    if args.world is not None and saved_algo(args.model) == "diffusion_pusht":  # acts in plain gym-pusht
-        from .imitation.pusht_policy import evaluate_plain
-
-        return evaluate_plain(args.model, args.episodes, args.first_seed, out=args.out, progress=not args.no_progress)
-    if args.world is not None:
-        from .evaluation.episodes import evaluate_in_world
-        from .models import agent_loader
-
-        return evaluate_in_world(args.model, agent_loader(args.iterate), args.world, args.episodes, args.first_seed, out=args.out,
-                                 progress=not args.no_progress, executor=args.executor, workers=args.workers,
-                                 address=args.address)
-    from .imitation.bc import is_bc_model
-
-    if is_bc_model(args.model):
-        from .imitation.bc import evaluate_bc
-
-        result = evaluate_bc(args.model, args.n_tasks, args.rho, not args.no_progress, suite=args.suite)
-        return {k: v for k, v in result.items() if k != "rows"}
-    from .imitation.diffusion import is_diffusion_model
-
-    if is_diffusion_model(args.model):
-        from .imitation.diffusion import evaluate_diffusion
-
-        result = evaluate_diffusion(args.model, args.n_tasks, args.rho, not args.no_progress, suite=args.suite)
-        return {k: v for k, v in result.items() if k != "rows"}
+    if args.substeps != 1 and args.world is not None:
+        raise ValueError("--substeps applies to LogPush's suites (the model's contact), not to --world")
     from .models import evaluate_model
 
-    return evaluate_model(args.model, iterate=args.iterate, suite=args.suite, n_tasks=args.n_tasks, rho=args.rho, out=args.out,
-                          progress=not args.no_progress, executor=args.executor, workers=args.workers,
-                          address=args.address, substeps=args.substeps)
+    common = dict(iterate=args.iterate, out=args.out, progress=not args.no_progress, executor=args.executor,
+                  workers=args.workers, address=args.address)
+    if args.world is not None:
+        return evaluate_model(args.model, world=args.world, episodes=args.episodes, first_seed=args.first_seed,
+                              **common)
+    return evaluate_model(args.model, suite=args.suite, n_tasks=args.n_tasks, rho=args.rho, substeps=args.substeps,
+                          **common)
 
 
 def add_train(subparsers) -> None:

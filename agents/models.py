@@ -1,78 +1,164 @@
-"""Stored models by the learner that made them: ``load_agent(model_dir)`` reads the run's
-``run.json`` and gives the agent of its ``algo`` (an object with ``reset()``, ``act(obs)``,
-``env_id`` and ``rho``), and ``evaluate_model`` runs it (or every seed of a sweep) on a
-seeded suite.  This module sits above the learners so that evaluation imports none of them."""
+"""Stored models, one registry: ``load_agent(model_dir)`` reads the run's ``run.json`` and
+gives the agent of its ``algo`` (an object with ``reset()``, ``act(obs)`` on LogPush
+observations of its ``obs_type``, ``env_id`` and ``rho``), and ``evaluate_model`` runs it (or
+every seed of a sweep) on a seeded suite or in a world (``gym-pusht``).  A stored model
+whose files do not read whole is named in one ValueError (``evaluation.stored_files``); one
+whose learner needs an extra that is not installed is named by ``missing_extra``.
+``stored_models()`` finds the ``models/`` folder.  This module sits above the learners so
+that evaluation imports none of them."""
 from __future__ import annotations
 
-import json
+import importlib.util
 from pathlib import Path
 
 from .evaluation import evaluate
 from .evaluation.runs import RUN_FILE, chosen_dir, seed_dirs
+from .evaluation.stored_files import damage, read_json
 
 SB3_ALGOS = ("ppo", "sac", "tqc", "crossq")  # agents.rl.hyperparams.ALGORITHMS (not imported here: it imports SB3)
 FIRST_ORDER_ALGOS = ("shac", "apg")
 COMPILED_ALGOS = ("rejax_ppo", "rejax_sac")  # PPO and SAC compiled with the env (agents.compiled_rl)
+READER_ALGOS = ("pose_reader", "keypoint_reader")  # a reader of the state off frames, ahead of a stored state policy
+EXTRAS = {"learn": ("equinox", "optax"), "diffusion": ("diffusers",), "rl": ("rejax", "gymnax"),
+          "contrib": ("sb3_contrib",)}  # pyproject.toml's extras that a stored model's loading imports
+ALGO_EXTRAS = {"shac": "learn", "apg": "learn", "diffusion": "diffusion", "diffusion_pusht": "diffusion",
+               "rejax_ppo": "rl", "rejax_sac": "rl", "tqc": "contrib", "crossq": "contrib"}  # the rest: the base install
+MODELS_DIR = "models"
+CHECKOUT = Path(__file__).resolve().parents[1]  # the repository, for an editable install
 
 
 def run_algo(model_dir) -> str:
     """The ``algo`` recorded in ``model_dir/run.json`` (a sweep: its first seed's), prefixed
     ``rejax_`` for a learner compiled with the env (run.json's ``backend``); a ValueError names
-    a directory that is not a training output."""
+    a directory that is not a training output, or a run.json that is not JSON."""
     model_dir = Path(model_dir)
     run_path = (seed_dirs(model_dir) or [model_dir])[0] / RUN_FILE
     if not run_path.is_file():
         raise ValueError(f"no {RUN_FILE} in model directory {str(model_dir)!r}: not a `logpush train` output")
-    run = json.loads(run_path.read_text())
+    run = read_json(run_path)
+    if "algo" not in run:
+        raise ValueError(f"{run_path} names no algo: not a `logpush train` output")
     return f"{run['backend']}_{run['algo']}" if run.get("backend") == "rejax" else run["algo"]
 
 
 def load_agent(model_dir, iterate: str = "chosen"):
     """The agent stored in ``model_dir`` by the learner named in its run.json: its ``best/``
     actor (chosen on the validation suite) where the run keeps one, unless ``iterate`` is
-    ``last``.  The agent's ``iterate`` says which it is (``best`` or ``last``)."""
+    ``last``.  The agent's ``iterate`` says which it is (``best`` or ``last``).  A ValueError
+    names an unknown algo, a missing extra, or the stored file that does not read whole."""
     algo = run_algo(model_dir)
+    if algo not in LOADERS:
+        raise ValueError(f"model directory {str(model_dir)!r} holds a run of unknown algo {algo!r}; "
+                         f"known: {sorted(LOADERS)}")
+    needs = missing_extra(model_dir)
+    if needs:
+        raise ValueError(f"model directory {str(model_dir)!r}: {needs}")
     path = chosen_dir(model_dir, iterate)
-    agent = _load(algo, path, model_dir)
+    try:
+        agent = LOADERS[algo](path)
+    except Exception as error:  # a damaged file reads as whatever its reader raises: name it instead
+        problem = damage(path)
+        if problem:
+            raise ValueError(problem) from error
+        raise
     agent.iterate = "best" if path != Path(model_dir) else "last"
     return agent
 
 
-def _load(algo: str, path: Path, model_dir):
-    if algo in SB3_ALGOS:
-        from .rl.policy import SB3Agent
+def _sb3(path):
+    from .rl.policy import SB3Agent
 
-        return SB3Agent.load(path)
-    if algo in COMPILED_ALGOS:
-        from .compiled_rl.agent import CompiledAgent
+    return SB3Agent.load(path)
 
-        return CompiledAgent.load(path)
-    if algo == "bc":  # behaviour cloning and DAgger
-        from .imitation.bc import BCAgent
 
-        return BCAgent.load(path)
-    if algo in FIRST_ORDER_ALGOS:
-        from .first_order.agent import FirstOrderAgent
+def _compiled(path):
+    from .compiled_rl.agent import CompiledAgent
 
-        return FirstOrderAgent.load(path)
-    if algo == "dagger":  # a student of a stored teacher
-        from .imitation.student_policy import StudentAgent
+    return CompiledAgent.load(path)
 
-        return StudentAgent.load(path)
-    if algo == "pose_reader":  # the block's pose read off frames, ahead of a stored state policy
-        from .perception.pose_reader import POLICY_DIR, ReaderAgent
 
-        return ReaderAgent(load_agent(Path(path) / POLICY_DIR))
-    if algo == "keypoint_reader":  # learned keypoints of the block, ahead of a stored state policy
-        from .perception.keypoint_reader import KeypointReader
-        from .perception.pose_reader import POLICY_DIR, ReaderAgent
+def _bc(path):  # behaviour cloning and DAgger (of the planner)
+    from .imitation.bc import BCAgent
 
-        return ReaderAgent(load_agent(Path(path) / POLICY_DIR), KeypointReader.load(path).read_state)
-    if algo == "diffusion":
-        from .imitation.diffusion import DiffusionAgent
+    return BCAgent.load(path)
 
-        return DiffusionAgent.load(path)
-    raise ValueError(f"model directory {str(model_dir)!r} holds a run of unknown algo {algo!r}")
+
+def _first_order(path):
+    from .first_order.agent import FirstOrderAgent
+
+    return FirstOrderAgent.load(path)
+
+
+def _student(path):  # a student of a stored teacher
+    from .imitation.student_policy import StudentAgent
+
+    return StudentAgent.load(path)
+
+
+def _pose_reader(path):  # the block's pose read off frames by its colour, ahead of a stored state policy
+    from .perception.pose_reader import POLICY_DIR, ReaderAgent
+
+    return ReaderAgent(load_agent(Path(path) / POLICY_DIR))
+
+
+def _keypoint_reader(path):  # learned keypoints of the block, ahead of a stored state policy
+    from .perception.keypoint_reader import KeypointReader
+    from .perception.pose_reader import POLICY_DIR, ReaderAgent
+
+    return ReaderAgent(load_agent(Path(path) / POLICY_DIR), KeypointReader.load(path).read_state)
+
+
+def _diffusion(path):
+    from .imitation.diffusion import DiffusionAgent
+
+    return DiffusionAgent.load(path)
+
+
+def _pusht_diffusion(path):  # Diffusion Policy on its own push-T layout (gym-pusht's units)
+    from .imitation.pusht_policy import PushTDiffusionAgent
+
+    return PushTDiffusionAgent.load(path)
+
+
+LOADERS = {**dict.fromkeys(SB3_ALGOS, _sb3), **dict.fromkeys(COMPILED_ALGOS, _compiled), "bc": _bc,
+           **dict.fromkeys(FIRST_ORDER_ALGOS, _first_order), "dagger": _student, "pose_reader": _pose_reader,
+           "keypoint_reader": _keypoint_reader, "diffusion": _diffusion, "diffusion_pusht": _pusht_diffusion}
+
+
+def missing_extra(model_dir) -> str | None:
+    """What loading the model in ``model_dir`` needs that is not installed, in one line (the
+    extra and how to install it), or None; a reader: its state policy's needs."""
+    algo = run_algo(model_dir)
+    if algo in READER_ALGOS:
+        from .perception.pose_reader import POLICY_DIR
+
+        return missing_extra(Path(model_dir) / POLICY_DIR)
+    extra = ALGO_EXTRAS.get(algo)
+    absent = [m for m in EXTRAS.get(extra, ()) if not _installed(m)]
+    return (f"its learner ({algo}) needs the `{extra}` extra ({', '.join(absent)} not installed): "
+            f"pip install -e '.[{extra}]'") if absent else None
+
+
+def _installed(module: str) -> bool:
+    try:
+        return importlib.util.find_spec(module) is not None
+    except (ImportError, ValueError):
+        return False
+
+
+def stored_models(folder=None) -> Path:
+    """The folder of stored models: ``folder`` if given, else ``./models`` where it exists,
+    else the checkout's ``models/`` (an editable install run from another folder); a
+    ValueError says where it looked and how to point it there."""
+    if folder is not None:
+        if not Path(folder).is_dir():
+            raise ValueError(f"--models {str(folder)!r} is not a folder")
+        return Path(folder)
+    for candidate in (Path(MODELS_DIR), CHECKOUT / MODELS_DIR):
+        if candidate.is_dir():
+            return candidate
+    raise ValueError(f"no stored models in ./{MODELS_DIR} or {CHECKOUT / MODELS_DIR}: pass --models DIR "
+                     "(a clone's models/ folder)")
 
 
 def agent_loader(iterate: str = "chosen"):
@@ -82,8 +168,14 @@ def agent_loader(iterate: str = "chosen"):
     return load_agent if iterate == "chosen" else partial(load_agent, iterate=iterate)
 
 
-def evaluate_model(model_dir, iterate: str = "chosen", **kwargs) -> dict:
-    """``agents.evaluation.evaluate.evaluate_model`` with the agent of ``model_dir``'s learner
-    (``iterate``: as ``load_agent``; keywords: suite, n_tasks, rho, out, progress, executor,
-    workers, address, substeps)."""
-    return evaluate.evaluate_model(model_dir, agent_loader(iterate), **kwargs)
+def evaluate_model(model_dir, iterate: str = "chosen", world: str | None = None, **kwargs) -> dict:
+    """The agent of ``model_dir``'s learner (``iterate``: as ``load_agent``), or every seed of
+    a sweep: on a seeded LogPush suite (``agents.evaluation.evaluate.evaluate_model``;
+    keywords: suite, n_tasks, rho, out, progress, executor, workers, address, substeps), or in
+    ``world`` (``agents.evaluation.episodes.evaluate_in_world``; keywords: episodes,
+    first_seed, max_steps, out, progress, executor, workers, address)."""
+    if world is None:
+        return evaluate.evaluate_model(model_dir, agent_loader(iterate), **kwargs)
+    from .evaluation.episodes import evaluate_in_world
+
+    return evaluate_in_world(model_dir, agent_loader(iterate), world, **kwargs)

@@ -1,5 +1,5 @@
 """Both missions, as a newcomer runs them (on one task and a few stored learners, to stay
-short): the table printed with every method, the side-by-side picture and GIF written, and
+short, from a folder of their own): the table printed with every method, the side-by-side picture and GIF written, and
 in gym-pusht the table in LeRobot's metrics and the pictures from gym-pusht's own frames."""
 import json
 
@@ -22,8 +22,10 @@ def table_rows(printed: str) -> dict:
     ("logpush", ["shac", "dagger student"], "success_rate"),
     ("gym-pusht", ["shac", "student of shac best"], "pc_success"),
 ])
-def test_mission_prints_every_method_and_draws_them(world, methods, metric, tmp_path, capsys):
+def test_mission_prints_every_method_and_draws_them(world, methods, metric, tmp_path, capsys, monkeypatch):
+    """Run from a folder other than the checkout: the stored models are found all the same."""
     pytest.importorskip("gym_pusht") if world == "gym-pusht" else None
+    monkeypatch.chdir(tmp_path)
     executor = ["--executor", "local"] if world == "gym-pusht" else ["--workers", "2"]  # and spawned workers
     main(["mission", "--world", world, "--tasks", "1", "--methods", *methods, "--out", str(tmp_path), "--no-progress",
           *executor])

@@ -49,9 +49,11 @@ from ..evaluation.statistics import (
     interval_estimates,
     probability_of_improvement,
 )
+from ..evaluation.stored_files import read_json
 from ..evaluation.episodes import EPISODE_KEYS, max_reward, run_episode, world_id
 from ..evaluation.suites import standard_suite
 from ..checkpoints import Journal, write_text
+from ..models import missing_extra, stored_models
 from ..teaching.teacher import PLANNER_EXPERTS
 from ..executor import add_executor_arguments, check_executor, chunks, run_jobs
 from .method_names import METHOD_GROUPS, METHOD_NAMES, PLANNER_NAMES, RL_METHODS, RL_NAMES, SHOOTING_NAMES
@@ -149,13 +151,13 @@ def rl_methods(preset: str, quick: bool, models: Path, out: Path, timesteps: int
             note = f"quick: trained {run['env_steps']} steps on the spot"
         elif seed_dirs(folder):
             for run_dir in seed_dirs(folder):
-                run = json.loads((run_dir / "run.json").read_text())
+                run = read_json(run_dir / "run.json")
                 methods.append(Method(name, partial(stored_agent, path=str(run_dir.resolve()), iterate=iterate), False,
                                       run["wall_time_s"], run["env_steps"], f"stored sweep {folder.name} (training per seed)",
                                       run["seed"], str(run_dir)))
             continue
         elif (folder / "run.json").is_file():
-            run = json.loads((folder / "run.json").read_text())
+            run = read_json(folder / "run.json")
             note = f"stored model {folder.name}"
         else:
             print(f"skipping {name}: no trained model in {folder} (train it with `logpush train`)")
@@ -185,7 +187,7 @@ def imitation_methods(preset: str, quick: bool, models: Path, out: Path, progres
         run = train_bc(out / "quick_demos", folder, epochs=50, progress=progress)
         note = f"quick: {QUICK_DEMOS} demos and training on the spot"
     elif is_bc_model(folder):
-        run = json.loads((folder / "run.json").read_text())
+        run = read_json(folder / "run.json")
         note = f"stored model {folder.name}"
     else:
         print(f"skipping bc: no trained model in {folder} (make demos with `logpush demos`, then `logpush train --algo bc`)")
@@ -205,7 +207,7 @@ def dagger_methods(preset: str, quick: bool, models: Path, names):
     if not is_bc_model(folder):
         print(f"skipping dagger: no model in {folder} (make one with `logpush dagger`)")
         return []
-    run = json.loads((folder / "run.json").read_text())
+    run = read_json(folder / "run.json")
     data = f"{run['episodes']} demos + {run['dagger']['history'][-1]['samples']} DAgger states"
     return [bc_method("dagger", folder, run, f"stored model {folder.name}", data)]
 
@@ -225,8 +227,12 @@ def stored_methods(preset: str, quick: bool, models: Path, names, iterate: str =
         if not runs:
             algo = "dagger" if "student" in name else name.split()[0]
             print(f"skipping {name}: no trained model in {folder} (train it with `logpush train --algo {algo}`)")
+        needs = missing_extra(runs[0]) if runs else None
+        if needs:
+            print(f"skipping {name}: {needs}")
+            continue
         for run_dir in runs:
-            run = json.loads((run_dir / "run.json").read_text())
+            run = read_json(run_dir / "run.json")
             make = partial(stored_agent, path=str(run_dir.resolve()), iterate=iterate)
             obs_type = run.get("obs_type", "state")
             if name.startswith("diffusion"):
@@ -240,7 +246,7 @@ def stored_methods(preset: str, quick: bool, models: Path, names, iterate: str =
             elif run["algo"] in ("pose_reader", "keypoint_reader"):  # a reader ahead of a state policy: with its training
                 from ..perception.pose_reader import POLICY_DIR
 
-                student = json.loads((run_dir / POLICY_DIR / "run.json").read_text())
+                student = read_json(run_dir / POLICY_DIR / "run.json")
                 before = student["wall_time_s"] + teacher_seconds(models, student)
                 method = Method(name, make, False, run["wall_time_s"] + before, run["samples"],
                                 f"stored model {folder.name}; the block's pose read off the frame by {run['reader']} "
@@ -256,13 +262,11 @@ def stored_methods(preset: str, quick: bool, models: Path, names, iterate: str =
 
 def bc_method(name: str, folder: Path, run: dict, note: str, data: str, make=None) -> Method:
     """The Method of the imitation model in ``folder`` (its ``run.json``: ``run``; ``make``
-    its controller factory, BC's by default): compute is the planning that made its data
-    plus its training; ``data`` says what it learned from."""
-    from ..imitation.bc import BCAgent
-
+    its controller factory, the stored agent's by default): compute is the planning that made
+    its data plus its training; ``data`` says what it learned from."""
     note += f"; {data}, planning {run['dataset_planning_time_s']:.0f} s + training {run['wall_time_s']:.0f} s"
     compute = run["wall_time_s"] + run["dataset_planning_time_s"]
-    make = make or partial(stored_agent, cls=BCAgent, path=str(folder.resolve()))
+    make = make or partial(stored_agent, path=str(folder.resolve()))
     return Method(name, make, False, compute, run["samples"], note)
 
 
@@ -286,21 +290,19 @@ def planner_methods(plan_rho: float, horizon: Optional[int], names, options: Opt
     return [Method(name, makers[name], True) for name in PLANNER_NAMES + SHOOTING_NAMES if name in names]
 
 
-def stored_agent(env, path: str, cls=None, iterate: str = "chosen"):
-    """``cls.load(path)`` (``cls`` None: ``agents.models.load_agent(path, iterate)``): a stored
-    agent as a controller factory (``env`` unused)."""
-    if cls is None:
-        from ..models import load_agent
+def stored_agent(env, path: str, iterate: str = "chosen"):
+    """``agents.models.load_agent(path, iterate)``: a stored agent as a controller factory
+    (``env`` unused)."""
+    from ..models import load_agent
 
-        return load_agent(path, iterate)
-    return cls.load(path)
+    return load_agent(path, iterate)
 
 
 def teacher_seconds(models: Path, student_run: dict) -> float:
     """The training wall time (s) of a student's teacher (0 for a planner, which has none)."""
     if student_run["teacher"] in PLANNER_EXPERTS:
         return 0.0
-    return json.loads((models / teacher_folder(student_run) / "run.json").read_text())["wall_time_s"]
+    return read_json(models / teacher_folder(student_run) / "run.json")["wall_time_s"]
 
 
 def teacher_folder(student_run: dict) -> str:
@@ -432,7 +434,7 @@ def previous_run(out: Path, keep) -> tuple:
     ``out`` (its run.json, results.csv and trajectories.npz; nothing when there is none)."""
     if not (out / "run.json").is_file():
         return [], [], {}, {}, {}
-    run = json.loads((out / "run.json").read_text())
+    run = read_json(out / "run.json")
     failed = {}
     with np.load(out / "trajectories.npz") as stored:
         trajectories = {name: stored[name] for name in stored.files if name in keep}
@@ -459,7 +461,7 @@ def training_curves(methods) -> dict:
             for name, dirs in run_dirs.items()}
 
 
-def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare", models="models",
+def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare", models=None,
             tasks: Optional[int] = None, timesteps: Optional[int] = None, sweep=None, max_steps: Optional[int] = None,
             horizon: Optional[int] = None, methods=("all",), append: bool = False, progress: bool = True,
             executor: str = "local", workers: Optional[int] = None, address: Optional[str] = None,
@@ -524,12 +526,13 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
         raise ValueError(f"append: no earlier run to keep in {str(out)!r} (its run.json, results.csv and "
                          f"trajectories.npz are missing), so the other methods' results would be lost; run without --append")
     results, summary, trajectories, curves, failed = previous_run(out, kept)
-    if results and json.loads((out / "run.json").read_text())["settings"] != settings:
+    if results and read_json(out / "run.json")["settings"] != settings:
         raise ValueError(f"append: the earlier run in {str(out)!r} has other settings than {settings}")
+    models = None if quick else stored_models(models)
     methods = planner_methods(None if in_world else base_rho, horizon, names, planner_options) + rl_methods(
-        preset, quick, Path(models), out, int(timesteps or mode["timesteps"] or 0), progress, names, iterate
-    ) + imitation_methods(preset, quick, Path(models), out, progress, names) + dagger_methods(
-        preset, quick, Path(models), names) + stored_methods(preset, quick, Path(models), names, iterate)
+        preset, quick, models, out, int(timesteps or mode["timesteps"] or 0), progress, names, iterate
+    ) + imitation_methods(preset, quick, models, out, progress, names) + dagger_methods(
+        preset, quick, models, names) + stored_methods(preset, quick, models, names, iterate)
     cells = [(method, rho) for method in methods for rho in (rhos if method.planner or not in_world else rhos[:1])]
     jobs, owners = [], []
     for k, (method, rho) in enumerate(cells):
@@ -562,7 +565,8 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
             computed.append(summarize(method, rows, sum(r["steps"] for r in rows)))
     summary += pool_runs(computed, results, base_rho)
     if in_world:
-        add_beside(summary, beside if beside is not None else Path("docs/compare") / preset / "summary.csv")
+        add_beside(summary, beside if beside is not None else Path(models or ".").resolve().parent / "docs" / "compare"
+                   / preset / "summary.csv")
     order = {name: i for i, name in enumerate(METHOD_NAMES)}
     summary.sort(key=lambda row: order[row["method"]])
     results.sort(key=lambda row: order[row["method"]])
@@ -625,7 +629,7 @@ def redraw(out) -> dict:
     out = Path(out)
     if not (out / "run.json").is_file():
         raise ValueError(f"redraw: {str(out)!r} holds no comparison (no run.json)")
-    settings = json.loads((out / "run.json").read_text())["settings"]
+    settings = read_json(out / "run.json")["settings"]
     results, summary, trajectories, curves, failed = previous_run(out, METHOD_NAMES)
     with (out / "rho_sweep.csv").open(newline="") as f:
         sweep_rows = [dict(method=r["method"], exec_rho=float(r["exec_rho"]), success_rate=float(r["success_rate"]))
@@ -670,7 +674,8 @@ def add_subcommands(subparsers) -> None:
     cmd.add_argument("--preset", choices=sorted(PRESET_ENV), default="pusht")
     cmd.add_argument("--quick", action="store_true", help="few tasks, tiny RL models trained on the spot")
     cmd.add_argument("--out", default="logpush_out/compare")
-    cmd.add_argument("--models", default="models", help="stored `logpush train` outputs (full mode)")
+    cmd.add_argument("--models", default=None, help="stored `logpush train` outputs (full mode; default ./models, "
+                                                    "else the checkout's models/)")
     cmd.add_argument("--tasks", type=int, default=None, help=f"tasks of the test suite (quick {QUICK['tasks']}, full {FULL['tasks']})")
     cmd.add_argument("--timesteps", type=int, default=None, help=f"quick mode's RL budget per agent ({QUICK['timesteps']})")
     cmd.add_argument("--sweep", type=float, nargs="+", default=None, help="execution rhos of the sweep, N m")

@@ -11,6 +11,7 @@ only gym-pusht's observation; the table has LeRobot's metrics, and the picture a
 gym-pusht's own frames."""
 from __future__ import annotations
 
+import importlib.util
 import os
 
 from .compare import compare
@@ -38,7 +39,7 @@ WORLDS = ("logpush", "gym-pusht")
 MISSION_WORKERS = 4  # at most: worker processes side by side (each imports and compiles anew)
 
 
-def mission(tasks: int = MISSION_TASKS, out=None, models="models", progress: bool = True,
+def mission(tasks: int = MISSION_TASKS, out=None, models=None, progress: bool = True,
             iterate: str = "chosen", world: str = "logpush", methods=None, executor: str = "processes",
             workers: int | None = None) -> dict:
     """``compare`` on push-T with ``MISSION_METHODS`` (``world`` gym-pusht: on ``pusht_gym``
@@ -46,10 +47,14 @@ def mission(tasks: int = MISSION_TASKS, out=None, models="models", progress: boo
     gym-pusht episodes) at the preset's rho only (the stored learners: their chosen
     iterate, or ``iterate`` ``last``), its jobs on ``workers`` spawned processes (default: the
     cores, at most ``MISSION_WORKERS``; ``executor`` local: in this process); prints its
-    summary table and returns the files written."""
+    summary table and returns the files written.  ``models``: the stored models' folder
+    (default ``./models``, else the checkout's); a learner whose extra is not installed is
+    skipped with a line naming it."""
     if world not in WORLDS:
         raise ValueError(f"unknown world {world!r}; choose one of {list(WORLDS)}")
     in_world = world == "gym-pusht"
+    if in_world and importlib.util.find_spec("gym_pusht") is None:
+        raise ValueError("--world gym-pusht needs the `gym` extra (gym-pusht not installed): pip install -e '.[gym]'")
     out = out or ("logpush_out/mission_gym_pusht" if in_world else "logpush_out/mission")
     result = compare("pusht_gym" if in_world else "pusht", out=out, models=models, tasks=tasks, sweep=(),
                      methods=methods or (WORLD_MISSION_METHODS if in_world else MISSION_METHODS), progress=progress,
@@ -72,7 +77,8 @@ def add_subcommands(subparsers) -> None:
                      help="logpush (push-T's test tasks) or gym-pusht (its seeded episodes, through the bridge)")
     cmd.add_argument("--methods", nargs="+", default=None, help="a subset of the mission's methods (all)")
     cmd.add_argument("--out", default=None, help="logpush_out/mission (gym-pusht: logpush_out/mission_gym_pusht)")
-    cmd.add_argument("--models", default="models", help="stored `logpush train` outputs")
+    cmd.add_argument("--models", default=None,
+                     help="stored `logpush train` outputs (./models, else the checkout's models/)")
     cmd.add_argument("--no-progress", action="store_true")
     cmd.add_argument("--executor", default="processes", choices=("local", "processes"),
                      help="processes (spawned worker processes side by side) or local (one job after another, in "

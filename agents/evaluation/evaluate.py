@@ -16,6 +16,7 @@ from .runs import seed_dirs
 from .suites import Suite, get_suite, preset_of, standard_suite
 
 DEFAULT_OUT = Path("logpush_out/eval")  # evaluation outputs, per model directory
+SUCCESS_THRESHOLD = 0.95  # gym-pusht's coverage line (its reward is clip(coverage / 0.95, 0, 1))
 ROW_KEYS = ("seed", "success", "steps_to_success", "steps", "return", "final_coverage", "final_pos_error",
             "final_angle_error", "max_coverage")
 
@@ -86,6 +87,12 @@ def _rollout(agent, env, seeds, bar) -> list[dict]:
     ]
 
 
+def max_reward(max_coverage: float) -> float:
+    """gym-pusht's reward at the episode's best coverage, Diffusion Policy's push-T score of an
+    episode: clip(coverage / 0.95, 0, 1)."""
+    return float(np.clip(max_coverage / SUCCESS_THRESHOLD, 0.0, 1.0))
+
+
 def summarize(rows: list[dict]) -> dict:
     """Success rate, means of the final coverage and errors, mean steps to success (successes only)."""
     to_success = [r["steps_to_success"] for r in rows if r["success"]]
@@ -132,18 +139,25 @@ def evaluate_model(model_dir, load, suite: str | None = None, n_tasks: int | Non
     (``ModelParams``; more than 1 with a small rho is the near-hard check); writes the
     per-task CSV ``eval_<preset>_<split>.csv`` into ``out`` (default
     ``logpush_out/eval/<model dir name>``, never into the model directory unless asked) and
-    returns the summary.  On a sweep directory (``seed_<k>/`` runs) see ``evaluate_sweep``."""
+    returns the summary, with the success rate's 95% bootstrap interval over tasks and
+    Diffusion Policy's score (the mean of clip(max coverage / 0.95, 0, 1)).  On a sweep directory (``seed_<k>/`` runs) see ``evaluate_sweep``."""
     out = Path(out) if out is not None else DEFAULT_OUT / Path(model_dir).resolve().name
     runs = seed_dirs(model_dir)
     if runs:
         return evaluate_sweep(model_dir, load, runs, suite, n_tasks, rho, out, progress, executor, workers, address,
                               substeps)
+    from .statistics import interval_estimates
+
     agent = load(model_dir)
     chosen, rho, rows, wall = evaluate_agent(agent, suite, n_tasks, rho, progress, substeps)
     path = write_csv(rows, out / f"eval_{chosen.name.replace('/', '_')}.csv")
+    success = interval_estimates({"success": [[float(r["success"])] for r in rows]})["success"]
+    acting = ({"acting_ms_per_env_step": 1e3 * agent.acting_time_s / max(agent.acted_steps, 1)}
+              if hasattr(agent, "acted_steps") else {})  # the agents that time their own acting
     return {"model": str(model_dir), "iterate": getattr(agent, "iterate", "last"), "suite": chosen.name,
-            "env_id": chosen.env_id, "rho": rho, "substeps": substeps,
-            **summarize(rows), "wall_time_s": wall, "csv": str(path)}
+            "env_id": chosen.env_id, "rho": rho, "substeps": substeps, **summarize(rows),
+            "success_rate_ci95": success["mean_ci"], "dp_score": float(np.mean([max_reward(r["max_coverage"]) for r in rows])),
+            **acting, "wall_time_s": wall, "csv": str(path)}
 
 
 def evaluate_sweep(model_dir, load, runs, suite, n_tasks, rho, out: Path, progress: bool, executor: str = "local",

@@ -6,6 +6,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from .stored_files import read_json
+
 RUN_FILE = "run.json"
 SWEEP_FILE = "sweep.json"
 SEED_PREFIX = "seed_"
@@ -34,7 +36,7 @@ def stored_path(path) -> str:
 def saved_algo(model_dir) -> str | None:
     """The ``algo`` in ``model_dir/run.json``, or None where there is no run.json."""
     path = Path(model_dir) / RUN_FILE
-    return json.loads(path.read_text()).get("algo") if path.is_file() else None
+    return read_json(path).get("algo") if path.is_file() else None
 
 
 BEST_DIR = "best"

@@ -36,6 +36,7 @@ from logpush_env import functional as F
 
 from .. import checkpoints
 from ..evaluation.runs import saved_algo, stored_path
+from ..evaluation.stored_files import read_json
 from ..rl.pixel_encoder import conv_encoder, pusher_from_frames
 from .datasets import IMAGE_SIZE as PIXELS
 from .datasets import config_of, read_zarr, replay_path
@@ -248,7 +249,7 @@ def read_run(model_dir, algo: str) -> dict:
     run_path = Path(model_dir) / RUN_FILE
     if not run_path.is_file():
         raise ValueError(f"no {RUN_FILE} in model directory {str(model_dir)!r}: not a {algo} training output")
-    run = json.loads(run_path.read_text())
+    run = read_json(run_path)
     if run.get("algo") != algo:
         raise ValueError(f"{str(model_dir)!r} holds a {run.get('algo')!r} model, not {algo!r}")
     return run

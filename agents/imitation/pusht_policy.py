@@ -9,8 +9,10 @@ the block's 9 keypoints and the agent's position (20 numbers, px), both min-max 
 
 ``PushTDiffusionPolicy.act(obs)`` reads gym-pusht's own ``state`` observation (agent x, y,
 block x, y, angle), places the keypoints from it and returns gym-pusht's absolute target
-(px); ``evaluate_plain`` runs it in ``gym.make("gym_pusht/PushT-v0")`` with nothing between
-the two, and reports LeRobot's ``pc_success`` and ``avg_max_reward``.
+(px); ``PushTDiffusionAgent`` is it in LogPush's units (the agent that ``agents.models``
+loads), and ``logpush evaluate --world gym-pusht`` (``evaluate_plain``) runs it in
+``gym.make("gym_pusht/PushT-v0")`` with nothing between the two, and reports LeRobot's
+``pc_success`` and ``avg_max_reward``.
 """
 from __future__ import annotations
 
@@ -21,13 +23,18 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from logpush_env.gym_frame import points_to_gym, points_to_logpush, pose_to_gym
+from logpush_env.params import preset
+
 from ..evaluation.runs import RUN_FILE, stored_path
+from ..evaluation.stored_files import read_json
+from ..evaluation.suites import preset_of
 from .diffusion import MinMax, check_settings, edge_padded, history_index, network, sample, schedulers, train_epoch
 from .pusht_zarr import block_keypoints, read_pusht_zarr
 
 ALGO = "diffusion_pusht"
 MODEL_FILE = "model.pt"
-PLAIN_ID = "gym_pusht/PushT-v0"
+GYM_ENV_ID = "logpush_env/PushTGym-v0"  # LogPush's model calibrated to gym-pusht, where the agent acts in LogPush
 
 
 def features(states_px) -> np.ndarray:
@@ -111,7 +118,7 @@ class PushTDiffusionPolicy:
 
     @classmethod
     def load(cls, model_dir, seed: int = 0) -> "PushTDiffusionPolicy":
-        run = json.loads((Path(model_dir) / RUN_FILE).read_text())
+        run = read_json(Path(model_dir) / RUN_FILE)
         if run.get("algo") != ALGO:
             raise ValueError(f"{str(model_dir)!r} holds no push-T zarr diffusion policy (algo {run.get('algo')!r})")
         model = network(check_settings(run["settings"]), len(run["obs_norm"]["low"]))
@@ -137,53 +144,47 @@ class PushTDiffusionPolicy:
         return action[0] if obs.ndim == 1 else action
 
 
+class PushTDiffusionAgent:
+    """The policy as an agent of ``agents.models``: ``act(obs)`` on LogPush ``pusht_gym``'s
+    state observations (6,) or (N, 6), m, maps them to gym-pusht's state (px), and its target
+    back to the move onto it, clipped to [-1, 1] (LogPush's pusher lands where it is sent).
+    ``gym_policy`` is the policy itself, which ``--world gym-pusht`` runs in plain gym-pusht."""
+
+    batched = True
+    obs_type = "state"
+    env_id = GYM_ENV_ID
+
+    def __init__(self, policy: PushTDiffusionPolicy):
+        self.gym_policy, self.params = policy, preset(preset_of(GYM_ENV_ID))
+        self.rho = float(self.params.rho)
+
+    @classmethod
+    def load(cls, model_dir) -> "PushTDiffusionAgent":
+        return cls(PushTDiffusionPolicy.load(model_dir))
+
+    def reset(self) -> None:
+        self.gym_policy.reset()
+
+    def act(self, obs) -> np.ndarray:
+        obs = np.asarray(obs, np.float64)
+        batch = np.atleast_2d(obs)
+        if batch.shape[1:] != (6,) or obs.ndim > 2:
+            raise ValueError(f"state observation must have shape (6,) or (N, 6), got shape {obs.shape}")
+        poses = [pose_to_gym((x, y, np.arctan2(s, c))) for x, y, c, s in batch[:, 2:]]
+        states_px = np.concatenate([points_to_gym(batch[:, :2]), np.reshape(poses, (-1, 3))], axis=1)
+        target = points_to_logpush(self.gym_policy.act(states_px))
+        action = np.clip((target - batch[:, :2]) / self.params.u_max, -1.0, 1.0)
+        return action if obs.ndim == 2 else action[0]
+
+
 def evaluate_plain(model_dir, episodes: int = 500, first_seed: int = 0, max_steps: int = 300, out=None,
                    progress: bool = True, batch: int = 50) -> dict:
     """The policy in plain ``gym.make("gym_pusht/PushT-v0", obs_type="state")`` on seeds
     ``first_seed, ...``, ``batch`` episodes in lockstep (one denoising pass for all): LeRobot's
-    ``pc_success`` and ``avg_max_reward`` (``episodes.csv`` in ``out``)."""
-    import gymnasium as gym
-    import gym_pusht  # noqa: F401  (registers gym_pusht/PushT-v0)
-    from tqdm import tqdm
-
-    from ..evaluation.episodes import EPISODE_KEYS, check_counts, world_summary
-    from ..evaluation.evaluate import write_csv
+    ``pc_success`` and ``avg_max_reward`` (``episodes.csv`` in ``out``), as ``logpush evaluate
+    --world gym-pusht`` gives them (``evaluation.episodes.evaluate_in_world``)."""
+    from ..evaluation.episodes import check_counts, evaluate_in_world
 
     check_counts(episodes, batch, first_seed)
-    policy = PushTDiffusionPolicy.load(model_dir)
-    seeds = list(range(int(first_seed), int(first_seed) + int(episodes)))
-    envs = [gym.make(PLAIN_ID, obs_type="state", max_episode_steps=max_steps) for _ in range(min(batch, len(seeds)))]
-    rows, start = [], time.perf_counter()
-    bar = tqdm(total=len(seeds), desc="gym-pusht", unit="episode", disable=not progress)
-    for k in range(0, len(seeds), len(envs)):
-        chunk = seeds[k : k + len(envs)]
-        obs = np.array([env.reset(seed=seed)[0] for env, seed in zip(envs, chunk)])
-        policy.reset()
-        live = np.ones(len(chunk), bool)
-        best, success_at, steps, info = np.zeros(len(chunk)), [None] * len(chunk), np.zeros(len(chunk), int), \
-            [None] * len(chunk)
-        for t in range(1, max_steps + 1):
-            actions = policy.act(obs)
-            for i in np.flatnonzero(live):
-                obs[i], _, terminated, truncated, info[i] = envs[i].step(actions[i])
-                best[i], steps[i] = max(best[i], float(info[i]["coverage"])), t
-                if info[i]["is_success"] and success_at[i] is None:
-                    success_at[i] = t
-                live[i] = not (terminated or truncated)
-            if not live.any():
-                break
-        rows += [{"seed": seed, "success": bool(info[i]["is_success"]), "steps_to_success": success_at[i],
-                  "steps": int(steps[i]), "final_coverage": float(info[i]["coverage"]), "final_pos_error_m": None,
-                  "final_angle_error_rad": None, "max_coverage": float(best[i]), "compute_s": None}
-                 for i, seed in enumerate(chunk)]
-        bar.update(len(chunk))
-    bar.close()
-    for env in envs:
-        env.close()
-    out = Path(out) if out is not None else Path("logpush_out/eval") / Path(model_dir).resolve().name / "gym-pusht"
-    path = write_csv(rows, out / "episodes.csv", EPISODE_KEYS)
-    summary = {"model": stored_path(model_dir), "world": "gym-pusht (plain)", "first_seed": int(first_seed),
-               "batch": len(envs), **world_summary(rows), "wall_time_s": time.perf_counter() - start,
-               "csv": stored_path(path)}
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
-    return summary
+    return evaluate_in_world(model_dir, PushTDiffusionAgent.load, "gym-pusht", episodes, first_seed, max_steps, out,
+                             progress, batch=batch)
