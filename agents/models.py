@@ -134,12 +134,13 @@ def missing_extra(model_dir) -> str | None:
 
         return missing_extra(Path(model_dir) / POLICY_DIR)
     extra = ALGO_EXTRAS.get(algo)
-    absent = [m for m in EXTRAS.get(extra, ()) if not _installed(m)]
+    absent = [m for m in EXTRAS.get(extra, ()) if not installed(m)]
     return (f"its learner ({algo}) needs the `{extra}` extra ({', '.join(absent)} not installed): "
             f"pip install -e '.[{extra}]'") if absent else None
 
 
-def _installed(module: str) -> bool:
+def installed(module: str) -> bool:
+    """Whether ``module`` can be imported (found, not imported)."""
     try:
         return importlib.util.find_spec(module) is not None
     except (ImportError, ValueError):

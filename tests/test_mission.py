@@ -40,3 +40,11 @@ def test_mission_prints_every_method_and_draws_them(world, methods, metric, tmp_
         frame = np.array(gif.convert("RGB"))
     if world == "gym-pusht":  # gym-pusht's own frame: its light-green goal T is in it
         assert np.any(np.all(np.abs(frame.astype(int) - (144, 238, 144)) < 12, axis=-1))
+
+
+def test_the_gym_pusht_mission_without_gym_pusht_names_its_extra(cli_error, monkeypatch):
+    from agents.compare import mission
+
+    monkeypatch.setattr(mission, "installed", lambda module: module != "gym_pusht")
+    assert "needs the `gym` extra (gym-pusht not installed): pip install -e '.[gym]'" in cli_error(
+        ["mission", "--world", "gym-pusht", "--tasks", "1"])

@@ -2,6 +2,7 @@
 makes has a loader, a damaged model is named in one line (the file and what is wrong), a
 learner whose extra is not installed is named with the extra, the stored models are found
 from any folder, and Diffusion Policy on its own push-T layout acts in LogPush's units."""
+import importlib.util
 import pickle
 import shutil
 import zipfile
@@ -59,8 +60,14 @@ def test_each_kind_of_stored_file_is_read_by_its_structure(tmp_path):
         np.save(f, np.arange(10.0))
         np.save(f, np.float64(3.0))
     (tmp_path / "e.json").write_text('{"algo": "ppo"}')
+    kinds = ["a.npz", "b.pt", "c.pkl", "d.eqx", "e.json"]
+    if importlib.util.find_spec("msgpack"):  # flax's, with the `rl` extra
+        import msgpack
+
+        (tmp_path / "f.msgpack").write_bytes(msgpack.packb({"w": list(range(1000))}))
+        kinds.append("f.msgpack")
     assert damage(tmp_path) is None and read_json(tmp_path / "e.json") == {"algo": "ppo"}
-    for name in ("a.npz", "b.pt", "c.pkl", "d.eqx", "e.json"):
+    for name in kinds:
         shutil.copy(tmp_path / name, tmp_path / f"whole_{name}")
         cut(tmp_path / name, 0.9)
         problem = damage(tmp_path)
@@ -76,7 +83,7 @@ def test_each_kind_of_stored_file_is_read_by_its_structure(tmp_path):
 
 
 def test_a_learner_whose_extra_is_missing_is_named_with_the_extra(monkeypatch, cli_error, capsys):
-    monkeypatch.setattr(registry, "_installed", lambda module: module not in ("diffusers", "equinox"))
+    monkeypatch.setattr(registry, "installed", lambda module: module not in ("diffusers", "equinox"))
     assert registry.missing_extra(MODELS / "diffusion_pusht") == (
         "its learner (diffusion) needs the `diffusion` extra (diffusers not installed): pip install -e '.[diffusion]'")
     assert "`learn` extra (equinox not installed)" in registry.missing_extra(MODELS / "pusht_shac")

@@ -11,9 +11,9 @@ only gym-pusht's observation; the table has LeRobot's metrics, and the picture a
 gym-pusht's own frames."""
 from __future__ import annotations
 
-import importlib.util
 import os
 
+from ..models import installed
 from .compare import compare
 from .method_names import METHOD_NAMES
 
@@ -53,7 +53,7 @@ def mission(tasks: int = MISSION_TASKS, out=None, models=None, progress: bool = 
     if world not in WORLDS:
         raise ValueError(f"unknown world {world!r}; choose one of {list(WORLDS)}")
     in_world = world == "gym-pusht"
-    if in_world and importlib.util.find_spec("gym_pusht") is None:
+    if in_world and not installed("gym_pusht"):
         raise ValueError("--world gym-pusht needs the `gym` extra (gym-pusht not installed): pip install -e '.[gym]'")
     out = out or ("logpush_out/mission_gym_pusht" if in_world else "logpush_out/mission")
     result = compare("pusht_gym" if in_world else "pusht", out=out, models=models, tasks=tasks, sweep=(),

@@ -3,7 +3,8 @@ a ValueError, and ``damage(folder)`` says, in one line, which stored file in ``f
 not read whole and why (a truncated copy, a file that is not of its kind), or None.  Each
 kind is read by its structure alone, never by running it: JSON parsed, zip archives (torch's
 ``.pt``, SB3's ``.zip``, numpy's ``.npz``) tested member by member, equinox's ``.eqx`` (numpy
-arrays one after another) read to its end, pickles' opcodes walked to their STOP."""
+arrays one after another) read to its end, pickles' opcodes walked to their STOP, flax's
+``.msgpack`` unpacked whole."""
 from __future__ import annotations
 
 import json
@@ -59,8 +60,21 @@ def _pickle_problem(path: Path) -> str | None:
     return None
 
 
+def _msgpack_problem(path: Path) -> str | None:
+    try:
+        import msgpack  # flax's: without the `rl` extra the file is not read (nor loaded) at all
+    except ImportError:
+        return None
+    try:
+        msgpack.unpackb(path.read_bytes(), strict_map_key=False)
+    except ValueError as error:
+        return f"{path} is damaged: not a whole msgpack message (truncated?): {error}"
+    return None
+
+
 READERS = {".json": _json_problem, ".pt": _zip_problem, ".zip": _zip_problem, ".npz": _zip_problem,
-           ".eqx": _arrays_problem, ".pkl": _pickle_problem}  # by suffix: the stored files a model loads from
+           ".eqx": _arrays_problem, ".pkl": _pickle_problem,
+           ".msgpack": _msgpack_problem}  # by suffix: the stored files a model loads from
 
 
 def damage(folder) -> str | None:
