@@ -202,9 +202,9 @@ def dagger_methods(preset: str, quick: bool, models: Path, names):
     the labels' planning time plus all training (BC and the rounds)."""
     from ..imitation.bc import is_bc_model
 
-    folder = models / f"dagger_{preset}"
     if "dagger" not in names or quick:
         return []
+    folder = models / f"dagger_{preset}"
     if not is_bc_model(folder):
         print(f"skipping dagger: no model in {folder} (make one with `logpush dagger`)")
         return []
