@@ -25,8 +25,9 @@ and renamed, and the journal removed last.
 ``--quick`` uses a few tasks and trains tiny RL models (and BC on two demonstrations) on the
 spot (labelled ``quick``); the full mode loads the models stored by ``logpush train`` under
 ``--models`` (``agents.models.stored_models``: ``./models``, else the checkout's), skipping
-with one line each a learner whose extra is not installed.  ``--executor ray`` (``--workers``, ``--address``, ``--tasks-per-job``) runs the
-episodes as jobs on Ray (``agents.executor``), with the same files.
+with one line each a learner whose extra is not installed.  ``--executor ray``
+(``--workers``, ``--address``, ``--tasks-per-job``) runs the episodes as jobs on Ray
+(``agents.executor``), with the same files.
 """
 from __future__ import annotations
 

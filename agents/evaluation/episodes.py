@@ -214,4 +214,5 @@ def pose_errors(block_pose_px) -> dict:
 
     x, y, theta = pose_to_logpush(block_pose_px)
     diff = theta - GOAL_ANGLE
-    return {"final_pos_error_m": float(np.hypot(x, y)), "final_angle_error_rad": float(abs(np.arctan2(np.sin(diff), np.cos(diff))))}
+    return {"final_pos_error_m": float(np.hypot(x, y)),
+            "final_angle_error_rad": float(abs(np.arctan2(np.sin(diff), np.cos(diff))))}

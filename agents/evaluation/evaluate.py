@@ -140,7 +140,8 @@ def evaluate_model(model_dir, load, suite: str | None = None, n_tasks: int | Non
     per-task CSV ``eval_<preset>_<split>.csv`` into ``out`` (default
     ``logpush_out/eval/<model dir name>``, never into the model directory unless asked) and
     returns the summary, with the success rate's 95% bootstrap interval over tasks and
-    Diffusion Policy's score (the mean of clip(max coverage / 0.95, 0, 1)).  On a sweep directory (``seed_<k>/`` runs) see ``evaluate_sweep``."""
+    Diffusion Policy's score (the mean of clip(max coverage / 0.95, 0, 1)).  On a sweep
+    directory (``seed_<k>/`` runs) see ``evaluate_sweep``."""
     out = Path(out) if out is not None else DEFAULT_OUT / Path(model_dir).resolve().name
     runs = seed_dirs(model_dir)
     if runs:
@@ -156,7 +157,8 @@ def evaluate_model(model_dir, load, suite: str | None = None, n_tasks: int | Non
               if hasattr(agent, "acted_steps") else {})  # the agents that time their own acting
     return {"model": str(model_dir), "iterate": getattr(agent, "iterate", "last"), "suite": chosen.name,
             "env_id": chosen.env_id, "rho": rho, "substeps": substeps, **summarize(rows),
-            "success_rate_ci95": success["mean_ci"], "dp_score": float(np.mean([max_reward(r["max_coverage"]) for r in rows])),
+            "success_rate_ci95": success["mean_ci"],
+            "dp_score": float(np.mean([max_reward(r["max_coverage"]) for r in rows])),
             **acting, "wall_time_s": wall, "csv": str(path)}
 
 
