@@ -15,7 +15,7 @@ import time
 
 import gymnasium as gym
 import torch
-from stable_baselines3 import PPO
+from stable_baselines3 import PPO, SAC
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
 import logpush_env  # noqa: F401  (registers the ids)
@@ -29,19 +29,22 @@ def make_env(kind: str, env_id: str, n_envs: int, reward_type: str):
     return DummyVecEnv([lambda: gym.make(env_id, reward_type=reward_type) for _ in range(n_envs)])
 
 
-def timed_learn(kind: str, env_id: str, n_envs: int, timesteps: int, overrides: dict) -> tuple[float, float, int]:
-    """(wall s, of which in PPO's updates s, env steps) of PPO's learn on ``timesteps``
-    steps after one warm-up update; the rest of the wall time is the rollouts (env and
-    policy forward passes)."""
-    hp = hyperparams("ppo", env_id, overrides)
-    env = VecNormalize(make_env(kind, env_id, n_envs, hp["reward_type"]), **hp["normalize"])
-    model = PPO(hp["policy"], env, seed=0, device="cpu", **{k: v for k, v in hp.items() if k not in OWN_KEYS})
-    model.learn(hp["n_steps"] * n_envs)
+def timed_learn(kind: str, env_id: str, n_envs: int, timesteps: int, overrides: dict,
+                algo: str = "ppo") -> tuple[float, float, int]:
+    """(wall s, of which in the updates s, env steps) of ``algo``'s (ppo, sac) learn on
+    ``timesteps`` steps after one warm-up update (SAC: after its ``learning_starts``); the
+    rest of the wall time is the rollouts (env and policy forward passes)."""
+    hp = hyperparams(algo, env_id, overrides)
+    env = make_env(kind, env_id, n_envs, hp["reward_type"])
+    env = VecNormalize(env, **hp["normalize"]) if hp["normalize"] else env
+    model = {"ppo": PPO, "sac": SAC}[algo](hp["policy"], env, seed=0, device="cpu",
+                                           **{k: v for k, v in hp.items() if k not in OWN_KEYS})
+    model.learn(hp["n_steps"] * n_envs if algo == "ppo" else hp["learning_starts"] + n_envs)
     updates, train = [0.0], model.train
 
-    def timed_train():
+    def timed_train(*args, **kwargs):
         start = time.perf_counter()
-        train()
+        train(*args, **kwargs)
         updates[0] += time.perf_counter() - start
 
     model.train = timed_train

@@ -137,3 +137,20 @@ def test_bad_compiled_settings_are_refused_by_name(cli_error, tmp_path):
         assert words in error, error
     assert "--backend rejax trains --algo ppo or sac" in cli_error(
         ["train", "--algo", "tqc", "--backend", "rejax", "--env", BOX, "--timesteps", "64", "--out", str(tmp_path)])
+
+
+def test_the_replay_buffer_samples_stored_transitions_uniformly():
+    from rejax.buffers import Minibatch
+
+    from agents.compiled_rl.agent import UniformReplayBuffer
+
+    size, stored = 1000, 10
+    data = Minibatch(obs=jnp.zeros((size, 1)), action=jnp.zeros((size, 1)), reward=jnp.full(size, -1.0),
+                     done=jnp.zeros(size, bool), next_obs=jnp.zeros((size, 1)))
+    buffer = UniformReplayBuffer(size=size, data=data, index=0, full=False)
+    batch = data._replace(reward=jnp.arange(stored, dtype=jnp.float64))
+    buffer = buffer.extend(jax.tree.map(lambda a: a[:stored], batch))
+    rewards = np.asarray(buffer.sample(5000, jax.random.PRNGKey(0)).reward)
+    counts = np.bincount(rewards.astype(int), minlength=stored)
+    assert rewards.min() >= 0 and len(counts) == stored  # never an empty slot
+    assert np.all(np.abs(counts - 500) < 5 * np.sqrt(500 * 0.9))  # binomial(5000, 1/10), 5 sigma

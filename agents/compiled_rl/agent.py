@@ -14,6 +14,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 from rejax import PPO, SAC
+from rejax.buffers import Minibatch, ReplayBuffer
 
 from logpush_env.gymnax_env import GymnaxPushEnv
 
@@ -40,13 +41,30 @@ def make_algo(algo: str, env: GymnaxPushEnv, hp: dict):
     return built.replace(env=env)
 
 
+class UniformReplayBuffer(ReplayBuffer):
+    """rejax's replay buffer sampling uniformly with replacement (as SB3 does).  rejax's own
+    draws without replacement through ``jax.random.choice`` over the whole buffer, a cost
+    that grows with its size: on 2 CPU cores its SAC fell from 1,030 env steps/s with a
+    20k buffer to 100 with 300k (docs/rl.md)."""
+
+    @partial(jax.jit, static_argnames=("num",))
+    def sample(self, num: int, rng) -> Minibatch:
+        index = jax.random.randint(rng, (num,), 0, jnp.maximum(self.num_entries, 1))
+        return jax.tree.map(lambda arr: arr[index], self.data)
+
+
 def init_state(algo, seed: int, log_std_init: float | None = None):
     """rejax's training state from ``seed``, its normalisers in float32 (rejax makes their
-    counters float64 under x64, which breaks its own loops' carried types), and PPO's
-    Gaussian actor starting at ``log_std_init`` (None: rejax's 0)."""
+    counters float64 under x64, which breaks its own loops' carried types), SAC's replay
+    buffer a ``UniformReplayBuffer``, and PPO's Gaussian actor starting at ``log_std_init``
+    (None: rejax's 0)."""
     ts = algo.init_state(jax.random.PRNGKey(seed))
     f32 = partial(jnp.asarray, dtype=jnp.float32)
     changes = {}
+    if hasattr(ts, "replay_buffer"):
+        buffer = ts.replay_buffer
+        changes["replay_buffer"] = UniformReplayBuffer(size=buffer.size, data=buffer.data, index=buffer.index,
+                                                       full=buffer.full)
     if log_std_init is not None:
         params = flax.core.unfreeze(ts.actor_ts.params)
         params["params"]["action_log_std"] = jnp.full_like(params["params"]["action_log_std"], log_std_init)

@@ -44,6 +44,8 @@ ACTIVATIONS = ("tanh", "relu", "swish", "elu")
 _COMMON = dict(hidden=(256, 256), activation="tanh", reward_type="progress", success_threshold=0.95, rho_start=None, randomise=None,
                validation_rho=None, validation_substeps=1, validation_threshold=None, gamma=0.99,
                normalize_observations=True)
+# SAC: SB3's push-T preset (agents/rl/hyperparams.py: 128 copies, 8 updates of batch 256 per
+# step of all copies, 64 x 64, gamma 0.98, tau 0.02, lr 1e-3).
 # PPO: SB3's push-T preset (agents/rl/hyperparams.py: 8,192 steps per update, 16 minibatches,
 # lr 5e-4, 256 x 256) with more copies (256 x 32 steps), which the compiled env steps at no
 # extra cost per step.  docs/rl.md#compiled-model-free-rl gives the trials behind it.
@@ -51,8 +53,8 @@ DEFAULTS = {
     "ppo": dict(_COMMON, n_envs=256, num_steps=32, num_minibatches=16, num_epochs=10, learning_rate=5e-4, log_std_init=-0.5,
                 gae_lambda=0.95, clip_eps=0.2, vf_coef=0.5, ent_coef=0.0, max_grad_norm=math.inf,
                 normalize_rewards=True),
-    "sac": dict(_COMMON, n_envs=128, buffer_size=1_000_000, fill_buffer=10_000, batch_size=256, num_epochs=8,
-                learning_rate=1e-3, polyak=0.995, target_update_freq=1),
+    "sac": dict(_COMMON, n_envs=128, hidden=(64, 64), buffer_size=1_000_000, fill_buffer=10_000, batch_size=256,
+                num_epochs=8, learning_rate=1e-3, gamma=0.98, polyak=0.98, target_update_freq=1),
 }
 PRESETS = {env_id: {} for env_id in ENV_IDS}
 
