@@ -48,3 +48,38 @@ def test_the_gym_pusht_mission_without_gym_pusht_names_its_extra(cli_error, monk
     monkeypatch.setattr(mission, "installed", lambda module: module != "gym_pusht")
     assert "needs the `gym` extra (gym-pusht not installed): pip install -e '.[gym]'" in cli_error(
         ["mission", "--world", "gym-pusht", "--tasks", "1"])
+
+
+HIDE_EXTRAS = '''import sys
+
+
+class Hide:  # the optional extras, as after `pip install -e .` alone
+    def find_spec(self, name, path=None, target=None):
+        if name.split(".")[0] in {"diffusers", "equinox", "optax", "rejax", "gymnax", "flax", "sb3_contrib", "zarr"}:
+            raise ModuleNotFoundError(f"No module named {name!r}", name=name)
+
+
+sys.meta_path.insert(0, Hide())
+'''
+
+
+def test_the_mission_with_the_base_install_alone_runs_the_rows_it_can(tmp_path):
+    """With the extras hidden, the rows that need one are skipped, each in one line naming
+    its extra, and the others run (the student of SHAC, a torch network, needs no extra), run
+    from a folder other than the checkout."""
+    import os
+    import subprocess
+    import sys
+
+    (tmp_path / "sitecustomize.py").write_text(HIDE_EXTRAS)
+    env = {**os.environ, "PYTHONPATH": str(tmp_path)}
+    done = subprocess.run([sys.executable, "-m", "logpush_env.cli", "mission", "--tasks", "1", "--methods", "shac",
+                           "diffusion", "dagger student", "--executor", "local", "--no-progress", "--out",
+                           str(tmp_path / "out")], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert done.stdout.splitlines()[:2] == [
+        "skipping shac: its learner (shac) needs the `learn` extra (equinox, optax not installed): "
+        "pip install -e '.[learn]'",
+        "skipping diffusion: its learner (diffusion) needs the `diffusion` extra (diffusers not installed): "
+        "pip install -e '.[diffusion]'"]
+    assert sorted(table_rows(done.stdout.split("\n{")[0])) == ["dagger student"]
