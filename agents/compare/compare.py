@@ -64,6 +64,7 @@ from ..rl.hyperparams import parse_overrides
 
 PRESET_ENV = {p: env_id for env_id, p in ENV_IDS.items()}
 STORED_FOLDERS = {"ppo 10M": "{preset}_ppo_none_10M", "shac": "{preset}_shac",  # under --models
+                  "ppo compiled": "{preset}_ppo_rejax", "sac compiled": "{preset}_sac_rejax",  # --backend rejax
                   "diffusion": "diffusion_{preset}", "dagger student": "student_{preset}_state",
                   "dagger student pixels": "student_{preset}_pixels",
                   "dagger student gym pixels": "student_pusht_gymstyle_pixels",  # trained on pusht_gym's frames

@@ -15,7 +15,9 @@ STYLES = {  # display name -> (colour, marker): planners squares and diamonds, l
     "ppo": (_TAB20[4], "o"),
     "ppo+curriculum": (_TAB20[5], "o"),
     "ppo 10M": (_TAB20[15], "o"),
+    "ppo compiled": ("#006d2c", "o"),  # PPO and SAC compiled with the env: darker than SB3's
     "sac": (_TAB20[6], "v"),
+    "sac compiled": ("#a50f15", "v"),
     "sac+curriculum": (_TAB20[7], "v"),
     "shac": (_TAB20[8], "^"),
     "SHAC": (_TAB20[8], "^"),
