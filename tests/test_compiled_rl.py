@@ -75,9 +75,11 @@ def test_adapter_refuses_bad_options_by_name():
 
 @pytest.fixture(scope="module")
 def box_run(tmp_path_factory):
-    """A compiled PPO trained on the box (400k env steps, about 20 s): its folder."""
+    """A compiled PPO with SB3's push-T settings (256 x 256, 10 epochs of 16 minibatches) trained
+    on the box (400k env steps, about 25 s): its folder."""
     out = tmp_path_factory.mktemp("compiled") / "box_ppo"
-    train("ppo", BOX, 400_000, out, seed=0, eval_freq=100_000, n_eval_tasks=32, progress=False)
+    train("ppo", BOX, 400_000, out, seed=0, eval_freq=100_000, n_eval_tasks=32, progress=False,
+          overrides=dict(hidden=(256, 256), num_epochs=10, num_minibatches=16))
     return out
 
 

@@ -106,10 +106,11 @@ SOURCES = (  # (column title, summary.csv under docs/compare)
 )
 
 
-README_METHODS = ("planner MPC", "iLQR MPC", "MPPI", "ppo", "ppo 10M", "shac", "shac 16M, margin",
-                  "shac 16M, margin, chosen near-hard", "shac 16M, tracking, chosen near-hard", "diffusion",
-                  "dagger student", "student of shac selected, randomised", "pixel student of shac best",
-                  "pose reader + selected student", "keypoint reader + selected student")  # the README's rows
+README_SOURCES = ("pusht", "gym_pusht_fair")  # the README's columns: LogPush's test split, gym-pusht held out
+README_METHODS = ("planner MPC", "iLQR MPC", "MPPI", "ppo", "ppo 10M", "ppo compiled", "sac", "sac compiled", "shac",
+                  "shac 16M, margin, chosen near-hard", "diffusion", "dagger student",
+                  "student of shac selected, randomised", "pixel student of shac best",
+                  "keypoint reader + selected student")  # the README's rows
 
 
 def headline_compute(row: dict) -> str:
@@ -129,10 +130,12 @@ def headline_cell(row) -> str:
     return f"{row['success_ci']}{runs}{reward}"
 
 
-def headline_table(root=".", only=None) -> str:
-    """Every method in any of the SOURCES' summary.csv files (those in ``only``, when given): its
-    success in each, and its compute; a comparison not stored (yet) has no column."""
-    sources = [(title, Path(root) / COMPARE / name / "summary.csv") for title, name in SOURCES]
+def headline_table(root=".", only=None, names=None) -> str:
+    """Every method in any of the SOURCES' summary.csv files (those in ``only``, when given; the
+    SOURCES named in ``names``, when given): its success in each, and its compute; a
+    comparison not stored (yet) has no column."""
+    sources = [(title, Path(root) / COMPARE / name / "summary.csv") for title, name in SOURCES
+               if names is None or name in names]
     sources = [(title, read_summary(path)) for title, path in sources if path.is_file()]
     methods = [m for m in dict.fromkeys(m for _, table in sources for m in table) if only is None or m in only]
     columns = [("method", display_name)]

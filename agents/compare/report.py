@@ -14,7 +14,7 @@ from pathlib import Path
 from . import doc_tables as tables
 
 BLOCKS = (
-    ("README.md", "headline", partial(tables.headline_table, only=tables.README_METHODS)),
+    ("README.md", "headline", partial(tables.headline_table, only=tables.README_METHODS, names=tables.README_SOURCES)),
     ("docs/results.md", "every method", tables.headline_table),
     ("models/README.md", "sweep", tables.sweep_table),
     ("docs/calibration.md", "bootstrap", tables.bootstrap_table),

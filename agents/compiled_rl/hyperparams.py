@@ -37,8 +37,8 @@ from ..seed_sweep import positive_int
 
 ALGOS = ("ppo", "sac")
 BACKEND = "rejax"  # run.json's ``backend``: the library that ran the learner
-OWN_KEYS = ("n_envs", "hidden", "activation", "log_std_init", "reward_type", "success_threshold", "rho_start", "randomise", "validation_rho",
-            "validation_substeps", "validation_threshold")
+OWN_KEYS = ("n_envs", "hidden", "activation", "log_std_init", "reward_type", "success_threshold", "rho_start",
+            "randomise", "validation_rho", "validation_substeps", "validation_threshold")
 ACTIVATIONS = ("tanh", "relu", "swish", "elu")
 
 _COMMON = dict(hidden=(256, 256), activation="tanh", reward_type="progress", success_threshold=0.95, rho_start=None, randomise=None,
@@ -46,13 +46,17 @@ _COMMON = dict(hidden=(256, 256), activation="tanh", reward_type="progress", suc
                normalize_observations=True)
 # SAC: SB3's push-T preset (agents/rl/hyperparams.py: 128 copies, 8 updates of batch 256 per
 # step of all copies, 64 x 64, gamma 0.98, tau 0.02, lr 1e-3).
-# PPO: SB3's push-T preset (agents/rl/hyperparams.py: 8,192 steps per update, 16 minibatches,
-# lr 5e-4, 256 x 256) with more copies (256 x 32 steps), which the compiled env steps at no
-# extra cost per step.  docs/rl.md#compiled-model-free-rl gives the trials behind it.
+# PPO: SB3's push-T preset (agents/rl/hyperparams.py: 8,192 steps per update, lr 5e-4, no
+# entropy bonus, log std -0.5) as 256 copies x 32 steps, with smaller nets and fewer gradient
+# steps, since on a CPU the updates, not the env, take the time (the benchmark: 10 epochs of
+# 16 minibatches with 256 x 256 spent 88% of an iteration in them).  Push-T, seed 0, beside
+# other jobs: SB3's settings (256 x 256, 10 epochs x 16 minibatches) reached validation
+# success 0.64 at 2M steps in 620 s; these (128 x 128, 5 epochs x 8 minibatches) 0.52 at 10.5M
+# in 600 s and 0.88 at 15M (docs/rl.md#compiled-model-free-rl-rejax).
 DEFAULTS = {
-    "ppo": dict(_COMMON, n_envs=256, num_steps=32, num_minibatches=16, num_epochs=10, learning_rate=5e-4, log_std_init=-0.5,
-                gae_lambda=0.95, clip_eps=0.2, vf_coef=0.5, ent_coef=0.0, max_grad_norm=math.inf,
-                normalize_rewards=True),
+    "ppo": dict(_COMMON, n_envs=256, num_steps=32, num_minibatches=8, num_epochs=5, hidden=(128, 128),
+                learning_rate=5e-4, log_std_init=-0.5, gae_lambda=0.95, clip_eps=0.2, vf_coef=0.5, ent_coef=0.0,
+                max_grad_norm=math.inf, normalize_rewards=True),
     "sac": dict(_COMMON, n_envs=128, hidden=(64, 64), buffer_size=1_000_000, fill_buffer=10_000, batch_size=256,
                 num_epochs=8, learning_rate=1e-3, gamma=0.98, polyak=0.98, target_update_freq=1),
 }
