@@ -6,7 +6,8 @@ thread), each with its own push-T settings, and the env alone at the compiled PP
 
 Every row is timed after a first call that compiles (or warms) it; SAC's rows after their
 replay buffers' fill, where the updates begin.  For the compiled PPO,
-"rollout s" is rejax's ``collect_trajectories`` alone (the env and the policy's forward
+"rollout s" is rejax's ``collect_trajectories`` alone (a second row runs it with SB3's
+push-T updates: 256 x 256 networks, 10 epochs of 16 minibatches) (the env and the policy's forward
 pass), the rest of the iteration its GAE and epochs of updates; for SB3 "updates s" is PPO's
 ``train`` (the rest is its rollouts).  The device is JAX's default.
 """
@@ -33,9 +34,12 @@ def timed(fn, *args) -> float:
     return time.perf_counter() - start
 
 
-def compiled(algo_name: str, env_id: str, iterations: int) -> dict:
+SB3_PPO_SETTINGS = dict(hidden=(256, 256), num_epochs=10, num_minibatches=16)  # SB3's push-T preset's updates
+
+
+def compiled(algo_name: str, env_id: str, iterations: int, overrides=None) -> dict:
     """Wall seconds and env steps of ``iterations`` compiled iterations, and of their rollouts."""
-    hp = hyperparams(algo_name, env_id)
+    hp = hyperparams(algo_name, env_id, overrides)
     algo = make_algo(algo_name, make_env(env_id, hp), hp)
     ts = init_state(algo, 0, hp.get("log_std_init"))
     if algo_name == "sac":  # past the replay buffer's fill, where the updates begin
@@ -86,12 +90,13 @@ def main(argv=None) -> None:
     torch.set_num_threads(1)
     print(f"device: {jax.devices()[0].device_kind} ({jax.default_backend()}), env {args.env}")
     rows = [("PPO, rejax (compiled)", compiled("ppo", args.env, args.iterations)),
+            ("PPO, rejax, SB3's updates", compiled("ppo", args.env, args.iterations // 3, SB3_PPO_SETTINGS)),
             ("PPO, SB3 (batched adapter)", sb3("ppo", args.env, args.sb3_timesteps)),
             ("SAC, rejax (compiled)", compiled("sac", args.env, args.iterations * 8)),
             ("SAC, SB3 (batched adapter)", sb3("sac", args.env, args.sb3_timesteps // 10)),
             ("env alone, random actions", env_alone(args.env, hyperparams("ppo", args.env)["n_envs"],
                                                     args.iterations * 8192))]
-    base = rows[1][1]["steps"] / rows[1][1]["wall"]
+    base = rows[2][1]["steps"] / rows[2][1]["wall"]
     print(f"{'learner':28s} {'copies':>6s} {'env steps':>9s} {'wall s':>7s} {'rollout s':>9s} {'steps/s':>8s} "
           f"{'x SB3 PPO':>9s}")
     for name, r in rows:

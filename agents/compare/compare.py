@@ -229,7 +229,8 @@ def stored_methods(preset: str, quick: bool, models: Path, names, iterate: str =
         runs = seed_dirs(folder) or ([folder] if (folder / "run.json").is_file() else [])
         if not runs:
             algo = "dagger" if "student" in name else name.split()[0]
-            print(f"skipping {name}: no trained model in {folder} (train it with `logpush train --algo {algo}`)")
+            backend = " --backend rejax" if name.endswith("compiled") else ""
+            print(f"skipping {name}: no trained model in {folder} (train it with `logpush train --algo {algo}{backend}`)")
         needs = missing_extra(runs[0]) if runs else None
         if needs:
             print(f"skipping {name}: {needs}")

@@ -52,11 +52,12 @@ _COMMON = dict(hidden=(256, 256), activation="tanh", reward_type="progress", suc
 # 16 minibatches with 256 x 256 spent 88% of an iteration in them).  Push-T, seed 0, beside
 # other jobs: SB3's settings (256 x 256, 10 epochs x 16 minibatches) reached validation
 # success 0.64 at 2M steps in 620 s; these (128 x 128, 5 epochs x 8 minibatches) 0.52 at 10.5M
-# in 600 s and 0.88 at 15M (docs/rl.md#compiled-model-free-rl-rejax).
+# in 600 s and 1.00 at 21M, then fell to 0.06 at 22.6M without gradient clipping, hence SB3's
+# max_grad_norm 0.5 (docs/rl.md#compiled-model-free-rl-rejax).
 DEFAULTS = {
     "ppo": dict(_COMMON, n_envs=256, num_steps=32, num_minibatches=8, num_epochs=5, hidden=(128, 128),
                 learning_rate=5e-4, log_std_init=-0.5, gae_lambda=0.95, clip_eps=0.2, vf_coef=0.5, ent_coef=0.0,
-                max_grad_norm=math.inf, normalize_rewards=True),
+                max_grad_norm=0.5, normalize_rewards=True),
     "sac": dict(_COMMON, n_envs=128, hidden=(64, 64), buffer_size=1_000_000, fill_buffer=10_000, batch_size=256,
                 num_epochs=8, learning_rate=1e-3, gamma=0.98, polyak=0.98, target_update_freq=1),
 }
