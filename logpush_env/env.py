@@ -11,7 +11,7 @@ from gymnasium import spaces
 from . import functional as F
 from .compiled import FRAME_TYPES, OBS_TYPES, kernel, param_vector
 from .coverage import outline
-from .params import PRESETS, preset as preset_params
+from .params import PRESETS, gym_arena_walls, preset as preset_params
 from .processes import check_not_forked
 from .raster import PIXELS
 
@@ -69,7 +69,8 @@ class LogPushEnv(gym.Env):
     Reward: ``progress`` (default), ``dense`` or ``coverage`` (gym-pusht's), see ``functional.reward``.
     Terminates when coverage >= ``success_threshold``.  ``smoothing`` (m, default 0:
     exact) rounds the contact geometry, and ``substeps`` (default 1) linearises the contact
-    anew within a step, see ``ModelParams``.
+    anew within a step, see ``ModelParams``.  ``walls=True`` adds gym-pusht's arena walls
+    (``params.gym_arena_walls``) as hard walls for the block (default False: no walls).
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
@@ -86,6 +87,7 @@ class LogPushEnv(gym.Env):
         draw_forces: bool = False,
         smoothing: float = 0.0,
         substeps: int = 1,
+        walls: bool = False,
     ):
         check_not_forked()
         if preset not in PRESETS:
@@ -98,7 +100,10 @@ class LogPushEnv(gym.Env):
             raise ValueError(f"unknown render_mode {render_mode!r}; choose one of {self.metadata['render_modes']}")
         if not 0 < float(success_threshold) <= 1:
             raise ValueError(f"success_threshold must be in (0, 1], got {success_threshold!r}")
-        overrides = {"substeps": substeps, **({"smoothing": smoothing} if smoothing else {})}
+        if not isinstance(walls, (bool, np.bool_)):
+            raise ValueError(f"walls must be True or False, got {walls!r}")
+        overrides = {"substeps": substeps, **({"smoothing": smoothing} if smoothing else {}),
+                     **({"walls": gym_arena_walls()} if walls else {})}
         if rho is not None:
             overrides["rho"] = check_rho(rho)
         self.params = preset_params(preset, **overrides)

@@ -11,6 +11,7 @@ in metres and negative in penetration.
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 from typing import List, NamedTuple, Optional, Tuple
 
 _EPS = 1e-300  # keeps sqrt differentiable where the pusher sits exactly on a box
@@ -187,27 +188,41 @@ def point_polygon(ops, px, py, vertices):
     polygon: outside, from the nearest point of the nearest edge; inside, the least deep
     edge's outward normal."""
     n = len(vertices)
-    d_in = n_in_x = n_in_y = d2 = gx = gy = None
+    depths, normals, squares, offsets = [], [], [], []
     for i in range(n):
         (ax, ay), (bx, by) = vertices[i], vertices[(i + 1) % n]
         ex, ey = bx - ax, by - ay
         length = math.hypot(ex, ey)
-        depth = (ey * (px - ax) - ex * (py - ay)) / length  # outward normal (ey, -ex) / |e|
+        depths.append((ey * (px - ax) - ex * (py - ay)) / length)  # outward normal (ey, -ex) / |e|
+        normals.append((ey / length, -ex / length))
         t = ops.minimum(ops.maximum(((px - ax) * ex + (py - ay) * ey) / length**2, 0.0), 1.0)
-        dx, dy = px - (ax + t * ex), py - (ay + t * ey)
-        dd = dx * dx + dy * dy
-        if i == 0:
-            d_in, n_in_x, n_in_y, d2, gx, gy = depth, ey / length, -ex / length, dd, dx, dy
-            continue
-        deeper, nearer = depth > d_in, dd < d2
-        d_in = ops.where(deeper, depth, d_in)
-        n_in_x = ops.where(deeper, ey / length, n_in_x)
-        n_in_y = ops.where(deeper, -ex / length, n_in_y)
-        d2, gx, gy = ops.where(nearer, dd, d2), ops.where(nearer, dx, gx), ops.where(nearer, dy, gy)
+        dx, dy = px - (ax + t * ex), py - (ay + t * ey)  # from the edge's nearest point
+        squares.append(dx * dx + dy * dy)
+        offsets.append((dx, dy))
+    deepest = ranks(ops, [-d for d in depths])  # rank 0: the least deep edge
+    nearest_edge = ranks(ops, squares)
+    d_in = pick(ops, deepest, 0, depths)
     inside = d_in <= 0
-    d_out = ops.sqrt(ops.where(inside, 1.0, d2 + _EPS))  # safe inside, where it is discarded
-    return (ops.where(inside, d_in, d_out), ops.where(inside, n_in_x, gx / d_out),
-            ops.where(inside, n_in_y, gy / d_out))
+    d_out = ops.sqrt(ops.where(inside, 1.0, pick(ops, nearest_edge, 0, squares) + _EPS))  # safe inside
+    return (ops.where(inside, d_in, d_out),
+            ops.where(inside, pick(ops, deepest, 0, [m[0] for m in normals]),
+                      pick(ops, nearest_edge, 0, [o[0] for o in offsets]) / d_out),
+            ops.where(inside, pick(ops, deepest, 0, [m[1] for m in normals]),
+                      pick(ops, nearest_edge, 0, [o[1] for o in offsets]) / d_out))
+
+
+def ranks(ops, keys) -> list:
+    """Each key's place in ascending order (0: the smallest; ties by position), as floats.
+    Counted, not chained: XLA's fusion repeats the shared operands of a chain of selects,
+    which costs time exponential in its length."""
+    n = len(keys)
+    return [sum(ops.where(keys[j] < keys[i], 1.0, 0.0) for j in range(n) if j != i)
+            + sum(ops.where(keys[j] == keys[i], 1.0, 0.0) for j in range(i)) for i in range(n)]
+
+
+def pick(ops, order, k, values):
+    """The value whose place in ``order`` (``ranks``) is ``k``."""
+    return sum(ops.where(place == k, value, 0.0) for place, value in zip(order, values))
 
 
 class Pair(NamedTuple):
@@ -218,19 +233,76 @@ class Pair(NamedTuple):
     block: bool
 
 
+NEAREST_WALLS = 2  # walls the step takes, the nearest: a block in a corner of the arena touches 2
+
+
+def wall_pair_count(params) -> int:
+    """How many vertex-wall pairs the step keeps: the two vertices of the hull edge that faces
+    each of the ``NEAREST_WALLS`` nearest walls (a half-plane touches a polygon at one vertex
+    or, flush, at the two of an edge)."""
+    return 2 * min(NEAREST_WALLS, len(params.walls))
+
+
 def world_pair_count(params) -> int:
     """How many pairs ``world_contacts`` gives for the walls and obstacles of ``params``."""
     n_boxes, n_corners = len(params.boxes), len(box_corners(params.boxes))
-    return (len(params.walls) * len(hull_vertices(params.boxes)) + len(params.disks) * (n_boxes + 1)
+    return (wall_pair_count(params) + len(params.disks) * (n_boxes + 1)
             + sum(n_corners + len(vertices) * n_boxes + 1 for vertices in params.polygons))
+
+
+@lru_cache(maxsize=None)
+def facing_edges(boxes):
+    """Which edge of the block's convex hull faces a direction (block frame): ``(bounds,
+    edges)``, with a direction at angle a (rad, in (-pi, pi]) facing ``edges[k]``, k the
+    number of ``bounds`` <= a; an edge is the one whose outward normal is nearest the
+    direction, given as its two vertices (m)."""
+    hull = hull_vertices(boxes)
+    m = len(hull)
+    normals = sorted((math.atan2(-(b[0] - a[0]), b[1] - a[1]), (a, b))  # outward normal (e_y, -e_x)
+                     for a, b in zip(hull, hull[1:] + hull[:1]))
+    bounds = []  # the bisectors of consecutive normals, each with the edge that starts there
+    for i in range(m):
+        mid = (normals[i][0] + normals[(i + 1) % m][0] + (2 * math.pi if i == m - 1 else 0.0)) / 2
+        bounds.append((mid - 2 * math.pi if mid > math.pi else mid, normals[(i + 1) % m][1]))
+    bounds.sort()
+    return tuple(b for b, _ in bounds), (bounds[-1][1],) + tuple(e for _, e in bounds)
+
+
+def select(ops, index, values):
+    """``values[index]`` for an index that is a (traced) whole number."""
+    return sum(ops.where(index == i, value, 0.0) for i, value in enumerate(values))
+
+
+def wall_contacts(ops, params, q, cos_t, sin_t) -> List[Contact]:
+    """Per wall (n, d) of the ``NEAREST_WALLS`` nearest, the contacts of the two vertices of
+    the hull edge facing it: phi = n . c - d with c = x_b + R(theta) c_local, normal -n, lever
+    arm R(theta) c_local.  The choices (edge, walls) are piecewise constant, as the T's
+    nearest features are, and counted rather than chained (``ranks``)."""
+    bounds, edges = facing_edges(params.boxes)
+    per_wall = []
+    for nx, ny, d in params.walls:
+        # the direction from the block to the wall, -R(theta)' n, in the block frame
+        angle = ops.atan2(sin_t * nx - cos_t * ny, -(cos_t * nx + sin_t * ny))
+        edge = sum(ops.where(angle >= b, 1.0, 0.0) for b in bounds)
+        pair = []
+        for end in (0, 1):
+            vx, vy = (select(ops, edge, [e[end][axis] for e in edges]) for axis in (0, 1))
+            rx, ry = cos_t * vx - sin_t * vy, sin_t * vx + cos_t * vy
+            pair.append(Contact(phi=nx * (q[2] + rx) + ny * (q[3] + ry) - d, nx=-nx, ny=-ny, rx=rx, ry=ry))
+        per_wall.append(pair)
+    if len(per_wall) <= NEAREST_WALLS:
+        return [c for pair in per_wall for c in pair]
+    order = ranks(ops, [ops.minimum(a.phi, b.phi) for a, b in per_wall])
+    return [Contact(*(pick(ops, order, place, [pair[end][f] for pair in per_wall]) for f in range(5)))
+            for place in range(NEAREST_WALLS) for end in (0, 1)]
 
 
 def world_contacts(ops, params, q) -> List[Pair]:
     """The contacts of configuration ``q`` with the walls and obstacles of ``params``, normals
     from the block (or, for the pusher's pairs, from the obstacle) to the other body:
 
-    - every wall (n, d) against every hull vertex of the block: phi = n . c - d, with
-      c = x_b + R(theta) c_local, normal -n, lever arm R(theta) c_local;
+    - the nearest walls against the vertices of the hull edge facing each
+      (``wall_contacts``);
     - every disk against every box of the block (the pusher's formula, ``disk_box``), then
       against the pusher (centre distance less both radii);
     - every convex polygon against every box corner of the block (``point_polygon``), each of
@@ -242,12 +314,7 @@ def world_contacts(ops, params, q) -> List[Pair]:
     def on_block(vx, vy):  # a block-frame point's lever arm (world, from the block origin)
         return cos_t * vx - sin_t * vy, sin_t * vx + cos_t * vy
 
-    pairs = []
-    for nx, ny, d in params.walls:
-        for vx, vy in hull_vertices(params.boxes):
-            rx, ry = on_block(vx, vy)
-            phi = nx * (q[2] + rx) + ny * (q[3] + ry) - d
-            pairs.append(Pair(Contact(phi=phi, nx=-nx, ny=-ny, rx=rx, ry=ry), pusher=False, block=True))
+    pairs = [Pair(c, pusher=False, block=True) for c in wall_contacts(ops, params, q, cos_t, sin_t)]
     for ox, oy, radius in params.disks:
         for box, blocked in zip(params.boxes, faces):
             contact = disk_box(ops, ox, oy, q[2], q[3], cos_t, sin_t, box, radius, blocked, params.smoothing)

@@ -13,6 +13,7 @@ import jax.numpy as jnp
 JAX_OPS = SimpleNamespace(
     sin=jnp.sin,
     cos=jnp.cos,
+    atan2=jnp.arctan2,
     exp=jnp.exp,
     log=jnp.log,
     tanh=jnp.tanh,
@@ -31,6 +32,7 @@ def casadi_ops() -> SimpleNamespace:
     return SimpleNamespace(
         sin=ca.sin,
         cos=ca.cos,
+        atan2=ca.atan2,
         exp=ca.exp,
         log=ca.log,
         tanh=ca.tanh,

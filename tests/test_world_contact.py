@@ -15,7 +15,7 @@ from shapely.geometry import box as shapely_box
 from shapely.ops import unary_union
 
 from logpush_env.dynamics import kkt_residual, problem_data, step, to_com
-from logpush_env.geometry import hull_vertices
+from logpush_env.geometry import NEAREST_WALLS
 from logpush_env.gym_frame import WALLS_PX, points_to_gym
 from logpush_env.ops import JAX_OPS, casadi_ops
 from logpush_env.params import ModelParams, block_inertia, gym_arena_walls, preset
@@ -90,10 +90,12 @@ def kkt_gaps(params, data, q, result):
 
 
 def wall_forces(params, J, lam):
-    """The force of each wall on the block (n_walls, 2), N: its rows' J[:, block] * lambda,
-    summed (the walls' rows follow the pusher's, one per hull vertex and cone edge)."""
+    """The force of each wall on the block (n_walls, 2), N, for at most two walls: its rows'
+    J[:, block] * lambda, summed (the walls' rows follow the pusher's, two pairs per wall, one
+    row per pair and cone edge)."""
+    assert len(params.walls) <= NEAREST_WALLS
     k = 2 if params.friction else 1
-    start, per_wall = params.n_pairs * k, len(hull_vertices(params.boxes)) * k
+    start, per_wall = params.n_pairs * k, 2 * k
     rows = J[start:start + per_wall * len(params.walls), 2:4] * lam[start:start + per_wall * len(params.walls), None]
     return rows.reshape(len(params.walls), per_wall, 2).sum(axis=1)
 
@@ -222,7 +224,7 @@ def test_world_gaps_match_shapely():
     rng = np.random.default_rng(3)
     disk, triangle = Point(DISK[:2]).buffer(DISK[2], quad_segs=1024), Polygon(TRIANGLE)
     k = 2  # rows per pair (friction)
-    n_hull, n_boxes, n_corners = 6, 2, 8
+    n_wall, n_boxes, n_corners = 2, 2, 8  # pairs: the wall's facing edge, boxes, box corners
     checked = 0
     while checked < 20:
         q = np.concatenate([rng.uniform(-0.25, 0.25, 4), rng.uniform(-math.pi, math.pi, 1)])
@@ -231,7 +233,7 @@ def test_world_gaps_match_shapely():
                 or block.bounds[3] > 0.25 or pusher.distance(disk) < 0.03 or pusher.distance(triangle) < 0.03:
             continue
         rows = np.asarray(gaps_of(jnp.asarray(q)))[::k][n_boxes:]  # one row per world pair
-        wall, rows = rows[:n_hull], rows[n_hull:]
+        wall, rows = rows[:n_wall], rows[n_wall:]
         assert abs(wall.min() - (0.25 - block.bounds[3])) < 1e-9
         with_disk, rows = rows[:n_boxes + 1], rows[n_boxes + 1:]
         assert abs(with_disk[:n_boxes].min() - block.distance(disk)) < 1e-6
