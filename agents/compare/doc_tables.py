@@ -156,6 +156,8 @@ SWEEP_ORDER = ("box_ppo_none", "box_ppo_curriculum", "box_sac_none", "pusht_ppo_
                "pusht_sac_none", "pusht_norot_ppo_none", "pusht_norot_ppo_curriculum", "pusht_norot_sac_none",
                "pusht_ppo_none_10M", "box_ppo_pixels_none")  # the SB3 sweeps of models/, in the table's order
 SHAC_SWEEPS = ("box_shac", "pusht_norot_shac", "pusht_norot_shac_6M", "pusht_shac")
+COMPILED_SWEEPS = ("pusht_ppo_rejax", "pusht_ppo_rejax_noclip", "pusht_gym_ppo_rejax", "pusht_sac_rejax")
+SMOOTHING_SWEEPS = tuple(f"box_ppo_rejax_{v}" for v in ("rho1e-2", "rho1e-3", "rho1e-4", "curriculum"))
 
 
 def setting(run: dict) -> str:
@@ -170,6 +172,16 @@ def setting(run: dict) -> str:
             text += (f", rho {exponent(cur['start'])} -> {exponent(cur['end'])} over the first "
                      f"{cur['fraction']:.0%} of {run['timesteps_requested'] / 1e6:g}M steps")
         return text
+    if run.get("backend") == "rejax":
+        text = f"{run['algo'].upper()} compiled (rejax), {hp['n_envs']} copies, {'x'.join(map(str, hp['hidden']))}"
+        if run["algo"] == "ppo":
+            text += (f", {hp['num_steps']} steps x {hp['num_epochs']} epochs of {hp['num_minibatches']} minibatches"
+                     f", gradient clip {hp['max_grad_norm']:g}")
+        else:
+            text += f", batch {hp['batch_size']}, {hp['num_epochs']} updates per step"
+        cur = run.get("curriculum")
+        return text + (f", rho {exponent(cur['start'])} -> {exponent(cur['end'])}" if cur else
+                       f", rho {exponent(run['rho'])}")
     width = "x".join(str(w) for w in hp["policy_kwargs"]["net_arch"])
     text = f"{run['algo'].upper()}, batch {hp['batch_size']}, {width}"
     if hp.get("gradient_steps"):

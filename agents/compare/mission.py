@@ -30,7 +30,7 @@ NOT_STORED_FOR_PUSHT = ("dagger student gym pixels", "shac 128 copies", "shac 16
                         "pose reader + selected student", "keypoint reader + selected student")
 MISSION_METHODS = tuple(n for n in METHOD_NAMES if n not in ("planner open-loop", "ppo+curriculum", "sac+curriculum")
                         + NOT_STORED_FOR_PUSHT)
-WORLD_MISSION_METHODS = ("planner MPC", "iLQR MPC", "MPPI", "ppo", "shac", "shac 16M, margin, chosen near-hard",
+WORLD_MISSION_METHODS = ("planner MPC", "iLQR MPC", "MPPI", "ppo", "ppo compiled", "shac", "shac 16M, margin, chosen near-hard",
                          "student of shac best",
                          "student of shac selected, randomised", "pixel student of shac best",
                          "pose reader + selected student", "keypoint reader + selected student")  # stored for pusht_gym

@@ -132,6 +132,17 @@ def race_table(rows: list, held_title: str) -> str:
     return markdown_table(columns, rows)
 
 
+def race_markdown(root=".", preset: str = "pusht") -> str:
+    """``logpush report``'s block: the race table of ``preset`` from the files under ``root``."""
+    return race_table(race_rows(preset, Path(root) / "models", Path(root)), HELD_OUT[preset][1])
+
+
+def race_figure(root, path, preset: str = "pusht") -> Path:
+    """``logpush report``'s figure: the race of ``preset`` from the files under ``root``."""
+    models = Path(root) / "models"
+    return plot_race(preset, models, race_rows(preset, models, Path(root)), path)
+
+
 def race(preset: str = "pusht", models=None, out=None, root=".") -> dict:
     """Write ``race.png``, ``race.csv`` and ``race.md`` for ``preset`` into ``out``."""
     if preset not in LEARNERS:

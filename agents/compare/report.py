@@ -12,6 +12,7 @@ from functools import partial
 from pathlib import Path
 
 from . import doc_tables as tables
+from .race import race_figure, race_markdown
 
 BLOCKS = (
     ("README.md", "headline", partial(tables.headline_table, only=tables.README_METHODS, names=tables.README_SOURCES)),
@@ -52,12 +53,18 @@ BLOCKS = (
     ("docs/imitation.md", "teacher imitation", tables.teacher_table),
     ("docs/imitation.md", "teacher data", tables.teacher_data_table),
     ("docs/rl.md", "10M seeds", partial(tables.seeds_table, name="pusht_ppo_none_10M")),
+    ("docs/rl.md", "compiled sweeps", partial(tables.sweep_table, names=tables.COMPILED_SWEEPS)),
+    ("docs/rl.md", "compiled smoothing", partial(tables.sweep_table, names=tables.SMOOTHING_SWEEPS)),
+    ("docs/rl.md", "race pusht", partial(race_markdown, preset="pusht")),
+    ("docs/rl.md", "race pusht_gym", partial(race_markdown, preset="pusht_gym")),
     ("docs/diffusion.md", "stored diffusion models", tables.diffusion_table),
     ("docs/diffusion.md", "data scaling", tables.scaling_table),
     ("docs/data_engine.md", "planner demonstrations", tables.planner_demos_table),
     ("docs/data_engine.md", "data engine benchmark", tables.data_engine_table),
 )
 FIGURES = (("docs/data_engine/dp_scaling.png", tables.planner_demos_figure),
+           ("docs/race/pusht.png", partial(race_figure, preset="pusht")),
+           ("docs/race/pusht_gym.png", partial(race_figure, preset="pusht_gym")),
            ("docs/gym_pusht/near_hard.png", tables.near_hard_figure))  # (path, draw(root, path)): redrawn
 
 
