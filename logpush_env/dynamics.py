@@ -13,8 +13,8 @@ Newton's method on sigma alone (Permenter 2022), with steps capped at one in the
 max-norm, which needs no feasible start: it converged on all of 750,000 random
 states (24-44% of them penetrating, rho from 1e-6 to 1e-2), in at most 32 iterations.
 The walls' and obstacles' pairs (``geometry.world_contacts``) add rows after the pusher's;
-with more rows than nq, Newton's system is solved over the configuration instead (the
-Woodbury identity: an nq x nq system however many rows, see ``_direction``).
+with more than ``ROW_SPACE_ROWS`` rows, Newton's system is solved over the configuration
+instead (the Woodbury identity: an nq x nq system however many rows, see ``_direction``).
 Gradients of the answer use the implicit function theorem (``jax.lax.custom_root``).
 """
 from __future__ import annotations
@@ -185,10 +185,13 @@ class _Reduced(NamedTuple):
     root: jax.Array
 
 
+ROW_SPACE_ROWS = 8  # the most rows solved over the rows: at 4,096 copies faster with 6, slower with 12
+
+
 def _row_space(params: ModelParams) -> bool:
-    """Whether Newton's system is solved over the rows (n_rows <= nq: the pusher's pairs alone)
-    rather than over the configuration (nq x nq, however many rows the world adds)."""
-    return params.n_rows <= params.nq
+    """Whether Newton's system is solved over the rows (every preset without walls, and up to
+    ``ROW_SPACE_ROWS``) rather than over the configuration (nq x nq, however many rows)."""
+    return params.n_rows <= max(params.nq, ROW_SPACE_ROWS)
 
 
 def _reduced(params, q, u) -> _Reduced:

@@ -238,8 +238,8 @@ NEAREST_WALLS = 2  # walls the step takes, the nearest: a block in a corner of t
 
 def wall_pair_count(params) -> int:
     """How many vertex-wall pairs the step keeps: the two vertices of the hull edge that faces
-    each of the ``NEAREST_WALLS`` nearest walls (a half-plane touches a polygon at one vertex
-    or, flush, at the two of an edge)."""
+    each of the ``NEAREST_WALLS`` walls nearest the block (a half-plane touches a polygon at one
+    vertex or, flush, at the two of an edge)."""
     return 2 * min(NEAREST_WALLS, len(params.walls))
 
 
@@ -274,27 +274,28 @@ def select(ops, index, values):
 
 
 def wall_contacts(ops, params, q, cos_t, sin_t) -> List[Contact]:
-    """Per wall (n, d) of the ``NEAREST_WALLS`` nearest, the contacts of the two vertices of
-    the hull edge facing it: phi = n . c - d with c = x_b + R(theta) c_local, normal -n, lever
-    arm R(theta) c_local.  The choices (edge, walls) are piecewise constant, as the T's
-    nearest features are, and counted rather than chained (``ranks``)."""
+    """For each of the ``NEAREST_WALLS`` walls (n, d) nearest the block's origin, the contacts
+    of the two vertices of the hull edge facing it: phi = n . c - d with c = x_b +
+    R(theta) c_local, normal -n, lever arm R(theta) c_local.  The choices (walls, edge) are
+    piecewise constant, as the T's nearest features are, and counted rather than chained
+    (``ranks``).  A wall beyond the two nearest can touch only a block that spans most of the
+    space between them (not the T in gym-pusht's arena)."""
     bounds, edges = facing_edges(params.boxes)
-    per_wall = []
-    for nx, ny, d in params.walls:
+    walls = [(nx, ny, d) for nx, ny, d in params.walls]
+    if len(walls) > NEAREST_WALLS:
+        order = ranks(ops, [nx * q[2] + ny * q[3] - d for nx, ny, d in walls])
+        walls = [tuple(pick(ops, order, place, [w[k] for w in walls]) for k in range(3))
+                 for place in range(NEAREST_WALLS)]
+    contacts = []
+    for nx, ny, d in walls:
         # the direction from the block to the wall, -R(theta)' n, in the block frame
         angle = ops.atan2(sin_t * nx - cos_t * ny, -(cos_t * nx + sin_t * ny))
         edge = sum(ops.where(angle >= b, 1.0, 0.0) for b in bounds)
-        pair = []
         for end in (0, 1):
             vx, vy = (select(ops, edge, [e[end][axis] for e in edges]) for axis in (0, 1))
             rx, ry = cos_t * vx - sin_t * vy, sin_t * vx + cos_t * vy
-            pair.append(Contact(phi=nx * (q[2] + rx) + ny * (q[3] + ry) - d, nx=-nx, ny=-ny, rx=rx, ry=ry))
-        per_wall.append(pair)
-    if len(per_wall) <= NEAREST_WALLS:
-        return [c for pair in per_wall for c in pair]
-    order = ranks(ops, [ops.minimum(a.phi, b.phi) for a, b in per_wall])
-    return [Contact(*(pick(ops, order, place, [pair[end][f] for pair in per_wall]) for f in range(5)))
-            for place in range(NEAREST_WALLS) for end in (0, 1)]
+            contacts.append(Contact(phi=nx * (q[2] + rx) + ny * (q[3] + ry) - d, nx=-nx, ny=-ny, rx=rx, ry=ry))
+    return contacts
 
 
 def world_contacts(ops, params, q) -> List[Pair]:
