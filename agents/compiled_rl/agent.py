@@ -4,7 +4,6 @@ actor's flax parameters, ``flax.serialization``) and ``normalizer.npz`` (the obs
 normaliser's mean and var; mean 0, var 1 without one)."""
 from __future__ import annotations
 
-import json
 from functools import partial
 from pathlib import Path
 
@@ -18,7 +17,7 @@ from rejax.buffers import Minibatch, ReplayBuffer
 
 from logpush_env.gymnax_env import GymnaxPushEnv
 
-from ..evaluation.runs import RUN_FILE
+from ..evaluation.runs import read_run
 from ..evaluation.suites import preset_of
 from .hyperparams import rejax_config
 
@@ -126,10 +125,7 @@ class CompiledAgent:
         """The agent saved by a compiled ``train`` in ``model_dir`` (its files and run.json); a
         ValueError names a missing or damaged file."""
         model_dir = Path(model_dir)
-        run_path = model_dir / RUN_FILE
-        if not run_path.is_file():
-            raise ValueError(f"no {RUN_FILE} in model directory {str(model_dir)!r}: not a `logpush train` output")
-        run = json.loads(run_path.read_text())
+        run = read_run(model_dir)
         hp = run["hyperparams"]
         algo = make_algo(run["algo"], make_env(run["env_id"], hp), hp)
         try:

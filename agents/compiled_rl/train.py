@@ -32,9 +32,6 @@ import rejax
 from tqdm import tqdm
 
 from logpush_env import functional as F
-from logpush_env.env import check_rho
-from logpush_env.params import preset as preset_params
-from logpush_env.randomisation import check_ranges
 from logpush_env.registration import MAX_EPISODE_STEPS
 
 from .. import checkpoints
@@ -43,6 +40,7 @@ from ..evaluation.runs import BEST_DIR, EVAL_FILE, EVAL_KEYS, RUN_FILE, write_ch
 from ..evaluation.suites import preset_of, standard_suite
 from ..rho_curriculum import RhoCurriculum
 from ..seed_sweep import positive_int
+from ..train_args import check_run, checked_randomise, target_rho
 from .agent import CompiledAgent, init_state, make_algo, make_env, save_model
 from .hyperparams import BACKEND, check_algo, hyperparams
 
@@ -58,22 +56,11 @@ def steps_per_iteration(algo: str, hp: dict) -> int:
 def check_train_args(algo, env_id, timesteps, n_envs, seed, rho, obs_type, overrides):
     """Checked (algo, timesteps, hyperparameters, target rho); a ValueError names a bad value."""
     algo = check_algo(algo)
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
-    preset = preset_of(env_id)
-    if obs_type != "state":
-        raise ValueError(f"the compiled learners observe the state only, got obs_type={obs_type!r}")
-    timesteps = positive_int("timesteps", timesteps)
-    overrides = dict(overrides or {})
-    if n_envs is not None:
-        overrides["n_envs"] = positive_int("n_envs", n_envs)
+    preset, timesteps, overrides = check_run(env_id, timesteps, n_envs, seed, obs_type, overrides,
+                                             "the compiled learners")
     hp = hyperparams(algo, env_id, overrides)
-    if hp["randomise"]:
-        if "rho" in hp["randomise"]:
-            raise ValueError("randomise: rho follows the training schedule (--rho, --rho-start), it cannot be drawn")
-        ranges = check_ranges(preset_params(preset), hp["randomise"])
-        hp["randomise"] = {name: [low, high] for name, (low, high) in ranges.items()}
-    rho = check_rho(rho) if rho is not None else preset_params(preset).rho
+    hp["randomise"] = checked_randomise(preset, "randomise", hp["randomise"])
+    rho = target_rho(preset, rho)
     return algo, timesteps, hp, rho
 
 

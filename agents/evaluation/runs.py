@@ -33,6 +33,15 @@ def stored_path(path) -> str:
     return "/".join(Path(path).resolve().parts[-2:])
 
 
+def read_run(model_dir) -> dict:
+    """``model_dir``'s run.json; a ValueError names a directory without one (not a `logpush
+    train` output) or a run.json that is not JSON."""
+    path = Path(model_dir) / RUN_FILE
+    if not path.is_file():
+        raise ValueError(f"no {RUN_FILE} in model directory {str(model_dir)!r}: not a `logpush train` output")
+    return read_json(path)
+
+
 def saved_algo(model_dir) -> str | None:
     """The ``algo`` in ``model_dir/run.json``, or None where there is no run.json."""
     path = Path(model_dir) / RUN_FILE

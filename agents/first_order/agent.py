@@ -3,7 +3,6 @@
 normaliser's mean, var, count)."""
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import equinox as eqx
@@ -14,7 +13,7 @@ import numpy as np
 from logpush_env import functional as F
 from logpush_env.params import preset
 
-from ..evaluation.runs import RUN_FILE
+from ..evaluation.runs import read_run
 from ..evaluation.suites import preset_of
 from .iteration import n_obs
 from .networks import Actor, Normalizer
@@ -50,10 +49,7 @@ class FirstOrderAgent:
     def load(cls, model_dir) -> "FirstOrderAgent":
         """The agent saved by a first-order ``train`` in ``model_dir`` (its files and run.json)."""
         model_dir = Path(model_dir)
-        run_path = model_dir / RUN_FILE
-        if not run_path.is_file():
-            raise ValueError(f"no {RUN_FILE} in model directory {str(model_dir)!r}: not a `logpush train` output")
-        run = json.loads(run_path.read_text())
+        run = read_run(model_dir)
         hp = run["hyperparams"]
         size = n_obs(preset(preset_of(run["env_id"])), F.Config())
         skeleton = Actor(size, tuple(hp["hidden"]), hp["activation"], hp["log_std_init"], jax.random.PRNGKey(0))

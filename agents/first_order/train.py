@@ -31,17 +31,16 @@ import optax
 from tqdm import tqdm
 
 from logpush_env import functional as F
-from logpush_env.env import check_rho
 from logpush_env.params import preset as preset_params
-from logpush_env.randomisation import check_ranges
 from logpush_env.registration import MAX_EPISODE_STEPS
 
 from .. import checkpoints
 from ..evaluation.evaluate import run_suite, summarize
 from ..evaluation.runs import BEST_DIR, EVAL_FILE, EVAL_KEYS, RUN_FILE, write_choice
-from ..evaluation.suites import preset_of, standard_suite
+from ..evaluation.suites import standard_suite
 from ..rho_curriculum import RhoCurriculum
 from ..seed_sweep import positive_int
+from ..train_args import check_run, checked_randomise, target_rho
 from .agent import FirstOrderAgent, save_model
 from .hyperparams import check_algo, hyperparams
 from .iteration import Spec, init_state, iteration
@@ -62,23 +61,12 @@ def schedule(rho: float, rho_start, fraction: float):
 def check_train_args(algo, env_id, timesteps, n_envs, seed, rho, obs_type, overrides):
     """Checked (algo, preset name, timesteps, hyperparameters, target rho); a ValueError names a bad value."""
     algo = check_algo(algo)
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
-    preset = preset_of(env_id)
-    if obs_type != "state":
-        raise ValueError(f"first-order learners observe the state only, got obs_type={obs_type!r}")
-    timesteps = positive_int("timesteps", timesteps)
-    overrides = dict(overrides or {})
-    if n_envs is not None:
-        overrides["n_envs"] = positive_int("n_envs", n_envs)
+    preset, timesteps, overrides = check_run(env_id, timesteps, n_envs, seed, obs_type, overrides,
+                                             "first-order learners")
     hp = hyperparams(env_id, overrides)
     for key in ("randomise", "validation_randomise"):
-        if hp[key]:
-            if "rho" in hp[key]:
-                raise ValueError(f"{key}: rho follows the training schedule (--rho, --rho-start), it cannot be drawn")
-            ranges = check_ranges(preset_params(preset), hp[key])
-            hp[key] = {name: [low, high] for name, (low, high) in ranges.items()}
-    rho = check_rho(rho) if rho is not None else preset_params(preset).rho
+        hp[key] = checked_randomise(preset, key, hp[key])
+    rho = target_rho(preset, rho)
     return algo, preset, timesteps, hp, rho
 
 

@@ -2,14 +2,13 @@
 interface of the planner's MPC controller, so one evaluation loop runs both."""
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 import torch
 from stable_baselines3.common.vec_env import VecNormalize
 
-from ..evaluation.runs import RUN_FILE
+from ..evaluation.runs import read_run
 from .hyperparams import algorithm_class
 from .vec_env import LogPushSB3VecEnv
 
@@ -42,10 +41,7 @@ class SB3Agent:
         per call runs fastest on one thread (here 3 ms per step against 11 ms with two threads
         on two busy cores, for the 256x256 push-T policy)."""
         model_dir = Path(model_dir)
-        run_path = model_dir / RUN_FILE
-        if not run_path.is_file():
-            raise ValueError(f"no {RUN_FILE} in model directory {str(model_dir)!r}: not a `logpush train` output")
-        run = json.loads(run_path.read_text())
+        run = read_run(model_dir)
         algo = algorithm_class(run["algo"])
         if torch_threads is not None:
             torch.set_num_threads(int(torch_threads))
