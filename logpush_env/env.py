@@ -16,6 +16,7 @@ from .processes import check_not_forked
 from .raster import PIXELS
 
 RESET_OPTIONS = ("reset_to_state", "goal", "rho")
+SPAWN_TRIES = 100  # random starts drawn at most, with walls or obstacles
 
 
 def check_rho(rho) -> float:
@@ -71,6 +72,10 @@ class LogPushEnv(gym.Env):
     exact) rounds the contact geometry, and ``substeps`` (default 1) linearises the contact
     anew within a step, see ``ModelParams``.  ``walls=True`` adds gym-pusht's arena walls
     (``params.gym_arena_walls``) as hard walls for the block (default False: no walls).
+    ``hard=True`` (a T preset): every reset is the hard task of its seed (``hard_tasks``:
+    its walls and obstacles, start and goal; the goal observed as with ``random_goal``).
+    With walls or obstacles, random starts are drawn again until clear of them and given
+    starts and goals are checked (``hard_tasks.check_configuration``).
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
@@ -88,6 +93,7 @@ class LogPushEnv(gym.Env):
         smoothing: float = 0.0,
         substeps: int = 1,
         walls: bool = False,
+        hard: bool = False,
     ):
         check_not_forked()
         if preset not in PRESETS:
@@ -102,12 +108,22 @@ class LogPushEnv(gym.Env):
             raise ValueError(f"success_threshold must be in (0, 1], got {success_threshold!r}")
         if not isinstance(walls, (bool, np.bool_)):
             raise ValueError(f"walls must be True or False, got {walls!r}")
+        if not isinstance(hard, (bool, np.bool_)):
+            raise ValueError(f"hard must be True or False, got {hard!r}")
+        if hard and (walls or preset not in ("pusht", "pusht_gym")):
+            raise ValueError(f"hard=True needs a T preset with rotation ('pusht', 'pusht_gym') and walls=False, "
+                             f"got preset {preset!r}, walls={walls!r}")
         overrides = {"substeps": substeps, **({"smoothing": smoothing} if smoothing else {}),
                      **({"walls": gym_arena_walls()} if walls else {})}
         if rho is not None:
             overrides["rho"] = check_rho(rho)
         self.params = preset_params(preset, **overrides)
-        self.config = F.Config(reward_type, bool(random_goal), float(success_threshold))
+        self.hard = bool(hard)
+        if self.hard:
+            from .hard_tasks import kind_params
+
+            self.params = kind_params("obstacle", self.params)  # each reset sets its task's world
+        self.config = F.Config(reward_type, bool(random_goal) or self.hard, float(success_threshold))
         self._kernel = kernel(self.params, self.config, obs_type)
         self._vector = param_vector(self.params)
         self.obs_type = obs_type
@@ -116,6 +132,7 @@ class LogPushEnv(gym.Env):
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         self.observation_space = observation_space(self.params, self.config, obs_type)
         self._key = None
+        self.task = None  # the hard task of the last reset (``hard_tasks.HardTask``), with hard=True
         self._state = None  # flat (q, sigma, goal), numpy
         self._forces = None
         self._renderers = {}
@@ -150,12 +167,18 @@ class LogPushEnv(gym.Env):
             self.set_rho(options["rho"])
         if seed is not None or self._key is None:
             self._key = jax.random.PRNGKey(int(self.np_random.integers(2**31)) if seed is None else int(seed))
-        self._key, sub = jax.random.split(self._key)
-        state, row, extra = self._kernel.reset(self._vector, sub)
+        if self.hard:
+            state, row, extra = self._hard_reset(seed)
+        else:
+            state, row, extra = self._random_reset()
         if "reset_to_state" in options or "goal" in options:
             q, _, goal = self._kernel.layout.unpack_state(np.asarray(state))
             q = self._checked_state(options["reset_to_state"]) if "reset_to_state" in options else q
             goal = self._checked_goal(options["goal"]) if "goal" in options else goal
+            if self._has_world():
+                from .hard_tasks import check_configuration
+
+                check_configuration(self.params, q, goal)
             state, row, extra = self._kernel.restart(self._vector, q, goal)
         self._state, row = np.asarray(state), np.asarray(row)
         self._forces = np.zeros((self.params.n_pairs, 2))
@@ -164,6 +187,40 @@ class LogPushEnv(gym.Env):
         if self.render_mode == "human":
             self.render()
         return self._observation(row[:n_obs].astype(np.float32), extra), info
+
+    def _has_world(self) -> bool:
+        return bool(self.params.walls or self.params.disks or self.params.polygons)
+
+    def _random_reset(self):
+        """The kernel's random start, drawn again (at most ``SPAWN_TRIES`` times) while it
+        overlaps the walls or obstacles."""
+        for _ in range(SPAWN_TRIES):
+            self._key, sub = jax.random.split(self._key)
+            state, row, extra = self._kernel.reset(self._vector, sub)
+            if not self._has_world():
+                return state, row, extra
+            from .hard_tasks import START_CLEARANCE, check_configuration
+
+            q, _, goal = self._kernel.layout.unpack_state(np.asarray(state))
+            try:
+                check_configuration(self.params, q, goal, START_CLEARANCE)
+            except ValueError:
+                continue
+            return state, row, extra
+        raise RuntimeError(f"no start clear of the walls and obstacles in {SPAWN_TRIES} draws")
+
+    def _hard_reset(self, seed):
+        """The hard task of ``seed`` (drawn from the env's generator when None): its world
+        becomes the model's (a kernel per task kind), its start and goal the state."""
+        from .hard_tasks import make_task
+
+        task = make_task(int(self.np_random.integers(2**31)) if seed is None else int(seed), self.params)
+        if task.params != self.params:
+            self.params = task.params
+            self._kernel = kernel(self.params, self.config, self.obs_type)
+            self._vector = param_vector(self.params)
+        self.task = task
+        return self._kernel.restart(self._vector, task.q0, task.goal)
 
     def step(self, action):
         action = check_action(action)

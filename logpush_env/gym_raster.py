@@ -166,6 +166,34 @@ def _walls(size: int) -> np.ndarray:
     return np.any([fat_segment_mask(np.array(a), np.array(b), cols, rows, np) for a, b in WALL_SEGMENTS], axis=0)
 
 
+@lru_cache(maxsize=16)
+def _world(size: int, world) -> np.ndarray:
+    """Where LogPush's fixed world (walls, disks, polygons as on ``ModelParams``, m) is, at the
+    sampled screen pixels (n, n) bool, by pygame's rules on whole screen pixels: each
+    wall's blocked side and each polygon a filled polygon, each disk a filled disk (radius
+    at most ``MAX_DISK`` px)."""
+    samples = _screen_samples(size)[0].astype(np.int32)
+    cols, rows = samples[None, :], samples[:, None]
+    mask = np.zeros((len(samples), len(samples)), bool)
+    walls, disks, polygons = world
+    far = 2.0  # m: a wall's blocked side as a square this far out, beyond the screen
+    shapes = []
+    for nx, ny, d in walls:
+        n, t = np.array([nx, ny]), np.array([-ny, nx])
+        shapes.append([d * n + far * t, d * n - far * t, d * n - far * t - far * n, d * n + far * t - far * n])
+    shapes += [np.asarray(vertices) for vertices in polygons]
+    for vertices in shapes:
+        screen = np.round(np.asarray(CENTRE_PX) - SCALE * np.asarray(vertices)).astype(np.int32)
+        mask |= polygon_mask(screen[:, 0], screen[:, 1], cols, rows, np)
+    for x, y, a in disks:
+        radius = int(round(a * SCALE))
+        if radius > MAX_DISK:
+            raise ValueError(f"gym-style frames draw disks of at most {MAX_DISK / SCALE} m radius, got disk {(x, y, a)}")
+        centre = np.round(np.asarray(CENTRE_PX) - SCALE * np.array([x, y])).astype(np.int32)
+        mask |= disk_mask(centre[0], centre[1], radius, cols, rows, np)
+    return mask
+
+
 def _window_length(samples, radius_px: float) -> int:
     """The most sampled screen pixels in any interval of 2 ``radius_px`` (a window's side)."""
     ends = np.searchsorted(samples, samples + 2.0 * radius_px, side="right")
@@ -200,12 +228,13 @@ def _box_corners(box, pose) -> jax.Array:
     return jnp.round(_to_screen(world)).astype(jnp.int32)
 
 
-def gym_style_frame(boxes, pusher_radius, block, pusher, goal, size: int = 96) -> jax.Array:
+def gym_style_frame(boxes, pusher_radius, block, pusher, goal, size: int = 96, world=((), (), ())) -> jax.Array:
     """The (size, size, 3) uint8 gym-pusht-style frame of the block ``boxes`` at pose ``block``
     (x, y, theta), the pusher of radius ``pusher_radius`` at ``pusher`` (x, y) and the goal at
     pose ``goal``, all in LogPush's frame (m, rad).  Only the goal, the agent and the T are
     drawn, each in a window of the sampled screen pixels around it, over white and under
-    the walls."""
+    the walls; ``world`` (walls, disks, polygons as on ``ModelParams``) is drawn last with
+    gym-pusht's walls, in their colour, as pymunk draws static shapes."""
     samples, taps, tap_w = _screen_samples(size)
     block, goal, pusher = jnp.asarray(block), jnp.asarray(goal), jnp.asarray(pusher)
     n = len(samples)
@@ -239,7 +268,8 @@ def gym_style_frame(boxes, pusher_radius, block, pusher, goal, size: int = 96) -
     image = _paint_window(image, samples, _to_screen(goal), reach, goal_paint)
     image = _paint_window(image, samples, _to_screen(block), reach, block_paint)
     image = _paint_window(image, samples, _to_screen(pusher), MAX_DISK, agent_paint)
-    image = _fill(image, jnp.asarray(_walls(size)), COLORS["wall"])  # pymunk draws the static shapes last
+    static = _walls(size) | _world(size, world) if any(world) else _walls(size)
+    image = _fill(image, jnp.asarray(static), COLORS["wall"])  # pymunk draws the static shapes last
     return _resize(image, taps, tap_w)
 
 
@@ -257,7 +287,8 @@ def _resize(image, taps, tap_w) -> jax.Array:
 
 def gym_scene_frame(params, q, goal, size: int = 96) -> jax.Array:
     """The gym-pusht-style frame of configuration ``q`` (nq,) with ``goal`` for the model ``params``."""
-    return gym_style_frame(params.boxes, params.pusher_radius, block_pose(params, q), q[:2], goal, size)
+    world = (tuple(params.walls), tuple(params.disks), tuple(params.polygons))
+    return gym_style_frame(params.boxes, params.pusher_radius, block_pose(params, q), q[:2], goal, size, world)
 
 
 @lru_cache(maxsize=8)

@@ -34,6 +34,7 @@ from .style import (
     GOAL_DASHES,
     GOAL_WIDTH,
     PUSHER_COLOR,
+    WORLD_COLOR,
     rgb,
 )
 
@@ -43,13 +44,15 @@ FRAME_BUCKET = 64  # render_frames pads its batch to a multiple of this
 
 class Canvas(NamedTuple):
     """What fixes a frame's layout (hashable, static under jit): image size (pixels),
-    workspace half width (m), the block's boxes and a bound on the pusher radius (m)
-    that sizes the pusher's window."""
+    workspace half width (m), the block's boxes, a bound on the pusher radius (m)
+    that sizes the pusher's window, and the fixed world (walls, disks, polygons as on
+    ``ModelParams``), drawn once into the background."""
 
     size: int
     workspace: float
     boxes: Tuple[Tuple[float, float, float, float], ...]
     pusher_bound: float
+    world: tuple = ((), (), ())
 
     @property
     def pixel(self) -> float:
@@ -70,7 +73,40 @@ def canvas(params, size: int = PIXELS) -> Canvas:
     """The canvas of a model's scene at ``size`` x ``size`` pixels."""
     if not isinstance(size, (int, np.integer)) or isinstance(size, bool) or size < 8:
         raise ValueError(f"frame size must be an integer >= 8 pixels, got {size!r}")
-    return Canvas(int(size), float(params.workspace), tuple(params.boxes), float(params.pusher_radius))
+    return Canvas(int(size), float(params.workspace), tuple(params.boxes), float(params.pusher_radius),
+                  (tuple(params.walls), tuple(params.disks), tuple(params.polygons)))
+
+
+@lru_cache(maxsize=16)
+def background(cv: Canvas) -> np.ndarray:
+    """The constant part of a frame (size, size, 3) uint8: the background colour and, drawn as
+    matplotlib does, each wall's blocked side (filled), each disk and polygon (filled, black
+    edge); the polygons' distance outside is that of the farthest edge line (exact but at
+    the vertices)."""
+    image = np.broadcast_to(np.asarray(rgb(BACKGROUND_COLOR)), (cv.size, cv.size, 3))
+    walls, disks, polygons = cv.world
+    if not (walls or disks or polygons):
+        return np.round(255.0 * image).astype(np.uint8)
+    px, half_width = cv.pixel, 0.5 * EDGE_WIDTH * cv.point
+    centres = (np.arange(cv.size) + 0.5) * px
+    x, y = (-cv.workspace + centres)[None, :], (cv.workspace - centres)[:, None]
+
+    def over(image, color, d, line=False):  # _fill's and _line's coverage, in numpy (a constant)
+        alpha = (np.clip(np.minimum(d + 0.5 * px, half_width) - np.maximum(d - 0.5 * px, -half_width), 0.0, None) / px
+                 if line else np.clip(0.5 - d / px, 0.0, 1.0))
+        return image + alpha[..., None] * (np.asarray(rgb(color)) - image)
+
+    for nx, ny, d in walls:
+        image = over(image, WORLD_COLOR, nx * x + ny * y - d)
+    shapes = [np.hypot(x - cx, y - cy) - a for cx, cy, a in disks]
+    for vertices in polygons:
+        v = np.asarray(vertices)
+        edge = np.roll(v, -1, axis=0) - v
+        normal = np.stack([edge[:, 1], -edge[:, 0]], 1) / np.linalg.norm(edge, axis=1)[:, None]
+        shapes.append(np.max([nx * (x - vx) + ny * (y - vy) for (nx, ny), (vx, vy) in zip(normal, v)], axis=0))
+    for d in shapes:
+        image = over(over(image, WORLD_COLOR, d), EDGE_COLOR, d, line=True)
+    return np.round(255.0 * np.asarray(image)).astype(np.uint8)
 
 
 @lru_cache(maxsize=None)
@@ -179,8 +215,7 @@ def draw(cv: Canvas, block, pusher, pusher_radius, goal) -> jax.Array:
     px, pt = cv.pixel, cv.point
     block, goal = jnp.asarray(block, jnp.float32), jnp.asarray(goal, jnp.float32)
     pusher, pusher_radius = jnp.asarray(pusher, jnp.float32), jnp.asarray(pusher_radius, jnp.float32)
-    background = np.round(255.0 * np.asarray(rgb(BACKGROUND_COLOR))).astype(np.uint8)
-    image = jnp.broadcast_to(jnp.asarray(background), (cv.size, cv.size, 3))
+    image = jnp.asarray(background(cv))
     reach = _reach(cv.boxes)
     dash, gap = (GOAL_WIDTH * f * pt for f in GOAL_DASHES)
 

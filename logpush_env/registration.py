@@ -9,6 +9,7 @@ ENV_IDS = {
 }
 MAX_EPISODE_STEPS = 300
 GYM_PUSHT_ID = "logpush_env/GymPushT-v0"  # gym-pusht stepped through the bridge (``logpush_env.gym_pusht``)
+HARD_ID = "logpush_env/PushTHard-v0"  # push-T (``pusht``), each reset the hard task of its seed (``hard_tasks``)
 
 
 def register_envs() -> None:
@@ -23,6 +24,9 @@ def register_envs() -> None:
             kwargs={"preset": preset},
             max_episode_steps=MAX_EPISODE_STEPS,
         )
+    if HARD_ID not in gymnasium.registry:
+        gymnasium.register(id=HARD_ID, entry_point="logpush_env.env:LogPushEnv",
+                           kwargs={"preset": "pusht", "hard": True}, max_episode_steps=MAX_EPISODE_STEPS)
     if GYM_PUSHT_ID not in gymnasium.registry:  # gym-pusht is imported when the env is made
         gymnasium.register(id=GYM_PUSHT_ID, entry_point="logpush_env.gym_pusht:GymPushTEnv",
                            max_episode_steps=MAX_EPISODE_STEPS)

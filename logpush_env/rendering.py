@@ -16,6 +16,7 @@ from .style import (
     GOAL_COLOR,
     GOAL_WIDTH,
     PUSHER_COLOR,
+    WORLD_COLOR,
 )
 
 FORCE_SCALE = 0.05  # m of arrow per N
@@ -28,8 +29,22 @@ def block_polygon(boxes, pose) -> np.ndarray:
     return outline(boxes) @ np.array([[c, s], [-s, c]]) + np.array([x, y])
 
 
+def draw_world(ax, params):
+    """Draw the model's walls (their blocked side, filled) and obstacles (filled, black edge)."""
+    far = 4.0 * params.workspace  # m: a wall's blocked side is drawn as a square this far out
+    for nx, ny, d in params.walls:
+        n, t = np.array([nx, ny]), np.array([-ny, nx])
+        p0 = d * n
+        side = [p0 + far * t, p0 - far * t, p0 - far * t - far * n, p0 + far * t - far * n]
+        ax.add_patch(Polygon(side, closed=True, fc=WORLD_COLOR, ec="none", snap=False))
+    for x, y, a in params.disks:
+        ax.add_patch(Circle((x, y), a, fc=WORLD_COLOR, ec=EDGE_COLOR, lw=EDGE_WIDTH, snap=False))
+    for vertices in params.polygons:
+        ax.add_patch(Polygon(np.asarray(vertices), closed=True, fc=WORLD_COLOR, ec=EDGE_COLOR, lw=EDGE_WIDTH, snap=False))
+
+
 def draw_scene(ax, params, block, pusher, goal=None, forces=None, title=None):
-    """Draw on a matplotlib axis: the goal outline (dashed), the block at pose ``block``
+    """Draw on a matplotlib axis: the walls and obstacles, the goal outline (dashed), the block at pose ``block``
     (x, y, theta), the pusher at ``pusher`` (x, y) and, optionally, the contact
     forces on the block (n_pairs, 2), N, as arrows at the pusher."""
     w = params.workspace
@@ -38,6 +53,7 @@ def draw_scene(ax, params, block, pusher, goal=None, forces=None, title=None):
     ax.set_aspect("equal")
     ax.set_xticks([])
     ax.set_yticks([])
+    draw_world(ax, params)
     if goal is not None:
         ax.add_patch(Polygon(block_polygon(params.boxes, goal), closed=True, fill=False, ec=GOAL_COLOR, lw=GOAL_WIDTH, ls="--"))
     ax.add_patch(Polygon(block_polygon(params.boxes, block), closed=True, fc=BLOCK_COLOR, ec=EDGE_COLOR, lw=EDGE_WIDTH))

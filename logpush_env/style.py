@@ -7,6 +7,7 @@ BLOCK_COLOR = "#5b7fb5"
 GOAL_COLOR = "#3a9d5d"
 PUSHER_COLOR = "#d9534f"
 EDGE_COLOR = "#000000"
+WORLD_COLOR = "#8a8a8a"  # walls (their blocked side) and obstacles
 EDGE_WIDTH = 1.0  # pt, block and pusher outlines
 GOAL_WIDTH = 2.0  # pt, the goal's dashed outline
 GOAL_DASHES = (3.7, 1.6)  # dash and gap per point of line width (matplotlib's "--")
