@@ -4,8 +4,9 @@ Three kinds, each with one fixed geometry (so each compiles once) and per-seed s
 
 - ``obstacle``: a disk and a square between start and goal, placed so that the block moved
   straight from its start pose to the goal's (position and angle interpolated) hits one;
-- ``wall``: gym-pusht's arena walls (``params.gym_arena_walls``), the goal 1 mm from a
-  wall or from both walls of a corner, so the push ends on the wall's contact;
+- ``wall``: a square arena of walls ``ARENA`` from the centre, inside the workspace (whose
+  pusher can then not get behind a block on a wall), the goal 1 mm from a wall or from
+  both walls of a corner, so the push ends on the wall's contact;
 - ``slot``: the goal T's stem in a pocket (two square posts either side and a floor wall)
   with ``SLOT_CLEARANCE`` on each side.
 
@@ -24,7 +25,7 @@ import numpy as np
 from shapely.geometry import Point
 from shapely.geometry import Polygon as ShapelyPolygon
 
-from .params import ModelParams, gym_arena_walls, preset
+from .params import ModelParams, preset
 from .rendering import block_polygon
 
 KINDS = ("obstacle", "wall", "slot")
@@ -36,6 +37,8 @@ STRAIGHT_SAMPLES = 40  # poses along the straight push checked against the obsta
 _ATTEMPTS = 1000
 _FAR = 4.0  # m: half width of the region a wall's blocked side is clipped to (shapely)
 
+ARENA = 0.36  # m: the wall kind's walls |x|, |y| <= ARENA (the pusher's centre reaches 0.375)
+ARENA_WALLS = ((1.0, 0.0, -ARENA), (-1.0, 0.0, -ARENA), (0.0, 1.0, -ARENA), (0.0, -1.0, -ARENA))
 # obstacle kind: a disk at the centre and a square above it (m)
 OBSTACLE_DISKS = ((0.0, -0.04, 0.06),)
 OBSTACLE_POLYGONS = (((-0.05, 0.12), (0.05, 0.12), (0.05, 0.2), (-0.05, 0.2)),)
@@ -75,7 +78,7 @@ def kind_params(kind: str, base: ModelParams | None = None) -> ModelParams:
     if kind == "obstacle":
         return base.replace(walls=(), disks=OBSTACLE_DISKS, polygons=OBSTACLE_POLYGONS)
     if kind == "wall":
-        return base.replace(walls=gym_arena_walls(), disks=(), polygons=())
+        return base.replace(walls=ARENA_WALLS, disks=(), polygons=())
     if kind == "slot":
         _, walls, polygons = slot_geometry(base)
         return base.replace(walls=walls, disks=(), polygons=polygons)
