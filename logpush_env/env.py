@@ -73,7 +73,9 @@ class LogPushEnv(gym.Env):
     anew within a step, see ``ModelParams``.  ``walls=True`` adds gym-pusht's arena walls
     (``params.gym_arena_walls``) as hard walls for the block (default False: no walls).
     ``hard=True`` (a T preset): every reset is the hard task of its seed (``hard_tasks``:
-    its walls and obstacles, start and goal; the goal observed as with ``random_goal``).
+    its walls and obstacles, start and goal; the goal observed as with ``random_goal``),
+    but for a reset without a seed that gives ``reset_to_state`` or ``goal``: that one keeps
+    the last task's world.
     With walls or obstacles, random starts are drawn again until clear of them and given
     starts and goals are checked (``hard_tasks.check_configuration``).
     """
@@ -167,11 +169,14 @@ class LogPushEnv(gym.Env):
             self.set_rho(options["rho"])
         if seed is not None or self._key is None:
             self._key = jax.random.PRNGKey(int(self.np_random.integers(2**31)) if seed is None else int(seed))
-        if self.hard:
+        given = "reset_to_state" in options or "goal" in options
+        if self.hard and (seed is not None or not given or self.task is None):
             state, row, extra = self._hard_reset(seed)
+        elif self.hard:  # a given state and/or goal in the last task's world
+            state, row, extra = self._kernel.restart(self._vector, self.task.q0, self.task.goal)
         else:
             state, row, extra = self._random_reset()
-        if "reset_to_state" in options or "goal" in options:
+        if given:
             q, _, goal = self._kernel.layout.unpack_state(np.asarray(state))
             q = self._checked_state(options["reset_to_state"]) if "reset_to_state" in options else q
             goal = self._checked_goal(options["goal"]) if "goal" in options else goal

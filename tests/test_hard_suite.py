@@ -121,6 +121,12 @@ def test_env_resets_to_the_task_of_its_seed_and_checks_given_states():
     np.testing.assert_allclose(env.unwrapped.goal, task.goal)
     np.testing.assert_allclose(obs[-4:], [*task.goal[:2], math.cos(task.goal[2]), math.sin(task.goal[2])], atol=1e-6)
     assert env.observation_space.contains(obs) and not info["is_success"]
+    moved = task.q0 + np.array([0.0, 0.0, 0.0, 0.0, 0.1])
+    env.reset(options={"reset_to_state": moved})  # no seed, a given state: the same task and world
+    assert env.unwrapped.task is task and env.unwrapped.params == task.params
+    np.testing.assert_allclose(env.unwrapped.q, moved)
+    env.reset()
+    assert env.unwrapped.task is not task  # no seed, nothing given: a new task
     inside = task.q0.copy()
     inside[2:4] = H.OBSTACLE_DISKS[0][:2]
     with pytest.raises(ValueError, match="disk 0"):
