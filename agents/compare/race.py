@@ -110,7 +110,8 @@ def plot_race(preset: str, models: Path, rows: list, path) -> Path:
         ax.set_ylim(-0.02, 1.02)
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("validation success (mean over seeds, 95% CI)")
-    fig.legend(*axes[1].get_legend_handles_labels(), fontsize=7, loc="lower center", ncol=4, frameon=False, bbox_to_anchor=(0.5, 0.0))
+    fig.legend(*axes[1].get_legend_handles_labels(), fontsize=7, loc="lower center", ncol=4, frameon=False,
+               bbox_to_anchor=(0.5, 0.0))
     fig.suptitle(f"The race on {preset}: learners' validation curves, planners' held-out success", fontsize=10)
     fig.tight_layout(rect=(0, 0.14, 1, 1))
     return save_figure(fig, path)
@@ -153,7 +154,8 @@ def race(preset: str = "pusht", models=None, out=None, root=".") -> dict:
     out.mkdir(parents=True, exist_ok=True)
     rows = race_rows(preset, models, root)
     if not any(r["library"] != "planner" for r in rows):
-        raise ValueError(f"no stored learner of {preset} under {str(models)!r} (looked for {[f for _, f in LEARNERS[preset]]})")
+        looked = [folder for _, folder in LEARNERS[preset]]
+        raise ValueError(f"no stored learner of {preset} under {str(models)!r} (looked for {looked})")
     plot_race(preset, models, rows, out / "race.png")
     table = race_table(rows, HELD_OUT[preset][1])
     (out / "race.md").write_text(table + "\n")

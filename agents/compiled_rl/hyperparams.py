@@ -41,7 +41,7 @@ OWN_KEYS = ("n_envs", "hidden", "activation", "log_std_init", "reward_type", "su
             "randomise", "validation_rho", "validation_substeps", "validation_threshold")
 ACTIVATIONS = ("tanh", "relu", "swish", "elu")
 
-_COMMON = dict(hidden=(256, 256), activation="tanh", reward_type="progress", success_threshold=0.95, rho_start=None, randomise=None,
+_COMMON = dict(activation="tanh", reward_type="progress", success_threshold=0.95, rho_start=None, randomise=None,
                validation_rho=None, validation_substeps=1, validation_threshold=None, gamma=0.99,
                normalize_observations=True)
 # SAC: SB3's push-T preset (agents/rl/hyperparams.py: 128 copies, 8 updates of batch 256 per

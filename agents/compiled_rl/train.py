@@ -109,7 +109,8 @@ def train(algo: str, env_id: str, timesteps: int, out, n_envs: int | None = None
         if resumed["iterations"] == iterations and (out / RUN_FILE).is_file():
             return json.loads((out / RUN_FILE).read_text())  # finished: kept as it is
         ts = _restore(ts, resumed["state"])
-        done, history, best, last_eval = resumed["iterations"], resumed["history"], resumed["best"], resumed["last_eval"]
+        done, history, best = resumed["iterations"], resumed["history"], resumed["best"]
+        last_eval = resumed["last_eval"]
         eval_time, before, train_time = resumed["eval_time_s"], resumed["wall_time_s"], resumed["train_time_s"]
     _start_logs(out, done * per_iteration, history)
     start = time.perf_counter() - before
