@@ -2,12 +2,15 @@
 run as MPC on its first tasks with the share solved per kind.
 
     python benchmarks/hard_suite.py --figure docs/hard_tasks.png
-    python benchmarks/hard_suite.py --planner ilqr --suite hard/validation --tasks 6 [--max-steps 300]
+    python benchmarks/hard_suite.py --planner ilqr --suite hard/validation --tasks 6 [--max-steps 300] [--seeds S ...]
+    python benchmarks/hard_suite.py --planner ilqr --waypoints --seeds 2000000 2000001 2000002
 
 The picture shows the first task of each kind of ``hard/test``: the world (grey), the start
 (block and pusher), the goal (dashed) and the block's straight path from start to goal
 (its centre, dotted).  The planner run prints one row per task (kind, success, coverage,
-steps, planning seconds) and the share solved per kind.
+steps, planning seconds) and the share solved per kind.  ``--waypoints`` runs the planner
+through a hand-placed intermediate goal per kind first (``waypoint``), then to the task's
+goal, in one budget of ``--max-steps``: a way to show that a task is solvable.
 """
 from __future__ import annotations
 
@@ -41,17 +44,17 @@ def figure(path: str, suite: str = "hard/test") -> None:
     print(f"wrote {path}")
 
 
-def run(planner: str, suite: str, n_tasks: int, max_steps: int) -> list:
-    """``planner`` as MPC (``planners.make_controller``) on the first ``n_tasks`` of ``suite``:
-    a row per task (seed, kind, success, coverage, steps, planning s, wall s)."""
+def run(planner: str, seeds, max_steps: int) -> list:
+    """``planner`` as MPC (``planners.make_controller``) on the hard tasks ``seeds``: a row per
+    task (seed, kind, success, coverage, steps, planning s, wall s)."""
     import gymnasium as gym
 
+    from logpush_env.registration import HARD_ID
     from planners.evaluation import controller_task, planner_controller
 
-    chosen = get_suite(suite, n_tasks)
-    env = gym.make(chosen.env_id)
+    env = gym.make(HARD_ID)
     rows = []
-    for seed in chosen.seeds:
+    for seed in seeds:
         env.reset(seed=seed)
         start = time.perf_counter()
         result = controller_task(env, planner_controller(env, planner), seed, max_steps)
@@ -66,6 +69,55 @@ def run(planner: str, suite: str, n_tasks: int, max_steps: int) -> list:
     return rows
 
 
+def waypoint(task) -> np.ndarray:
+    """An intermediate goal (x, y, theta) for ``task``: above the pocket, stem aligned (slot);
+    5 cm from the goal, away from its walls (wall); beside the obstacles, halfway (obstacle)."""
+    goal = np.asarray(task.goal, float)
+    if task.kind == "slot":
+        return goal + np.array([0.0, 0.12, 0.0])
+    if task.kind == "wall":
+        return goal - 0.05 * np.sign([goal[0], goal[1], 0.0])
+    middle = 0.5 * (task.q0[2:4] + goal[:2])
+    along = goal[:2] - task.q0[2:4]
+    side = np.array([-along[1], along[0]]) / np.linalg.norm(along)
+    for sign in (1.0, -1.0):
+        candidate = np.array([*(middle + sign * 0.2 * side), goal[2]])
+        try:
+            H.check_configuration(task.params, task.q0, candidate)
+        except ValueError:
+            continue
+        if np.max(np.abs(candidate[:2])) < 0.3:
+            return candidate
+    raise ValueError(f"no free waypoint beside the obstacles for task {task.seed}")
+
+
+def run_waypoints(planner: str, seed: int, max_steps: int, close=(0.02, 0.15)) -> dict:
+    """``planner`` as MPC on hard task ``seed``: to ``waypoint(task)`` until within ``close``
+    (m, rad) of it, then to the goal, at most ``max_steps`` steps in all; the final info."""
+    import gymnasium as gym
+
+    from planners.evaluation import planner_controller
+    from logpush_env.registration import HARD_ID
+
+    env = gym.make(HARD_ID, max_episode_steps=max_steps)
+    env.reset(seed=seed)
+    task, steps, start = env.unwrapped.task, 0, time.perf_counter()
+    controller = planner_controller(env, planner)
+    for goal, near in ((waypoint(task), close), (task.goal, None)):
+        obs, info = env.reset(options={"reset_to_state": env.unwrapped.q, "goal": goal})
+        controller.reset()
+        while steps < max_steps:
+            obs, _, terminated, _, info = env.step(controller.act(obs))
+            steps += 1
+            if terminated or (near is not None and info["pos_error"] < near[0] and info["angle_error"] < near[1]):
+                break
+    result = dict(seed=seed, kind=task.kind, success=bool(info["is_success"]), coverage=float(info["coverage"]),
+                  steps=steps, wall_s=time.perf_counter() - start)
+    print(f"{seed} {task.kind:8s} via {np.round(waypoint(task), 3)}: success {result['success']} coverage "
+          f"{result['coverage']:.3f} steps {steps}, wall {result['wall_s']:.1f} s", flush=True)
+    return result
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--figure", help="save the picture of one task per kind to this PNG")
@@ -73,11 +125,19 @@ def main(argv=None) -> None:
     parser.add_argument("--suite", default="hard/validation")
     parser.add_argument("--tasks", type=int, default=6)
     parser.add_argument("--max-steps", type=int, default=300)
+    parser.add_argument("--waypoints", action="store_true", help="through one intermediate goal per task")
+    parser.add_argument("--seeds", type=int, nargs="+", help="these hard tasks instead of the suite's first")
     args = parser.parse_args(argv)
+    if args.waypoints:
+        if not (args.planner and args.seeds):
+            parser.error("--waypoints needs --planner and --seeds")
+        for seed in args.seeds:
+            run_waypoints(args.planner, seed, args.max_steps)
+        return
     if args.figure:
         figure(args.figure)
     if args.planner:
-        run(args.planner, args.suite, args.tasks, args.max_steps)
+        run(args.planner, args.seeds or get_suite(args.suite, args.tasks).seeds, args.max_steps)
     if not (args.figure or args.planner):
         parser.error("nothing to do: pass --figure and/or --planner")
 
