@@ -92,13 +92,13 @@ def plot_race(preset: str, models: Path, rows: list, path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.8))
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.6))
     for (x, label), ax in zip(AXES, axes):
         for name, folder in stored_learners(preset, models):
             curves = seed_curves(folder, x)
             grid, mean, (low, high) = band(curves)
             kw = style(name)
-            ax.plot(grid, mean, color=kw["color"], lw=2, label=f"{display_name(name)} ({len(curves)} seeds)")
+            ax.plot(grid, mean, color=kw["color"], lw=2, label=f"{display_name(name)} ({len(curves)} seed{'s' if len(curves) > 1 else ''})")
             ax.fill_between(grid, low, high, color=kw["color"], alpha=0.2, lw=0)
         if x == "wall_time_s":
             for row in (r for r in rows if r["library"] == "planner"):
@@ -110,10 +110,8 @@ def plot_race(preset: str, models: Path, rows: list, path) -> Path:
         ax.set_ylim(-0.02, 1.02)
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("validation success (mean over seeds, 95% CI)")
-    fig.legend(*axes[1].get_legend_handles_labels(), fontsize=7, loc="lower center", ncol=4, frameon=False,
-               bbox_to_anchor=(0.5, 0.0))
+    axes[1].legend(fontsize=7, loc="center left", framealpha=0.9)
     fig.suptitle(f"The race on {preset}: learners' validation curves, planners' held-out success", fontsize=10)
-    fig.tight_layout(rect=(0, 0.14, 1, 1))
     return save_figure(fig, path)
 
 
