@@ -21,6 +21,8 @@ from agents.evaluation.suites import standard_suite  # noqa: E402
 from agents.models import load_agent  # noqa: E402
 from logpush_env.gymnax_env import GymnaxPushEnv  # noqa: E402
 
+pytestmark = pytest.mark.xdist_group("compiled_rl")  # one worker builds the box run both its tests read
+
 BOX = "logpush_env/PushBox-v0"
 TINY = dict(n_envs=8, num_steps=8, num_minibatches=2, num_epochs=1, hidden=(8,))
 RUN = dict(timesteps=4 * 64, eval_freq=128, checkpoint_freq=64, n_eval_tasks=1)
@@ -75,17 +77,17 @@ def test_adapter_refuses_bad_options_by_name():
 
 @pytest.fixture(scope="module")
 def box_run(tmp_path_factory):
-    """A compiled PPO with SB3's push-T settings (256 x 256, 10 epochs of 16 minibatches) trained
-    on the box (400k env steps, about 25 s): its folder."""
+    """A compiled PPO trained on the box (600k env steps, 64 x 64 networks, 10 epochs of 16
+    minibatches, rejax's initial action std 1 for exploration; about 25 s): its folder."""
     out = tmp_path_factory.mktemp("compiled") / "box_ppo"
-    train("ppo", BOX, 400_000, out, seed=0, eval_freq=100_000, n_eval_tasks=32, progress=False,
-          overrides=dict(hidden=(256, 256), num_epochs=10, num_minibatches=16))
+    train("ppo", BOX, 600_000, out, seed=0, eval_freq=150_000, n_eval_tasks=32, progress=False,
+          overrides=dict(hidden=(64, 64), num_epochs=10, num_minibatches=16, log_std_init=0.0))
     return out
 
 
 def test_a_short_compiled_ppo_learns_the_box(box_run):
     run = json.loads((box_run / "run.json").read_text())
-    assert run["backend"] == "rejax" and run["env_steps"] >= 400_000
+    assert run["backend"] == "rejax" and run["env_steps"] >= 600_000
     curve = [float(r["success_rate"]) for r in csv.DictReader(open(box_run / "evaluations.csv"))]
     assert len(curve) == 4 and max(curve) >= 0.8 and curve[0] < max(curve)
     test = summarize(run_suite(load_agent(box_run), standard_suite(BOX, "test", 32)))

@@ -58,10 +58,10 @@ def test_stored_model_loads_and_acts(run_dir):
 def test_stored_model_replays_its_first_test_task(run_dir):
     """One run per stored folder (a sweep: its first seed): the first task of its stored
     test-suite CSV to the same outcome (success, steps; coverage to rounding, as the stored
-    numbers came from a batch of 100 tasks)."""
+    numbers came from a batch of 100 tasks), at the rho its evaluation ran at."""
     stored = stored_rows(run_dir)
     agent = load_agent(run_dir, csv_iterate(run_dir))
-    row = run_suite(agent, get_suite(stored[0], 1), rho=agent.rho)[0]
+    row = run_suite(agent, get_suite(stored[0], 1), rho=csv_entry(run_dir).get("rho", agent.rho))[0]
     first = stored[1][0]
     assert row["seed"] == int(first["seed"])
     assert row["success"] == (first["success"] == "True")
@@ -69,16 +69,22 @@ def test_stored_model_replays_its_first_test_task(run_dir):
     assert row["final_coverage"] == pytest.approx(float(first["final_coverage"]), abs=1e-4)
 
 
-def csv_iterate(run_dir: Path) -> str:
-    """The iterate whose actions made the run's stored test CSV: the one a ``logpush evaluate``
-    summary.json beside it (or beside its sweep) names, else the last (the training's own CSV)."""
+def csv_entry(run_dir: Path) -> dict:
+    """The per-seed entry of the ``logpush evaluate`` summary.json beside the run (or beside its
+    sweep) that names it, or {} (the training's own CSV)."""
     for folder in (run_dir, run_dir.parent):
         path = folder / "summary.json"
         if path.is_file():
             for entry in json.loads(path.read_text()).get("per_seed", []):
-                if Path(entry.get("model", "")).name == run_dir.name and entry.get("iterate") == "best":
-                    return "chosen"
-    return "last"
+                if Path(entry.get("model", "")).name == run_dir.name:
+                    return entry
+    return {}
+
+
+def csv_iterate(run_dir: Path) -> str:
+    """The iterate whose actions made the run's stored test CSV: the one its evaluation names
+    (``csv_entry``), else the last."""
+    return "chosen" if csv_entry(run_dir).get("iterate") == "best" else "last"
 
 
 def absolute_paths(value) -> list:
