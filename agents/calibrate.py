@@ -6,7 +6,10 @@ episode into fit and held-out sets, and fits growing sets of parameters
 (``PARAMETER_STEPS``) by Adam through the step's gradients (``logpush_env.model_fit``),
 each from the ``pusht`` preset.  Windows in which the T comes within ``WALL_MARGIN`` of
 gym-pusht's walls are left out: the walls stop the block in gym-pusht, and LogPush's model
-has none.  Writes ``calibration.json`` (the recording's make-up, every step's fitted values
+has none.  With ``walls`` (``--walls``) the model has gym-pusht's arena walls
+(``gym_arena_walls()``) and only the windows in which the T goes more than
+``THROUGH_MARGIN`` past a wall's inner face are left out (gym-pusht's walls let a T pushed
+hard through; LogPush's hold).  Writes ``calibration.json`` (the recording's make-up, every step's fitted values
 and held-out errors after 1 and 10 steps), ``trajectories.png`` (predicted against
 gym-pusht block paths on held-out episodes) and ``loss.png``.
 """
@@ -24,6 +27,7 @@ from logpush_env.params import preset
 PARAMETER_STEPS = (("k_a",), ("k_a", "mu"), ("k_a", "mu", "inertia"), ("k_a", "mu", "inertia", "rho"),
                    ("k_a", "mu", "inertia", "rho", "com_y"))  # each a fit of its own, from the preset
 WALL_MARGIN = 0.01  # m
+THROUGH_MARGIN = 5.0 / 600.0  # m (5 px): a model with walls leaves out the states whose T is further past a wall
 MOVED = 5e-4  # m: a step in which the block moves more than this is a contact step
 TURNED = np.radians(0.5)  # rad: ... and turns more than this, a rotating one
 
@@ -61,16 +65,25 @@ def make_up(recording: C.Recording) -> dict:
             "contact_losses": int(sum((m[:-1] & ~m[1:]).sum() for m in moved))}
 
 
+def wall_keep(params):
+    """The states a fit of ``params`` keeps (``Recording.windows``' ``keep``): without walls,
+    those whose T is more than WALL_MARGIN from gym-pusht's walls; with walls, those whose T
+    is not more than THROUGH_MARGIN past one."""
+    from logpush_env.gym_pusht import wall_clearance
+
+    if params.walls:
+        return lambda q: wall_clearance(q, params.boxes) >= -THROUGH_MARGIN
+    return lambda q: wall_clearance(q, params.boxes) > WALL_MARGIN
+
+
 def merge(recordings) -> C.Recording:
     return C.Recording([q for r in recordings for q in r.qs], [a for r in recordings for a in r.actions])
 
 
 def calibrate(out="logpush_out/calibrate", random_episodes: int = 200, agents=(), agent_episodes: int = 20,
               planner=None, planner_episodes: int = 0, iterations: int = 300, length: int = 10,
-              learning_rate: float = 0.05, seed: int = 0, progress: bool = True) -> dict:
+              learning_rate: float = 0.05, seed: int = 0, progress: bool = True, walls: bool = False) -> dict:
     """Record, fit every step of PARAMETER_STEPS and write the files (module docstring)."""
-    from logpush_env.gym_pusht import wall_clearance
-
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
@@ -79,8 +92,8 @@ def calibrate(out="logpush_out/calibrate", random_episodes: int = 200, agents=()
     recording = merge(sources.values())
     recording.save(out / "recording.npz")
     fit_set, held_out = recording.split(0.25, seed)
-    base = preset("pusht")
-    keep = lambda q: wall_clearance(q, base.boxes) > WALL_MARGIN  # noqa: E731
+    base = preset("pusht", **_arena(walls))
+    keep = wall_keep(base)
 
     def errors(params):
         return {f"{n}_step": C.prediction_errors(params, held_out, n, keep) for n in (1, length)}
@@ -95,7 +108,9 @@ def calibrate(out="logpush_out/calibrate", random_episodes: int = 200, agents=()
         histories[" + ".join(names)] = [loss for _, loss in history]
     best = base.replace(**steps[-1]["values"])
     summary = {"sources": {name: make_up(r) for name, r in sources.items()}, "held_out_share": 0.25,
-               "window": length, "iterations": iterations, "learning_rate": learning_rate, "wall_margin_m": WALL_MARGIN,
+               "window": length, "iterations": iterations, "learning_rate": learning_rate,
+               **({"walls": "gym_arena_walls()", "through_margin_m": THROUGH_MARGIN} if walls else
+                  {"wall_margin_m": WALL_MARGIN}),
                "record_s": record_s, "wall_time_s": time.perf_counter() - start, "steps": steps,
                "files": {"trajectories": "trajectories.png", "loss": "loss.png", "recording": "recording.npz"}}
     (out / "calibration.json").write_text(json.dumps(summary, indent=2))
@@ -108,20 +123,19 @@ def calibrate(out="logpush_out/calibrate", random_episodes: int = 200, agents=()
 
 
 def bootstrap(recording_path, out, resamples: int = 8, iterations: int = 100, length: int = 10,
-              learning_rate: float = 0.02, seed: int = 0, progress: bool = True) -> dict:
+              learning_rate: float = 0.02, seed: int = 0, progress: bool = True, walls: bool = False) -> dict:
     """The spread of the fit: the last step of PARAMETER_STEPS refitted on ``resamples``
     bootstrap resamples of the recording's fit episodes (whole episodes drawn with
     replacement; the same held-out split as ``calibrate``), each from the ``pusht_gym``
     preset's values for ``iterations`` Adam steps.  Writes ``out/bootstrap.json``: each
     resample's values and, per parameter, the min, max, and 5th and 95th percentiles (the
-    ranges that domain randomisation draws from)."""
-    from logpush_env.gym_pusht import wall_clearance
-
+    ranges that domain randomisation draws from).  ``walls``: the model with gym-pusht's
+    arena walls, keeping the windows near them (``wall_keep``)."""
     start = time.perf_counter()
     fit_set, _ = C.Recording.load(recording_path).split(0.25, seed)
     names = tuple(n for n in PARAMETER_STEPS[-1] if n != "mu")  # the pusht_gym preset is frictionless
-    base = preset("pusht_gym")
-    keep = lambda q: wall_clearance(q, base.boxes) > WALL_MARGIN  # noqa: E731
+    base = preset("pusht_gym", **_arena(walls))
+    keep = wall_keep(base)
     rng = np.random.default_rng(seed)
     values = []
     for k in range(int(resamples)):
@@ -140,6 +154,12 @@ def bootstrap(recording_path, out, resamples: int = 8, iterations: int = 100, le
     Path(out).mkdir(parents=True, exist_ok=True)
     (Path(out) / "bootstrap.json").write_text(json.dumps(summary, indent=2))
     return summary
+
+
+def _arena(walls: bool) -> dict:
+    from logpush_env.params import gym_arena_walls
+
+    return {"walls": gym_arena_walls()} if walls else {}
 
 
 def plot_trajectories(before, after, recording: C.Recording, path, keep, episodes: int = 4, steps: int = 40):
@@ -191,10 +211,11 @@ def plot_losses(histories: dict, path):
 def _run(args) -> dict:
     if args.bootstrap:
         return bootstrap(args.recording or Path(args.out) / "recording.npz", args.out, args.bootstrap,
-                         args.iterations, args.window, seed=args.seed, progress=not args.no_progress)
+                         args.iterations, args.window, seed=args.seed, progress=not args.no_progress,
+                         walls=args.walls)
     return calibrate(args.out, args.random_episodes, args.agents, args.agent_episodes, args.planner,
                      args.planner_episodes, args.iterations, args.window, args.learning_rate, args.seed,
-                     progress=not args.no_progress)
+                     progress=not args.no_progress, walls=args.walls)
 
 
 def add_subcommands(subparsers) -> None:
@@ -215,5 +236,8 @@ def add_subcommands(subparsers) -> None:
                      help="instead of a fit from scratch: the fit's spread over N bootstrap resamples of a stored "
                           "recording's episodes (bootstrap.json)")
     cmd.add_argument("--recording", default=None, help="--bootstrap: the recording.npz (default OUT/recording.npz)")
+    cmd.add_argument("--walls", action="store_true",
+                     help="the model with gym-pusht's arena walls: windows near the walls are fitted too, only those "
+                          "in which gym-pusht lets the T more than 5 px through a wall are left out")
     cmd.add_argument("--no-progress", action="store_true")
     cmd.set_defaults(func=_run)
