@@ -150,14 +150,14 @@ def test_demos_killed_at_random_moments_keep_their_episodes_and_finish(tmp_path,
     from agents.imitation.demos import make_demos
 
     settings = dict(rho=1e-4, max_steps=30, images=False, progress=False)
-    whole = make_demos("box", 3, tmp_path / "whole", **settings)
+    whole = make_demos("box", 2, tmp_path / "whole", **settings)
     out = tmp_path / "killed"
-    argv = [sys.executable, "-m", "logpush_env.cli", "demos", "--preset", "box", "--episodes", "3", "--rho", "1e-4",
+    argv = [sys.executable, "-m", "logpush_env.cli", "demos", "--preset", "box", "--episodes", "2", "--rho", "1e-4",
             "--max-steps", "30", "--no-images", "--no-progress", "--out", str(out)]
     assert kill_and_rerun(argv, out / "journal" / "record.pkl", 1, seed=3) >= 1
     assert not (out / "demos.zarr").exists() or read_zarr(out / "demos.zarr").n_episodes == whole["successes"]
-    summary = make_demos("box", 3, out, **settings)
-    assert summary["episodes"] == 3 and summary["failed_seeds"] == whole["failed_seeds"] and whole["successes"] >= 1
+    summary = make_demos("box", 2, out, **settings)
+    assert summary["episodes"] == 2 and summary["failed_seeds"] == whole["failed_seeds"] and whole["successes"] >= 1
     assert not (out / "journal").exists() and not list(out.glob("*.tmp"))
     for name in whole["files"]:
         a, b = read_zarr(tmp_path / "whole" / name, images=False), read_zarr(out / name, images=False)

@@ -8,6 +8,7 @@ folder ``root`` (docs/compare/*/, models/*/, docs/gym_pusht/, ...); ``logpush re
 from __future__ import annotations
 
 import csv
+import functools
 import json
 from operator import itemgetter
 from pathlib import Path
@@ -252,13 +253,21 @@ def validation_table(root, name: str) -> str:
 def episode_successes(root, name: str, method: str) -> dict:
     """Training seed ('' for one model or a planner) -> successes of ``method`` over the episodes of
     the stored comparison ``name`` at its rho (results.csv)."""
-    folder = Path(root) / COMPARE / name
-    rho = read_json(folder / "run.json")["settings"]["rhos"][0]
-    seeds = {}
-    for row in read_csv(folder / "results.csv"):
-        if row["method"] == method and float(row["exec_rho"]) == rho:
-            seeds.setdefault(row["train_seed"], []).append(row["success"] == "True")
-    return seeds
+    results = (Path(root) / COMPARE / name / "results.csv").resolve()
+    stat = results.stat()
+    return _successes_by_method(str(results), stat.st_mtime_ns, stat.st_size).get(method, {})
+
+
+@functools.lru_cache(maxsize=8)
+def _successes_by_method(results: str, mtime_ns: int, size: int) -> dict:
+    """method -> training seed -> successes at the comparison's rho, read once per version of
+    ``results`` (a results.csv; its modification time and size key the cache)."""
+    rho = read_json(Path(results).with_name("run.json"))["settings"]["rhos"][0]
+    table = {}
+    for row in read_csv(results):
+        if float(row["exec_rho"]) == rho:
+            table.setdefault(row["method"], {}).setdefault(row["train_seed"], []).append(row["success"] == "True")
+    return table
 
 
 def comparison_compute(row: dict) -> str:
