@@ -9,7 +9,7 @@ walls and with ``walls=gym_arena_walls()``, on each class; and how often, under 
 (the pusher's speed, its overlap with the T), gym-pusht's walls let the T through.
 
     python benchmarks/wall_fidelity.py [--episodes 40] [--steps 150] [--refit]
-                                       [--train-episodes 80] [--iterations 300] [--out DIR]
+                                       [--train-episodes 80] [--iterations 300] [--seed 0] [--out DIR]
 
 ``--refit``: fits k_a, inertia, rho and com_y of ``pusht_gym`` with gym-pusht's walls
 (``model_fit.fit`` from the preset's values) on windows of training episodes (seeds
@@ -334,10 +334,14 @@ def leak_markdown(leak: dict) -> str:
     return "\n".join(lines)
 
 
-def store_windows(path, windows, labels, per_class: int = 4, seed: int = 0) -> None:
-    """A few held-out windows of each class (starts, actions, recorded states, labels)."""
+STORED = {"far": 4, "near": 4, "touch": 16, "through": 8}  # held-out windows of each class kept for the test
+
+
+def store_windows(path, windows, labels, counts=None, seed: int = 0) -> None:
+    """A few held-out windows of each class, drawn at random (starts, actions, recorded states, labels)."""
     rng = np.random.default_rng(seed)
-    pick = np.concatenate([rng.permutation(np.flatnonzero(labels == c))[:per_class] for c in CLASSES])
+    counts = STORED if counts is None else counts
+    pick = np.concatenate([rng.permutation(np.flatnonzero(labels == c))[: counts[c]] for c in CLASSES])
     starts, actions, after = windows
     np.savez_compressed(path, starts=starts[pick], actions=actions[pick], after=after[pick], labels=labels[pick])
 
@@ -351,6 +355,7 @@ def main(argv=None) -> dict:
     parser.add_argument("--train-episodes", type=int, default=len(TRAIN_SEEDS))
     parser.add_argument("--iterations", type=int, default=300)
     parser.add_argument("--learning-rate", type=float, default=0.02)
+    parser.add_argument("--seed", type=int, default=0, help="the refit's minibatch draws")
     parser.add_argument("--refit-values", default=None, help="a refit.json to evaluate instead of refitting")
     parser.add_argument("--out", default=None)
     parser.add_argument("--no-progress", action="store_true")
@@ -374,10 +379,11 @@ def main(argv=None) -> dict:
         else:
             train = record_walls(TRAIN_SEEDS[: args.train_episodes], args.steps, progress, seed=1)
             params, _ = refit(models["pusht_gym, walls"], train, args.iterations, args.learning_rate,
-                              args.window, progress=progress)
+                              args.window, seed=args.seed, progress=progress)
             fitted = {n: float(getattr(params, n)) for n in FIT_NAMES}
             # the control: the same refit without walls, the windows near them left out as before
-            params, _ = refit(base, train, args.iterations, args.learning_rate, args.window, progress=progress)
+            params, _ = refit(base, train, args.iterations, args.learning_rate, args.window, seed=args.seed,
+                              progress=progress)
             fitted_no_walls = {n: float(getattr(params, n)) for n in FIT_NAMES}
             models["pusht_gym refit without walls"] = preset("pusht_gym", **fitted_no_walls)
         models["pusht_gym, walls, refit"] = preset("pusht_gym", walls=gym_arena_walls(), **fitted)
@@ -395,7 +401,7 @@ def main(argv=None) -> dict:
     if fitted is not None:
         results["refit"] = {"values": fitted, "names": list(FIT_NAMES),
                             "train_seeds": [TRAIN_SEEDS[0], TRAIN_SEEDS[0] + args.train_episodes - 1],
-                            "iterations": args.iterations, "learning_rate": args.learning_rate,
+                            "iterations": args.iterations, "learning_rate": args.learning_rate, "seed": args.seed,
                             "calibration_fit_episodes": CALIBRATION_RECORDING.exists(),
                             "without_walls_values": fitted_no_walls}
     results["wall_time_s"] = time.perf_counter() - start
