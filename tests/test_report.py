@@ -104,20 +104,24 @@ def test_headline_table_joins_the_comparisons_and_names_ipopt(tmp_path):
 
 
 def test_demo_scaling_rows_table_and_figure_come_from_each_models_files(tmp_path):
-    """Each planner-demonstration model's run.json and plain gym-pusht evaluation give its row,
-    rows sorted by episode count; the figure is written."""
-    from agents.imitation.demo_scaling import EVAL_DIR, scaling_figure, scaling_rows, scaling_table
+    """Each demonstration model's run.json and plain gym-pusht evaluation give its row, its
+    teacher from its name, rows sorted by teacher and episode count; the figure is written."""
+    from agents.imitation.demo_scaling import EVAL_DIR, SOURCES, scaling_figure, scaling_rows, scaling_table, source_of
 
-    for name, episodes, success in (("dp_b", 1024, 91.2), ("dp_a", 206, 60.4)):
+    mpc, shac = "diffusion_pusht_mpc_", "diffusion_pusht_shac_"
+    for name, episodes, success in ((mpc + "b", 1024, 91.2), (mpc + "a", 206, 60.4), (shac + "a", 206, 70.0)):
         (tmp_path / name / EVAL_DIR).mkdir(parents=True)
         (tmp_path / name / "run.json").write_text(json.dumps(
             {"dataset": "mpc/pusht.zarr", "episodes": episodes, "samples": 89 * episodes, "gradient_steps": 9000,
              "wall_time_s": 1800.0}))
         (tmp_path / name / EVAL_DIR / "summary.json").write_text(json.dumps(
             {"episodes": 500, "first_seed": 1000, "pc_success": success, "avg_max_reward": 0.9}))
-    rows = scaling_rows([tmp_path / "dp_b", tmp_path / "dp_a"])
-    assert [(r["model"], r["episodes"], r["pc_success"]) for r in rows] == [("dp_a", 206, 60.4), ("dp_b", 1024, 91.2)]
+    rows = scaling_rows([tmp_path / (shac + "a"), tmp_path / (mpc + "b"), tmp_path / (mpc + "a")])
+    assert [(r["model"], r["source"], r["pc_success"]) for r in rows] == [
+        (mpc + "a", SOURCES[mpc], 60.4), (mpc + "b", SOURCES[mpc], 91.2), (shac + "a", SOURCES[shac], 70.0)]
     table = scaling_table(rows).splitlines()
-    assert len(table) == 4 and "| dp_a | 206 / 18334 |" in table[2] and "| 91.2 |" in table[3]
+    assert len(table) == 5 and f"| {mpc}a | {SOURCES[mpc]} | 206 / 18334 |" in table[2] and "| 91.2 |" in table[3]
     assert "500 (1000-1499)" in table[2]
+    with pytest.raises(ValueError, match="'dp_c' is not a model of LogPush-made demonstrations"):
+        source_of("dp_c")
     assert scaling_figure(rows, tmp_path / "fig" / "scaling.png").stat().st_size > 1000

@@ -14,7 +14,7 @@ from operator import itemgetter
 from pathlib import Path
 
 from ..evaluation.figures import save_figure
-from ..imitation.demo_scaling import EVAL_DIR, scaling_figure, scaling_rows, scaling_table as demo_table
+from ..imitation.demo_scaling import EVAL_DIR, SOURCES as DEMO_SOURCES, scaling_figure, scaling_rows, scaling_table as demo_table
 from .method_names import TEACHER_NAMES
 from .style import display_name
 
@@ -617,8 +617,8 @@ def scaling_table(root=".") -> str:
 
 
 def planner_demos_table(root=".") -> str:
-    """docs/data_engine.md's table of Diffusion Policy trained on planner demonstrations
-    (``models/diffusion_pusht_mpc_*``) and evaluated in plain gym-pusht (``demo_scaling``)."""
+    """docs/data_engine.md's table of Diffusion Policy trained on LogPush-made demonstrations
+    (``models/diffusion_pusht_mpc_*``, ``_shac_*``) and evaluated in plain gym-pusht (``demo_scaling``)."""
     return demo_table(scaling_rows(planner_demo_models(root)))
 
 
@@ -628,8 +628,9 @@ def planner_demos_figure(root, path) -> Path:
 
 
 def planner_demo_models(root) -> list:
-    """The stored Diffusion Policies trained on planner demonstrations in gym-pusht and evaluated there."""
-    return sorted(p for p in (Path(root) / MODELS).glob("diffusion_pusht_mpc_*") if (p / EVAL_DIR / "summary.json").is_file())
+    """The stored Diffusion Policies trained on LogPush-made demonstrations and evaluated in gym-pusht."""
+    return sorted(p for prefix in DEMO_SOURCES for p in (Path(root) / MODELS).glob(prefix + "*")
+                  if (p / EVAL_DIR / "summary.json").is_file())
 
 
 def data_engine_table(root=".") -> str:

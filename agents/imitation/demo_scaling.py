@@ -1,6 +1,6 @@
-"""How far planner demonstrations take Diffusion Policy in gym-pusht: success against the
-number of demonstration episodes, beside the results of policies trained on the 206 human
-episodes.
+"""How far LogPush-made demonstrations take Diffusion Policy in gym-pusht: success against the
+number of demonstration episodes, one line per teacher (``SOURCES``), beside the results of
+policies trained on the 206 human episodes.
 
 Each point is a stored ``diffusion_pusht`` model (``run.json``: its dataset and episode
 count) and its plain gym-pusht evaluation (``EVAL_DIR/summary.json``, written by
@@ -15,32 +15,46 @@ from ..evaluation.figures import save_figure
 from ..evaluation.runs import RUN_FILE
 
 EVAL_DIR = "gym_pusht_eval"
+SOURCES = {  # stored model name prefix -> the teacher whose demonstrations it learned
+    "diffusion_pusht_mpc_": "iLQR MPC, recorded in gym-pusht",
+    "diffusion_pusht_shac_": "SHAC actor, made in LogPush's pusht_gym and exported",
+}
 HUMAN_ANCHORS = (  # (label, pc_success / 100): policies trained on the 206 human episodes, in gym-pusht
     ("LeRobot diffusion_pusht (206 human episodes, 500 episodes)", 0.654),
     ("Diffusion Policy's weights / VQ-BeT in gym-pusht", 0.60),
 )
 
 
+def source_of(name: str) -> str:
+    """The teacher of the stored model ``name`` (``SOURCES``)."""
+    for prefix, source in SOURCES.items():
+        if name.startswith(prefix):
+            return source
+    raise ValueError(f"{name!r} is not a model of LogPush-made demonstrations (names start with {sorted(SOURCES)})")
+
+
 def scaling_rows(model_dirs) -> list:
-    """One row per evaluated model: its dataset, episodes, samples, gradient steps, training
-    time (s) and LeRobot's two metrics over its evaluation episodes, by episode count."""
+    """One row per evaluated model: its teacher, dataset, episodes, samples, gradient steps,
+    training time (s) and LeRobot's two metrics over its evaluation episodes, by teacher (in
+    ``SOURCES``' order) and episode count."""
     rows = []
     for folder in map(Path, model_dirs):
         run = json.loads((folder / RUN_FILE).read_text())
         result = json.loads((folder / EVAL_DIR / "summary.json").read_text())
-        rows.append({"model": folder.name, "dataset": run["dataset"], "episodes": run["episodes"],
+        rows.append({"model": folder.name, "source": source_of(folder.name), "dataset": run["dataset"], "episodes": run["episodes"],
                      "samples": run["samples"], "gradient_steps": run["gradient_steps"],
                      "training_s": run["wall_time_s"], "eval_episodes": result["episodes"],
                      "first_seed": result["first_seed"], "pc_success": result["pc_success"],
                      "avg_max_reward": result["avg_max_reward"]})
-    return sorted(rows, key=lambda row: row["episodes"])
+    order = list(SOURCES.values())
+    return sorted(rows, key=lambda row: (order.index(row["source"]), row["episodes"]))
 
 
 def scaling_table(rows) -> str:
     """The rows as a markdown table."""
-    lines = ["| model | demonstrations (episodes / steps) | gradient steps | training | gym-pusht episodes "
-             "(seeds) | pc_success | avg_max_reward |", "|---|---|---:|---:|---|---:|---:|"]
-    lines += [f"| {r['model']} | {r['episodes']} / {r['samples']} | {r['gradient_steps']} | "
+    lines = ["| model | teacher | demonstrations (episodes / steps) | gradient steps | training | gym-pusht episodes "
+             "(seeds) | pc_success | avg_max_reward |", "|---|---|---|---:|---:|---|---:|---:|"]
+    lines += [f"| {r['model']} | {r['source']} | {r['episodes']} / {r['samples']} | {r['gradient_steps']} | "
               f"{r['training_s'] / 60:.0f} min | {r['eval_episodes']} ({r['first_seed']}-"
               f"{r['first_seed'] + r['eval_episodes'] - 1}) | {r['pc_success']:.1f} | {r['avg_max_reward']:.3f} |"
               for r in rows]
@@ -48,17 +62,19 @@ def scaling_table(rows) -> str:
 
 
 def scaling_figure(rows, path) -> Path:
-    """Success (pc_success / 100) against demonstration episodes (log scale), with the
-    human-data anchors as lines; saved at ``path`` (PNG)."""
+    """Success (pc_success / 100) and avg_max_reward against demonstration episodes (log
+    scale), one colour per teacher, with the human-data anchors as lines; saved at ``path`` (PNG)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(5.5, 3.6))
-    x = [r["episodes"] for r in rows]
-    ax.plot(x, [r["pc_success"] / 100 for r in rows], "o-", label="pc_success, planner demonstrations")
-    ax.plot(x, [r["avg_max_reward"] for r in rows], "s--", label="avg_max_reward, planner demonstrations")
+    fig, ax = plt.subplots(figsize=(6.0, 4.0))
+    for index, source in enumerate(dict.fromkeys(r["source"] for r in rows)):
+        mine = [r for r in rows if r["source"] == source]
+        x, colour = [r["episodes"] for r in mine], f"C{index}"
+        ax.plot(x, [r["pc_success"] / 100 for r in mine], "o-", color=colour, label=f"pc_success: {source}")
+        ax.plot(x, [r["avg_max_reward"] for r in mine], "s--", color=colour, label=f"avg_max_reward: {source}")
     for (label, value), style in zip(HUMAN_ANCHORS, (":", "-.")):
         ax.axhline(value, color="gray", linestyle=style, label=label)
     ax.set(xscale="log" if rows else "linear", xlabel="demonstration episodes", ylabel="score in gym-pusht", ylim=(0, 1.02),
