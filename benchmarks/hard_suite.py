@@ -4,13 +4,19 @@ run as MPC on its first tasks with the share solved per kind.
     python benchmarks/hard_suite.py --figure docs/hard_tasks.png
     python benchmarks/hard_suite.py --planner ilqr --suite hard/validation --tasks 6 [--max-steps 300] [--seeds S ...]
     python benchmarks/hard_suite.py --planner ilqr --waypoints --seeds 2000000 2000001 2000002
+    python benchmarks/hard_suite.py --planner global ilqr --suite hard/test --tasks 9
+    python benchmarks/hard_suite.py --search-only --rho-smooth 1e-2 1e-3 1e-4 --seeds 1000001 1000002
 
 The picture shows the first task of each kind of ``hard/test``: the world (grey), the start
 (block and pusher), the goal (dashed) and the block's straight path from start to goal
 (its centre, dotted).  The planner run prints one row per task (kind, success, coverage,
 steps, planning seconds) and the share solved per kind.  ``--waypoints`` runs the planner
 through a hand-placed intermediate goal per kind first (``waypoint``), then to the task's
-goal, in one budget of ``--max-steps``: a way to show that a task is solvable.
+goal, in one budget of ``--max-steps``: a way to show that a task is solvable.  Several
+planners run on the same tasks one after the other; the global planner's rows split its
+planning into the search's and the tracking's seconds (compiles left out: one step of each
+kind's first task runs before the clock).  ``--search-only`` runs the global planner's search alone (no env)
+at each ``--rho-smooth``: solved, coverage, path steps, extensions, seconds.
 """
 from __future__ import annotations
 
@@ -44,28 +50,62 @@ def figure(path: str, suite: str = "hard/test") -> None:
     print(f"wrote {path}")
 
 
-def run(planner: str, seeds, max_steps: int) -> list:
-    """``planner`` as MPC (``planners.make_controller``) on the hard tasks ``seeds``: a row per
-    task (seed, kind, success, coverage, steps, planning s, wall s)."""
+def run(planner: str, seeds, max_steps: int, options: dict | None = None) -> list:
+    """``planner`` as MPC (``planners.make_controller``, with ``options``) on the hard tasks
+    ``seeds``: a row per task (seed, kind, success, coverage, steps, planning s, of it the
+    global planner's search s, wall s).  One step of each kind's first task runs first, so
+    that the times leave the compiles out."""
     import gymnasium as gym
 
     from logpush_env.registration import HARD_ID
     from planners.evaluation import controller_task, planner_controller
 
+    warm = {"extensions": 1} if planner == "global" else {}
     env = gym.make(HARD_ID)
     rows = []
+    print(f"{planner} {options or ''}")
+    for kind in sorted({H.kind_of(s) for s in seeds}):  # compile each kind's functions before the clock runs
+        first = next(s for s in seeds if H.kind_of(s) == kind)
+        controller_task(env, planner_controller(env, planner, dict(options or {}, **warm)), first, 1)
     for seed in seeds:
         env.reset(seed=seed)
         start = time.perf_counter()
-        result = controller_task(env, planner_controller(env, planner), seed, max_steps)
-        rows.append(dict(seed=seed, kind=H.kind_of(seed), **result, wall_s=time.perf_counter() - start))
+        controller = planner_controller(env, planner, options)
+        result = controller_task(env, controller, seed, max_steps)
+        found = getattr(controller, "search_result", None)
+        search_s = found.wall_time_s if found else None
+        rows.append(dict(seed=seed, kind=H.kind_of(seed), **result, search_s=search_s, wall_s=time.perf_counter() - start))
         r = rows[-1]
+        split = (f" (search {search_s:.1f} s, {found.extensions} extensions, reached {found.coverage:.2f}; tracking "
+                 f"{r['plan_time_s'] - search_s:.1f} s)" if found else "")
         print(f"{seed} {r['kind']:8s} success {r['success']!s:5s} coverage {r['coverage']:.3f} steps {r['steps']:3d} "
-              f"planning {r['plan_time_s']:.1f} s, wall {r['wall_s']:.1f} s", flush=True)
+              f"planning {r['plan_time_s']:.1f} s{split}, wall {r['wall_s']:.1f} s", flush=True)
     for kind in H.KINDS:
         of_kind = [r["success"] for r in rows if r["kind"] == kind]
         if of_kind:
-            print(f"{kind}: {sum(of_kind)} of {len(of_kind)} solved")
+            print(f"{planner} {kind}: {sum(of_kind)} of {len(of_kind)} solved")
+    print(f"{planner}: {sum(r['success'] for r in rows)} of {len(rows)} solved, median planning "
+          f"{np.median([r['plan_time_s'] for r in rows]):.1f} s")
+    return rows
+
+
+def search_only(seeds, rhos, options: dict | None = None) -> list:
+    """The global planner's search (``options``) alone on the hard tasks ``seeds`` at each
+    rho_smooth of ``rhos`` (None: the default): a row per (rho, task)."""
+    from planners.global_rrt import GlobalOptions, search
+    from planners.plan import target_goal
+
+    rows, base = [], GlobalOptions(**(options or {}))
+    for rho in rhos:
+        rho = rho or base.rho_smooth
+        for seed in seeds:
+            task = H.make_task(seed)
+            goal = target_goal(task.params, task.q0, task.goal)
+            found = search(task.params, task.q0, goal, base.replace(rho_smooth=rho))
+            rows.append(dict(rho=rho, seed=seed, kind=task.kind, solved=found.solved, coverage=found.coverage,
+                             steps=len(found.controls), extensions=found.extensions, search_s=found.wall_time_s))
+            print(f"rho_smooth {rho:g} {seed} {task.kind:8s} reached {found.solved!s:5s} coverage {found.coverage:.3f} "
+                  f"path {len(found.controls)} steps, {found.extensions} extensions, {found.wall_time_s:.1f} s", flush=True)
     return rows
 
 
@@ -121,25 +161,37 @@ def run_waypoints(planner: str, seed: int, max_steps: int, close=(0.02, 0.15)) -
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--figure", help="save the picture of one task per kind to this PNG")
-    parser.add_argument("--planner", choices=("ilqr", "mppi", "ipopt"), help="run this planner as MPC")
+    parser.add_argument("--planner", nargs="+", choices=("ilqr", "mppi", "ipopt", "global"),
+                        help="run these planners as MPC, one after the other on the same tasks")
     parser.add_argument("--suite", default="hard/validation")
     parser.add_argument("--tasks", type=int, default=6)
     parser.add_argument("--max-steps", type=int, default=300)
     parser.add_argument("--waypoints", action="store_true", help="through one intermediate goal per task")
     parser.add_argument("--seeds", type=int, nargs="+", help="these hard tasks instead of the suite's first")
+    parser.add_argument("--rho-smooth", type=float, nargs="+", help="the global planner's rho_smooth (N m)")
+    parser.add_argument("--extensions", type=int, help="the global planner's search budget")
+    parser.add_argument("--search-only", action="store_true", help="the global planner's search alone")
     args = parser.parse_args(argv)
+    seeds = args.seeds or get_suite(args.suite, args.tasks).seeds
+    search = dict({"extensions": args.extensions} if args.extensions else {})
+    if args.rho_smooth and len(args.rho_smooth) > 1 and not args.search_only:
+        parser.error("several --rho-smooth values need --search-only")
     if args.waypoints:
         if not (args.planner and args.seeds):
             parser.error("--waypoints needs --planner and --seeds")
-        for seed in args.seeds:
-            run_waypoints(args.planner, seed, args.max_steps)
+        for planner in args.planner:
+            for seed in args.seeds:
+                run_waypoints(planner, seed, args.max_steps)
         return
     if args.figure:
         figure(args.figure)
-    if args.planner:
-        run(args.planner, args.seeds or get_suite(args.suite, args.tasks).seeds, args.max_steps)
-    if not (args.figure or args.planner):
-        parser.error("nothing to do: pass --figure and/or --planner")
+    if args.search_only:
+        search_only(seeds, args.rho_smooth or [None], search)
+    for planner in args.planner or ():
+        options = dict(search, **({"rho_smooth": args.rho_smooth[0]} if args.rho_smooth else {})) if planner == "global" else None
+        run(planner, seeds, args.max_steps, options)
+    if not (args.figure or args.planner or args.search_only):
+        parser.error("nothing to do: pass --figure, --planner and/or --search-only")
 
 
 if __name__ == "__main__":

@@ -1,9 +1,11 @@
 """The planners' controllers by name: ``make_controller(name, env, **options)`` gives
-``"ipopt"`` (``MPCController``), ``"ilqr"`` (``ILQRController``) or ``"mppi"``
-(``MPPIController``).  Apart from ``controller`` (the base class they all derive from)
+``"ipopt"`` (``MPCController``), ``"ilqr"`` (``ILQRController``), ``"mppi"``
+(``MPPIController``) or ``"global"`` (``GlobalController``: an RRT on the smoothed step,
+tracked by iLQR).  Apart from ``controller`` (the base class they all derive from)
 so that no planner module imports its importer."""
 from __future__ import annotations
 
+from .global_rrt import GlobalController
 from .ilqr import ILQRController
 from .mpc import MPCController
 from .mppi import MPPIController
@@ -11,10 +13,10 @@ from .mppi import MPPIController
 
 def controller_types() -> dict:
     """The controller classes by name."""
-    return {"ipopt": MPCController, "ilqr": ILQRController, "mppi": MPPIController}
+    return {"ipopt": MPCController, "ilqr": ILQRController, "mppi": MPPIController, "global": GlobalController}
 
 
-CONTROLLER_NAMES = ("ipopt", "ilqr", "mppi")
+CONTROLLER_NAMES = ("ipopt", "ilqr", "mppi", "global")
 
 
 def make_controller(name: str, env, **options):

@@ -40,7 +40,7 @@ def run(env, controller, steps):
 
 
 def test_make_controller_names():
-    assert CONTROLLER_NAMES == ("ipopt", "ilqr", "mppi")
+    assert CONTROLLER_NAMES == ("ipopt", "ilqr", "mppi", "global")
 
 
 @pytest.mark.parametrize("name, cls", [("ipopt", MPCController), ("ilqr", ILQRController), ("mppi", MPPIController)])

@@ -1,0 +1,60 @@
+"""The global planner (planners.global_rrt): a T behind a disk, which the local extension
+alone (always towards the goal, no contact sampling) cannot pass and the RRT passes to the
+env's success threshold; determinism under a seed; bad options refused."""
+import math
+
+import numpy as np
+import pytest
+
+from logpush_env.params import preset
+from planners import CONTROLLER_NAMES, GlobalOptions
+from planners.global_rrt import search
+
+pytestmark = pytest.mark.xdist_group("global_planner")
+
+PARAMS = preset("pusht", disks=((0.0, 0.0, 0.06),))  # a disk between start and goal
+Q0 = np.array([-0.36, 0.0, -0.22, 0.0, -math.pi / 2])  # pusher behind the T, the T left of the disk
+GOAL = np.array([0.22, 0.0, -math.pi / 2])  # right of it, same angle
+GLOBAL = GlobalOptions(extensions=200, handoff=None)
+
+
+@pytest.fixture(scope="module")
+def searches():
+    local = search(PARAMS, Q0, GOAL, GLOBAL.replace(goal_bias=1.0, contact_prob=0.0, extensions=30))
+    return local, search(PARAMS, Q0, GOAL, GLOBAL), search(PARAMS, Q0, GOAL, GLOBAL)
+
+
+def test_the_local_extension_is_stuck_on_the_disk_and_the_rrt_passes_it(searches):
+    local, first, _ = searches
+    assert not local.solved and local.coverage < 0.1
+    assert local.states[-1, 2] < -0.1  # held left of the disk
+    assert first.solved and first.coverage >= 0.95
+    assert len(first.controls) <= 300 and first.extensions < GLOBAL.extensions
+    assert np.max(np.abs(first.controls)) <= PARAMS.u_max + 1e-12
+    assert len(first.states) == len(first.controls) + 1
+    np.testing.assert_array_equal(first.states[0], Q0)
+
+
+def test_the_search_is_deterministic_under_its_seed(searches):
+    _, first, again = searches
+    np.testing.assert_array_equal(first.controls, again.controls)
+    assert first.nodes == again.nodes
+
+
+def test_the_controller_is_named():
+    assert "global" in CONTROLLER_NAMES
+
+
+@pytest.mark.parametrize("change", [
+    dict(rho_smooth=0.0), dict(extensions=0), dict(goal_bias=1.5), dict(contact_prob=-0.1), dict(metric_eps=-1.0),
+    dict(handoff=2.0), dict(seed=-1), dict(search_time_s=0.0), dict(extend_steps=2.5), dict(horizon=0),
+])
+def test_bad_options_are_refused_by_name(change):
+    name = next(iter(change))
+    with pytest.raises(ValueError, match=name):
+        GlobalOptions(**change)
+
+
+def test_unknown_options_are_refused():
+    with pytest.raises(ValueError, match="bogus"):
+        GLOBAL.replace(bogus=1)
