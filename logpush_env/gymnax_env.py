@@ -10,11 +10,23 @@ terminated (coverage reached) or truncated (``max_steps_in_episode``, 300 as the
 ids), and ``info`` tells them apart.  The model parameters travel in ``EnvParams.model`` (a
 pytree: rho can change between compiled calls without a new compile).  Observations and
 rewards are float32 (what the networks take); the physics stays float64.
+
+``hard_kind`` (``hard_tasks.KINDS``): the hard suite's tasks of that kind
+(``logpush_env/PushTHard-v0``).  ``hard_tasks.make_task`` draws with numpy, so the env holds a
+bank of ``n_hard_tasks`` pre-drawn training tasks (``hard_bank``: the tasks of that kind among
+the seeds 0, 1, 2, ..., far below the validation and test splits' seeds) in ``EnvParams``
+(``tasks_q0`` (n, nq), ``tasks_goal`` (n, 3)), and each reset takes one of them, uniformly by
+index (jittable).  The model is the kind's world (``hard_tasks.kind_params``) and the goal is
+observed as the hard env observes it (random goals), so a policy trained here acts in
+``gym.make("logpush_env/PushTHard-v0")`` on the tasks of its kind.
 """
 from __future__ import annotations
 
+from functools import lru_cache
+
 import jax
 import jax.numpy as jnp
+import numpy as np
 from flax import struct
 from gymnax.environments import environment, spaces
 
@@ -42,6 +54,35 @@ class EnvParams:
 
     model: ModelParams
     max_steps_in_episode: int = MAX_EPISODE_STEPS
+    tasks_q0: jax.Array | None = None  # hard tasks: the bank's starts (n, nq)
+    tasks_goal: jax.Array | None = None  # and goals (n, 3)
+
+
+HARD_PRESETS = ("pusht", "pusht_gym")  # the presets the hard tasks are drawn on (``LogPushEnv(hard=True)``)
+
+
+def hard_training_seeds(kind: str, n: int) -> list:
+    """The first ``n`` task seeds of ``kind`` (``hard_tasks.kind_of``): 3 i + the kind's index,
+    i < n (training seeds: below 3 n, far below the splits' 1,000,000)."""
+    from .hard_tasks import KINDS
+
+    if kind not in KINDS:
+        raise ValueError(f"unknown hard task kind {kind!r}; choose one of {KINDS}")
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1 <= n <= 100_000:
+        raise ValueError(f"n_hard_tasks must be an integer in [1, 100000], got {n!r}")
+    return [3 * i + KINDS.index(kind) for i in range(int(n))]
+
+
+@lru_cache(maxsize=16)
+def hard_bank(kind: str, n: int, preset: str = "pusht"):
+    """The starts (n, nq) and goals (n, 3) of the hard tasks of ``hard_training_seeds(kind, n)``
+    on ``preset`` (``hard_tasks.make_task``), float64 numpy (read-only)."""
+    from .hard_tasks import make_task
+
+    tasks = [make_task(seed, preset_params(preset)) for seed in hard_training_seeds(kind, n)]
+    q0, goal = np.stack([t.q0 for t in tasks]), np.stack([t.goal for t in tasks])
+    q0.flags.writeable = goal.flags.writeable = False
+    return q0, goal
 
 
 class GymnaxPushEnv(environment.Environment):
@@ -50,7 +91,8 @@ class GymnaxPushEnv(environment.Environment):
 
     def __init__(self, preset: str = "pusht", rho: float | None = None, reward_type: str = "progress",
                  random_goal: bool = False, success_threshold: float = 0.95, substeps: int = 1,
-                 randomise: dict | None = None, max_episode_steps: int = MAX_EPISODE_STEPS):
+                 randomise: dict | None = None, max_episode_steps: int = MAX_EPISODE_STEPS,
+                 hard_kind: str | None = None, n_hard_tasks: int = 1024):
         if preset not in PRESETS:
             raise ValueError(f"unknown preset {preset!r}; choose one of {PRESETS}")
         if reward_type not in F.REWARD_TYPES:
@@ -61,6 +103,15 @@ class GymnaxPushEnv(environment.Environment):
             raise ValueError(f"max_episode_steps must be an integer >= 1, got {max_episode_steps!r}")
         overrides = {"substeps": substeps, **({"rho": check_rho(rho)} if rho is not None else {})}
         self.model = preset_params(preset, **overrides)
+        self.hard_kind = hard_kind
+        if hard_kind is not None:
+            from .hard_tasks import kind_params
+
+            if preset not in HARD_PRESETS:
+                raise ValueError(f"hard tasks need a T preset with rotation {HARD_PRESETS}, got {preset!r}")
+            self._bank = hard_bank(hard_kind, n_hard_tasks, preset)  # checks the kind and the number
+            self.model = kind_params(hard_kind, self.model)
+            random_goal = True  # the hard env observes its goal
         self.config = F.Config(reward_type, bool(random_goal), float(success_threshold))
         ranges = check_ranges(self.model, randomise)
         self.randomised = tuple(ranges)
@@ -72,7 +123,9 @@ class GymnaxPushEnv(environment.Environment):
 
     @property
     def default_params(self) -> EnvParams:
-        return EnvParams(model=self.model, max_steps_in_episode=self.max_episode_steps)
+        bank = {} if self.hard_kind is None else dict(tasks_q0=jnp.asarray(self._bank[0]),
+                                                      tasks_goal=jnp.asarray(self._bank[1]))
+        return EnvParams(model=self.model, max_steps_in_episode=self.max_episode_steps, **bank)
 
     def copy_model(self, model: ModelParams, values) -> ModelParams:
         """``model`` with one episode's randomised ``values`` (len(randomised),)."""
@@ -90,7 +143,11 @@ class GymnaxPushEnv(environment.Environment):
 
     def reset_env(self, key, params: EnvParams):
         k_task, k_values = jax.random.split(key)
-        q, goal = F.sample_task(params.model, k_task, self.config.random_goal)
+        if self.hard_kind is None:
+            q, goal = F.sample_task(params.model, k_task, self.config.random_goal)
+        else:  # one task of the bank
+            index = jax.random.randint(k_task, (), 0, params.tasks_q0.shape[0])
+            q, goal = params.tasks_q0[index], params.tasks_goal[index]
         state = EnvState(physics=F.reset_state(params.model, q, goal), time=jnp.asarray(0, jnp.int32),
                          values=self.draw_values(k_values))
         return self.get_obs(state, params), state
@@ -114,7 +171,7 @@ class GymnaxPushEnv(environment.Environment):
 
     @property
     def name(self) -> str:
-        return f"LogPush-{self.model.name}"
+        return f"LogPush-{self.model.name}" + ("" if self.hard_kind is None else f"-hard-{self.hard_kind}")
 
     @property
     def num_actions(self) -> int:

@@ -18,7 +18,7 @@ from rejax.buffers import Minibatch, ReplayBuffer
 from logpush_env.gymnax_env import GymnaxPushEnv
 
 from ..evaluation.runs import read_run
-from ..evaluation.suites import preset_of
+from ..evaluation.suites import base_preset
 from .hyperparams import rejax_config
 
 ACTOR_FILE = "actor.msgpack"
@@ -26,10 +26,13 @@ NORMALIZER_FILE = "normalizer.npz"
 CLASSES = {"ppo": PPO, "sac": SAC}
 
 
-def make_env(env_id: str, hp: dict, rho: float | None = None) -> GymnaxPushEnv:
-    """The gymnax env of ``env_id``'s preset with the run's reward and randomisation, at ``rho`` (N m)."""
-    return GymnaxPushEnv(preset_of(env_id), rho=rho, reward_type=hp["reward_type"],
-                         success_threshold=hp["success_threshold"], randomise=hp["randomise"])
+def make_env(env_id: str, hp: dict, rho: float | None = None, n_hard_tasks: int | None = None) -> GymnaxPushEnv:
+    """The gymnax env of ``env_id``'s preset with the run's reward and randomisation, at ``rho``
+    (N m); the hard env's: its tasks of the run's ``kind``, a bank of ``n_hard_tasks`` (default:
+    the run's ``train_tasks``)."""
+    hard = {} if "kind" not in hp else dict(hard_kind=hp["kind"], n_hard_tasks=n_hard_tasks or hp["train_tasks"])
+    return GymnaxPushEnv(base_preset(env_id), rho=rho, reward_type=hp["reward_type"],
+                         success_threshold=hp["success_threshold"], randomise=hp["randomise"], **hard)
 
 
 def make_algo(algo: str, env: GymnaxPushEnv, hp: dict):
@@ -109,16 +112,19 @@ class CompiledAgent:
     batched = True
     obs_type = "state"
 
-    def __init__(self, algo: str, actor, params, mean, var, env_id: str | None = None, rho=None):
+    def __init__(self, algo: str, actor, params, mean, var, env_id: str | None = None, rho=None,
+                 hard_kind: str | None = None):
         self.algo, self.actor, self.params = algo, actor, params
         self.mean, self.var = jnp.asarray(mean, jnp.float32), jnp.asarray(var, jnp.float32)
         self.env_id, self.rho = env_id, rho
+        self.hard_kind = hard_kind  # the hard task kind it was trained on (its default suite's), or None
 
     @classmethod
     def from_state(cls, algo_name: str, algo, ts, env_id: str, rho) -> "CompiledAgent":
         """The agent of a training state (what the run evaluates)."""
         rms = ts.obs_rms_state
-        return cls(algo_name, algo.actor, ts.actor_ts.params, rms.mean, rms.var, env_id, rho)
+        return cls(algo_name, algo.actor, ts.actor_ts.params, rms.mean, rms.var, env_id, rho,
+                   getattr(algo.env, "hard_kind", None))
 
     @classmethod
     def load(cls, model_dir) -> "CompiledAgent":
@@ -127,14 +133,14 @@ class CompiledAgent:
         model_dir = Path(model_dir)
         run = read_run(model_dir)
         hp = run["hyperparams"]
-        algo = make_algo(run["algo"], make_env(run["env_id"], hp), hp)
+        algo = make_algo(run["algo"], make_env(run["env_id"], hp, n_hard_tasks=1), hp)  # acting needs no bank
         try:
             params = flax.serialization.from_bytes(actor_template(algo), (model_dir / ACTOR_FILE).read_bytes())
             with np.load(model_dir / NORMALIZER_FILE) as stats:
                 mean, var = stats["mean"], stats["var"]
         except Exception as error:  # a missing, truncated or foreign file raises any of several types
             raise ValueError(f"cannot load the actor in {str(model_dir)!r}: {type(error).__name__}: {error}") from None
-        return cls(run["algo"], algo.actor, params, mean, var, run["env_id"], run["rho"])
+        return cls(run["algo"], algo.actor, params, mean, var, run["env_id"], run["rho"], hp.get("kind"))
 
     def reset(self) -> None:
         """Start of a task (the actor keeps no state)."""

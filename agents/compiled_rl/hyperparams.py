@@ -17,6 +17,10 @@ Override any key with ``--hp key=value`` (a Python literal).  Keys of our own:
 - ``validation_rho``, ``validation_substeps``, ``validation_threshold``: the model and the
   success coverage of the validation episodes that choose ``best/`` (None: the run's rho,
   0.95); 1e-8 and 8 are the near-hard check (docs/gym_pusht.md).
+- ``kind``, ``train_tasks`` (the hard env ``logpush_env/PushTHard-v0`` only): the hard task
+  kind the run trains on (``obstacle``, ``wall``, ``slot``; one policy per kind) and the number
+  of pre-drawn training tasks of that kind every reset draws from (``gymnax_env.hard_bank``);
+  the validation suite is then ``hard_<kind>/validation``.
 
 Every other key is rejax's, passed to ``PPO.create`` / ``SAC.create`` as it is (PPO:
 ``num_steps``, ``num_minibatches``, ``num_epochs``, ``learning_rate``, ``gamma``,
@@ -31,14 +35,15 @@ import copy
 import math
 
 from logpush_env.functional import REWARD_TYPES
-from logpush_env.registration import ENV_IDS
+from logpush_env.hard_tasks import KINDS
+from logpush_env.registration import ENV_IDS, HARD_ID
 
 from ..seed_sweep import positive_int
 
 ALGOS = ("ppo", "sac")
 BACKEND = "rejax"  # run.json's ``backend``: the library that ran the learner
 OWN_KEYS = ("n_envs", "hidden", "activation", "log_std_init", "reward_type", "success_threshold", "rho_start",
-            "randomise", "validation_rho", "validation_substeps", "validation_threshold")
+            "randomise", "validation_rho", "validation_substeps", "validation_threshold", "kind", "train_tasks")
 ACTIVATIONS = ("tanh", "relu", "swish", "elu")
 
 _COMMON = dict(activation="tanh", reward_type="progress", success_threshold=0.95, rho_start=None, randomise=None,
@@ -61,7 +66,7 @@ DEFAULTS = {
     "sac": dict(_COMMON, n_envs=128, hidden=(64, 64), buffer_size=1_000_000, fill_buffer=10_000, batch_size=256,
                 num_epochs=8, learning_rate=1e-3, gamma=0.98, polyak=0.98, target_update_freq=1),
 }
-PRESETS = {env_id: {} for env_id in ENV_IDS}
+PRESETS = {**{env_id: {} for env_id in ENV_IDS}, HARD_ID: dict(kind="obstacle", train_tasks=1024)}
 
 
 def check_algo(algo: str) -> str:
@@ -147,6 +152,10 @@ def _check(algo: str, hp: dict) -> None:
     for key in ("normalize_observations", "normalize_rewards"):
         if key in hp and not isinstance(hp[key], bool):
             raise ValueError(f"{key} must be True or False, got {hp[key]!r}")
+    if "kind" in hp and hp["kind"] not in KINDS:
+        raise ValueError(f"unknown hard task kind {hp['kind']!r}; choose one of {list(KINDS)}")
+    if "train_tasks" in hp:
+        positive_int("train_tasks", hp["train_tasks"])
 
 
 def _finite(value) -> bool:

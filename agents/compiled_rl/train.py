@@ -32,12 +32,12 @@ import rejax
 from tqdm import tqdm
 
 from logpush_env import functional as F
-from logpush_env.registration import MAX_EPISODE_STEPS
+from logpush_env.registration import HARD_ID, MAX_EPISODE_STEPS
 
 from .. import checkpoints
 from ..evaluation.evaluate import run_suite, summarize
 from ..evaluation.runs import BEST_DIR, EVAL_FILE, EVAL_KEYS, RUN_FILE, write_choice
-from ..evaluation.suites import preset_of, standard_suite
+from ..evaluation.suites import PRESET_ENV, base_preset, standard_suite
 from ..rho_curriculum import RhoCurriculum
 from ..seed_sweep import positive_int
 from ..train_args import check_run, checked_randomise, target_rho
@@ -56,7 +56,8 @@ def steps_per_iteration(algo: str, hp: dict) -> int:
 def check_train_args(algo, env_id, timesteps, n_envs, seed, rho, obs_type, overrides):
     """Checked (algo, timesteps, hyperparameters, target rho); a ValueError names a bad value."""
     algo = check_algo(algo)
-    preset, timesteps, overrides = check_run(env_id, timesteps, n_envs, seed, obs_type, overrides,
+    base_id = PRESET_ENV[base_preset(env_id)] if env_id == HARD_ID else env_id  # the hard env: its preset's checks
+    preset, timesteps, overrides = check_run(base_id, timesteps, n_envs, seed, obs_type, overrides,
                                              "the compiled learners")
     hp = hyperparams(algo, env_id, overrides)
     hp["randomise"] = checked_randomise(preset, "randomise", hp["randomise"])
@@ -88,7 +89,7 @@ def train(algo: str, env_id: str, timesteps: int, out, n_envs: int | None = None
     rho_at = (lambda progress: rho) if rho_start is None else RhoCurriculum(rho_start, rho, curriculum_fraction)
     eval_freq = positive_int("eval_freq", eval_freq) if eval_freq is not None else max(timesteps // 20, 1)
     checkpoint_freq = positive_int("checkpoint_freq", checkpoint_freq) if checkpoint_freq is not None else None
-    suite = standard_suite(env_id, "validation", n_eval_tasks)
+    suite = standard_suite(env_id, "validation", n_eval_tasks, hp.get("kind"))  # hard: the kind's tasks
     validation_rho = rho if hp["validation_rho"] is None else hp["validation_rho"]
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -157,7 +158,9 @@ def train(algo: str, env_id: str, timesteps: int, out, n_envs: int | None = None
         "algo": algo_name,
         "backend": BACKEND,
         "env_id": env_id,
-        "preset": preset_of(env_id),
+        "preset": base_preset(env_id),
+        **({"hard_kind": hp["kind"], "train_task_seeds": _seed_range(hp["kind"], hp["train_tasks"])}
+           if "kind" in hp else {}),
         "obs_type": "state",
         "rho": rho,
         "curriculum": rho_at.as_dict() if rho_start is not None else None,
@@ -185,6 +188,14 @@ def train(algo: str, env_id: str, timesteps: int, out, n_envs: int | None = None
     write_choice(out, history, suite.name, hp["validation_threshold"] or F.Config().success_threshold, validation_rho,
                  hp["validation_substeps"])
     return summary
+
+
+def _seed_range(kind: str, n: int) -> str:
+    """The hard training tasks' seeds in words (``gymnax_env.hard_training_seeds``)."""
+    from logpush_env.gymnax_env import hard_training_seeds
+
+    seeds = hard_training_seeds(kind, n)
+    return f"{seeds[0]}, {seeds[0] + 3}, ..., {seeds[-1]} (every third seed, {n} tasks)"
 
 
 def _version(module) -> str:

@@ -10,10 +10,11 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from logpush_env.registration import HARD_ID
 from logpush_env.vector_env import TASK_KEYS, make_batched
 
 from .runs import seed_dirs
-from .suites import Suite, get_suite, preset_of, standard_suite
+from .suites import Suite, base_preset, get_suite, preset_of, standard_suite
 
 DEFAULT_OUT = Path("logpush_out/eval")  # evaluation outputs, per model directory
 SUCCESS_THRESHOLD = 0.95  # gym-pusht's coverage line (its reward is clip(coverage / 0.95, 0, 1))
@@ -31,10 +32,13 @@ def run_suite(agent, suite: Suite, rho=None, progress: bool = False, success_thr
     tasks at once (obs (N, n_obs)), others one task at a time (obs (n_obs,)); observations
     are of the agent's ``obs_type`` (``state`` when it has none).
     Rows: ROW_KEYS (errors in m and rad; steps_to_success is None on failure; max_coverage:
-    the largest coverage over the episode's steps)."""
+    the largest coverage over the episode's steps).  On the hard env (``HARD_ID``) each task
+    is ``hard_tasks.make_task`` of its seed, in its kind's world (``_run_hard``)."""
     seeds = list(suite.seeds)
     size = len(seeds) if getattr(agent, "batched", False) else 1
     rho = suite.rho if rho is None else rho
+    if suite.env_id == HARD_ID:
+        return _run_hard(agent, suite, size, rho, progress, success_threshold, randomise, substeps)
     rows = []
     with tqdm(total=len(seeds), desc=suite.name, unit="task", disable=not progress) as bar:
         for j in range(0, len(seeds), size):
@@ -50,8 +54,55 @@ def run_suite(agent, suite: Suite, rho=None, progress: bool = False, success_thr
     return rows
 
 
-def _rollout(agent, env, seeds, bar) -> list[dict]:
-    obs, _ = env.reset()
+def _run_hard(agent, suite: Suite, size: int, rho, progress: bool, success_threshold, randomise,
+              substeps: int) -> list[dict]:
+    """``run_suite`` on the hard tasks of ``suite.seeds``: per kind, batches of ``size`` copies
+    started at their tasks (``hard_batch``); rows in the suite's order."""
+    from logpush_env.hard_tasks import make_task
+    from logpush_env.params import preset as preset_params
+
+    base = preset_params(base_preset(suite.env_id), substeps=substeps, **({} if rho is None else {"rho": rho}))
+    tasks = [make_task(seed, base) for seed in suite.seeds]
+    rows = {}
+    with tqdm(total=len(tasks), desc=suite.name, unit="task", disable=not progress) as bar:
+        for kind in dict.fromkeys(t.kind for t in tasks):
+            of_kind = [t for t in tasks if t.kind == kind]
+            for j in range(0, len(of_kind), size):
+                chunk = of_kind[j : j + size]
+                env, obs = hard_batch(chunk, getattr(agent, "obs_type", "state"), success_threshold, randomise)
+                for row in _rollout(agent, env, [t.seed for t in chunk], bar, obs):
+                    rows[row["seed"]] = row
+    return [rows[seed] for seed in suite.seeds]
+
+
+def hard_batch(tasks, obs_type: str = "state", success_threshold: float | None = None, randomise=None):
+    """A ``BatchedEnv`` of hard tasks of one kind (``hard_tasks.HardTask``s, one world), each copy
+    at its task's start and goal, as ``gym.make(HARD_ID)`` after ``reset(seed=task.seed)`` (the
+    goal observed): (env, first observations)."""
+    import jax
+
+    from logpush_env import functional as F
+    from logpush_env.randomisation import draw
+    from logpush_env.vector_env import BatchedEnv
+
+    if len({t.params for t in tasks}) != 1:
+        raise ValueError(f"a batch of hard tasks needs one world, got kinds {sorted({t.kind for t in tasks})}")
+    config = F.Config(random_goal=True, **({} if success_threshold is None else {"success_threshold": success_threshold}))
+    env = BatchedEnv(tasks[0].params, config, len(tasks), obs_type=obs_type, randomise=randomise,
+                     randomise_seed=tasks[0].seed)
+    env.seed(tasks[0].seed)
+    if env.ranges:
+        env.copy_vectors = draw(env.vector, env.ranges, env.randomiser, len(tasks))
+    q0, goal = np.stack([t.q0 for t in tasks]), np.stack([t.goal for t in tasks])
+    states, rows, extra = jax.vmap(env.kernel.restart, in_axes=(None, 0, 0))(env.vector, q0, goal)
+    env.states, env.elapsed[:] = states, 0
+    return env, env._observations(np.asarray(rows)[:, : env.layout.n_obs], extra, states)
+
+
+def _rollout(agent, env, seeds, bar, obs=None) -> list[dict]:
+    """The episodes of ``env``'s copies (reset here unless their first observations ``obs`` are given)."""
+    if obs is None:
+        obs, _ = env.reset()
     agent.reset()
     n = env.num_envs
     done, steps, ret = np.zeros(n, bool), np.zeros(n, np.int64), np.zeros(n)
@@ -123,7 +174,8 @@ def evaluate_agent(agent, suite: str | None = None, n_tasks: int | None = None, 
     """Run a loaded agent (one with ``env_id`` and ``rho``) on ``suite`` (default: its env's test
     suite) at ``rho`` (N m; default: the agent's) with ``substeps`` (``ModelParams``): (suite,
     rho, rows, wall time s)."""
-    chosen = standard_suite(agent.env_id, "test", n_tasks) if suite is None else get_suite(suite, n_tasks)
+    chosen = (standard_suite(agent.env_id, "test", n_tasks, getattr(agent, "hard_kind", None)) if suite is None
+              else get_suite(suite, n_tasks))
     rho = agent.rho if rho is None else rho
     start = time.perf_counter()
     rows = run_suite(agent, chosen, rho=rho, progress=progress, substeps=substeps)
