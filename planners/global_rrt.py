@@ -5,8 +5,11 @@ smoothing of quasi-dynamic contact models", T-RO 2023).
 The tree's nodes are configurations q (5,) reached by rolling the env's own step (at the
 env's rho) from the start, each with its solver warm start.  One extension:
 
-1. sample a block pose s = (x, y, theta): the goal with probability ``goal_bias``, else
-   uniform over the poses free of the world;
+1. sample a block pose s = (x, y, theta): the goal with probability ``goal_bias``; with
+   ``approach_bias`` a pose on the goal's approach, the goal moved up to ``approach_length``
+   along the direction in which its clearance from the world grows (``approach``: out of
+   a pocket, away from a wall), so that narrow passages at the goal are entered straight;
+   else uniform over the poses free of the world;
 2. nearest node by the smoothed-Jacobian metric: with B (3, 2) the derivative of the block's
    next pose with respect to the pusher's command at ``rho_smooth`` (scaled coordinates
    z = (x / L, y / L, sqrt(w_angle) theta), command in units of u_max),
@@ -16,10 +19,11 @@ env's rho) from the start, each with its solver warm start.  One extension:
    linearisation at ``rho_smooth``, min |S (c + B u - s)|^2 + damping |u / u_max|^2, cut to
    |u_i| <= u_max (a trust region), executed by the true step.
 
-With probability ``contact_prob`` an extension starts with contact sampling instead: at the
-node nearest s in the plain scaled distance, ``contacts`` pusher placements on the block's
+With probability ``contact_prob`` an extension starts with contact sampling instead:
+``contacts`` pusher placements on the block's
 outline (the pusher's radius and 2 mm off a uniform point of its perimeter, clear of the
-obstacles and inside the pusher's bound) are scored by the metric at that placement, the
+obstacles and inside the pusher's bound), at a node drawn from the ``neighbours`` nearest s in
+the plain scaled distance, are scored by the metric at that placement, the
 best one is reached around the block (``route``) and the extension pushes from it.  The
 search stops when a step covers the goal to the env's success threshold, or after
 ``extensions`` extensions (or ``search_time_s``).  ``GlobalController`` then tracks the
@@ -62,21 +66,26 @@ class GlobalOptions(ILQROptions):
     rho_smooth: N m, the rho of the linearisations (extension and metric).  extensions: the
     search's budget of extensions.  search_time_s: s, a cap on its wall time (None: none).
     extend_steps: steps per extension.  route_steps: most steps of a contact move.
-    goal_bias, contact_prob: probabilities of sampling the goal and of contact sampling.
-    contacts: pusher placements scored per contact sample.  metric_eps: eps of the metric
+    goal_bias, approach_bias, contact_prob: probabilities of sampling the goal, a pose on its
+    approach (up to ``approach_length`` m from it) and of contact sampling.
+    contacts: pusher placements scored per contact sample, at a node drawn from the
+    ``neighbours`` nearest the sample.  metric_eps: eps of the metric
     (scaled units).  damping: of the extension's least squares.  max_path_steps: nodes
     this many steps from the start are not extended.  region: m, the sampled block
     positions' half width.  seed: of the sampling.
     """
 
     rho_smooth: float = 1e-2
-    extensions: int = 300
+    extensions: int = 1000
     search_time_s: Optional[float] = None
     extend_steps: int = 10
     route_steps: int = 48
     goal_bias: float = 0.2
+    approach_bias: float = 0.2
+    approach_length: float = 0.15
     contact_prob: float = 0.3
     contacts: int = 8
+    neighbours: int = 1
     metric_eps: float = 1e-3
     damping: float = 1e-6
     max_path_steps: int = 240
@@ -86,21 +95,23 @@ class GlobalOptions(ILQROptions):
     seed: int = 0
 
     def __post_init__(self):
-        for name in ("extensions", "extend_steps", "route_steps", "contacts", "max_path_steps"):
+        for name in ("extensions", "extend_steps", "route_steps", "contacts", "neighbours", "max_path_steps"):
             check_int(name, getattr(self, name))
         check_int("seed", self.seed, 0)
-        for name in ("rho_smooth", "metric_eps", "damping", "region"):
+        for name in ("rho_smooth", "metric_eps", "damping", "region", "approach_length"):
             check_number(name, getattr(self, name))
         check_number("depth_weight", self.depth_weight, strict=False)
         check_number("handoff", self.handoff, allow_none=True)
         if self.handoff is not None and self.handoff > 1:
             raise ValueError(f"handoff must be a coverage in (0, 1] or None, got {self.handoff!r}")
         check_number("search_time_s", self.search_time_s, allow_none=True)
-        for name in ("goal_bias", "contact_prob"):
+        for name in ("goal_bias", "approach_bias", "contact_prob"):
             value = getattr(self, name)
             check_number(name, value, strict=False)
             if value > 1:
                 raise ValueError(f"{name} must be a probability in [0, 1], got {value!r}")
+        if self.goal_bias + self.approach_bias > 1:
+            raise ValueError(f"goal_bias + approach_bias must be at most 1, got {self.goal_bias} + {self.approach_bias}")
         super().__post_init__()
 
     def replace(self, **changes) -> "GlobalOptions":
@@ -211,6 +222,21 @@ def free_pose(params, rng, region: float) -> np.ndarray:
     return pose
 
 
+def approach(params, goal, cap: float = 0.05, delta: float = 0.01) -> np.ndarray:
+    """The unit direction (2,) in which the goal block's clearance from the world grows: the
+    central-difference gradient (``delta`` m) of the sum over the world's shapes of its
+    distance to each, capped at ``cap`` m; zeros without a world or a gradient."""
+    shapes = [shape for _, shape, _ in world_shapes(params)]
+
+    def clearance(shift):
+        block = block_shape(params, np.asarray(goal, float) + np.array([*shift, 0.0]))
+        return sum(min(block.distance(shape), cap) for shape in shapes)
+
+    grad = np.array([clearance(delta * e) - clearance(-delta * e) for e in np.eye(2)])
+    norm = np.linalg.norm(grad)
+    return grad / norm if norm > 1e-9 else np.zeros(2)
+
+
 # --- the search ---------------------------------------------------------------------------
 class SearchResult(NamedTuple):
     """The path from the start to the node that reached the goal (``solved``) or, else, to
@@ -250,6 +276,7 @@ def search(params, q0, goal, options: GlobalOptions, threshold: float = 0.95) ->
     metrics = [metrics_at(q0[None], sigma0)[0]]
     no_moves = np.zeros((options.route_steps, 2))
     best, best_distance, solved, made = 0, np.inf, False, 0
+    out = np.array([*approach(params, goal), 0.0])
 
     def scaled(diff):
         diff = np.array(diff, float)
@@ -260,13 +287,20 @@ def search(params, q0, goal, options: GlobalOptions, threshold: float = 0.95) ->
         if options.search_time_s is not None and time.perf_counter() - tic > options.search_time_s:
             break
         made += 1
-        target = np.asarray(goal, float) if rng.random() < options.goal_bias else free_pose(params, rng, options.region)
+        draw = rng.random()
+        if draw < options.goal_bias:
+            target = np.asarray(goal, float)
+        elif draw < options.goal_bias + options.approach_bias:
+            target = np.asarray(goal, float) + rng.uniform(0.0, options.approach_length) * out
+        else:
+            target = free_pose(params, rng, options.region)
         open_nodes = np.flatnonzero(np.asarray(depth) < options.max_path_steps)
         e = scaled(target - np.array([nodes_q[i][2:] for i in open_nodes]))
         moves, used = no_moves, 0
         if rng.random() < options.contact_prob:
             longer = 1.0 + options.depth_weight * np.asarray(depth)[open_nodes] / options.max_path_steps
-            i = int(open_nodes[np.argmin(np.sum(e * e, axis=1) * longer)])
+            nearest = np.argsort(np.sum(e * e, axis=1) * longer)[: options.neighbours]
+            i = int(open_nodes[rng.choice(nearest)])
             q = nodes_q[i]
             pushers = placements(params, q[2:], rng, options.contacts)
             if len(pushers):

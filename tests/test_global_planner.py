@@ -15,12 +15,12 @@ pytestmark = pytest.mark.xdist_group("global_planner")
 PARAMS = preset("pusht", disks=((0.0, 0.0, 0.06),))  # a disk between start and goal
 Q0 = np.array([-0.36, 0.0, -0.22, 0.0, -math.pi / 2])  # pusher behind the T, the T left of the disk
 GOAL = np.array([0.22, 0.0, -math.pi / 2])  # right of it, same angle
-GLOBAL = GlobalOptions(extensions=200, handoff=None)
+GLOBAL = GlobalOptions(extensions=200, handoff=None, approach_bias=0.0)
 
 
 @pytest.fixture(scope="module")
 def searches():
-    local = search(PARAMS, Q0, GOAL, GLOBAL.replace(goal_bias=1.0, contact_prob=0.0, extensions=30))
+    local = search(PARAMS, Q0, GOAL, GLOBAL.replace(goal_bias=1.0, approach_bias=0.0, contact_prob=0.0, extensions=30))
     return local, search(PARAMS, Q0, GOAL, GLOBAL), search(PARAMS, Q0, GOAL, GLOBAL)
 
 
@@ -47,7 +47,7 @@ def test_the_controller_is_named():
 
 @pytest.mark.parametrize("change", [
     dict(rho_smooth=0.0), dict(extensions=0), dict(goal_bias=1.5), dict(contact_prob=-0.1), dict(metric_eps=-1.0),
-    dict(handoff=2.0), dict(seed=-1), dict(search_time_s=0.0), dict(extend_steps=2.5), dict(horizon=0),
+    dict(handoff=2.0), dict(approach_bias=0.9), dict(neighbours=0), dict(seed=-1), dict(search_time_s=0.0), dict(extend_steps=2.5), dict(horizon=0),
 ])
 def test_bad_options_are_refused_by_name(change):
     name = next(iter(change))
