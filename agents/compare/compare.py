@@ -1,7 +1,7 @@
 """Planner vs RL on the same seeded tasks, in the same env, with the same metrics.
 
 ``logpush compare --preset pusht [--quick] [--out DIR]`` runs the planners (IPOPT open loop
-and MPC; iLQR MPC and MPPI on the differentiable step, group ``shooting``), the RL agents (PPO, SAC; with and without the rho curriculum) and behaviour cloning
+and MPC; iLQR MPC and MPPI on the differentiable step, group ``shooting``; the global planner, group ``global``, on request), the RL agents (PPO, SAC; with and without the rho curriculum) and behaviour cloning
 of the planner's demonstrations (``bc``; ``dagger``: a stored ``logpush dagger`` model) on the standard test suite of the preset's env,
 one single env per episode, and writes:
 
@@ -58,7 +58,7 @@ from ..checkpoints import Journal, write_text
 from ..models import missing_extra, stored_models
 from ..teaching.teacher import PLANNER_EXPERTS
 from ..executor import add_executor_arguments, check_executor, chunks, run_jobs
-from .method_names import METHOD_GROUPS, METHOD_NAMES, PLANNER_NAMES, RL_METHODS, RL_NAMES, SHOOTING_NAMES
+from .method_names import GLOBAL_NAMES, METHOD_GROUPS, METHOD_NAMES, PLANNER_NAMES, RL_METHODS, RL_NAMES, SHOOTING_NAMES
 from .style import display_name
 from ..rl.hyperparams import parse_overrides
 
@@ -275,8 +275,9 @@ def bc_method(name: str, folder: Path, run: dict, note: str, data: str, make=Non
 
 
 def planner_methods(plan_rho: float, horizon: Optional[int], names, options: Optional[dict] = None):
-    """IPOPT open-loop and MPC, iLQR MPC and MPPI (those among ``names``), planning at
-    ``plan_rho`` (MPPI: sampling on the model at it; None: the env's rho), with the
+    """IPOPT open-loop and MPC, iLQR MPC, MPPI and the global planner (those among ``names``),
+    planning at ``plan_rho`` (MPPI: sampling on the model at it; the global planner: its
+    search's true step and its tracking; None: the env's rho), with the
     option changes ``options`` (e.g. the cost weights ``w_position``) for every planner."""
     from planners.cost import WEIGHT_NAMES
 
@@ -290,8 +291,9 @@ def planner_methods(plan_rho: float, horizon: Optional[int], names, options: Opt
         "planner MPC": partial(planner_controller, name="ipopt", options=dict(final_rho=plan_rho, **steps)),
         "iLQR MPC": partial(planner_controller, name="ilqr", options=dict(final_rho=plan_rho, **steps)),
         "MPPI": partial(planner_controller, name="mppi", options=dict(model_rho=plan_rho, **steps)),
+        "global planner": partial(planner_controller, name="global", options=dict(final_rho=plan_rho, **steps)),
     }
-    return [Method(name, makers[name], True) for name in PLANNER_NAMES + SHOOTING_NAMES if name in names]
+    return [Method(name, makers[name], True) for name in PLANNER_NAMES + SHOOTING_NAMES + GLOBAL_NAMES if name in names]
 
 
 def stored_agent(env, path: str, iterate: str = "chosen"):

@@ -2,6 +2,7 @@
 RL_METHODS = (("ppo", False), ("ppo", True), ("sac", False), ("sac", True))
 PLANNER_NAMES = ("planner open-loop", "planner MPC")  # IPOPT (the transcription)
 SHOOTING_NAMES = ("iLQR MPC", "MPPI")  # on the differentiable step
+GLOBAL_NAMES = ("global planner",)  # an RRT on the smoothed step, tracked by iLQR MPC (planners.global_rrt)
 RL_NAMES = tuple(f"{algo}{'+curriculum' if curriculum else ''}" for algo, curriculum in RL_METHODS)
 LONG_RL_NAMES = ("ppo 10M",)  # PPO's full-budget sweep, where one is stored (push-T)
 COMPILED_RL_NAMES = ("ppo compiled", "sac compiled")  # PPO and SAC compiled with the env (rejax)
@@ -15,8 +16,8 @@ TEACHER_NAMES = ("dagger student", "dagger student pixels", "dagger student gym 
                  "diffusion teacher pixels", "student of shac best", "student of shac best, randomised",
                  "student of shac best, noise", "student of shac selected, randomised", "student of ilqr", "pixel student of shac best",
                  "pixel student of ilqr", "pose reader + selected student", "keypoint reader + selected student")  # imitation of a teacher (agents.teaching)
-METHOD_NAMES = (PLANNER_NAMES + SHOOTING_NAMES + RL_NAMES + LONG_RL_NAMES + COMPILED_RL_NAMES + FIRST_ORDER_NAMES + IMITATION_NAMES
+METHOD_NAMES = (PLANNER_NAMES + SHOOTING_NAMES + GLOBAL_NAMES + RL_NAMES + LONG_RL_NAMES + COMPILED_RL_NAMES + FIRST_ORDER_NAMES + IMITATION_NAMES
                 + TEACHER_NAMES)
-METHOD_GROUPS = {"all": METHOD_NAMES, "planner": PLANNER_NAMES, "shooting": SHOOTING_NAMES,
+METHOD_GROUPS = {"all": METHOD_NAMES, "planner": PLANNER_NAMES, "shooting": SHOOTING_NAMES, "global": GLOBAL_NAMES,
                  "rl": RL_NAMES + LONG_RL_NAMES + COMPILED_RL_NAMES, "first_order": FIRST_ORDER_NAMES, "imitation": IMITATION_NAMES,
                  "teacher": TEACHER_NAMES}

@@ -28,7 +28,8 @@ NOT_STORED_FOR_PUSHT = ("dagger student gym pixels", "shac 128 copies", "shac 16
                         "student of shac best, randomised", "student of shac best, noise", "pixel student of shac best",
                         "student of shac selected, randomised", "student of ilqr", "pixel student of ilqr",
                         "pose reader + selected student", "keypoint reader + selected student")
-MISSION_METHODS = tuple(n for n in METHOD_NAMES if n not in ("planner open-loop", "ppo+curriculum", "sac+curriculum")
+MISSION_METHODS = tuple(n for n in METHOD_NAMES if n not in ("planner open-loop", "ppo+curriculum", "sac+curriculum",
+                                                              "global planner")  # its search per task: on request (--methods)
                         + NOT_STORED_FOR_PUSHT)
 WORLD_MISSION_METHODS = ("planner MPC", "iLQR MPC", "MPPI", "ppo", "ppo compiled", "shac", "shac 16M, margin, chosen near-hard",
                          "student of shac best",

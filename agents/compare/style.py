@@ -12,6 +12,7 @@ STYLES = {  # display name -> (colour, marker): planners squares and diamonds, l
     "IPOPT MPC": (_TAB20[0], "s"),
     "iLQR MPC": (_TAB20[2], "s"),
     "MPPI": (_TAB20[3], "D"),
+    "global planner": ("#e7ba52", "s"),
     "ppo": (_TAB20[4], "o"),
     "ppo+curriculum": (_TAB20[5], "o"),
     "ppo 10M": (_TAB20[15], "o"),
