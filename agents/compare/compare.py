@@ -84,6 +84,7 @@ STORED_FOLDERS = {"ppo 10M": "{preset}_ppo_none_10M", "shac": "{preset}_shac",  
                   "student of shac best, randomised": "student_{preset}_shacbest_random_state",
                   "student of shac best, noise": "student_{preset}_shacbest_noise_state",
                   "student of shac selected, randomised": "student_{preset}_shacselected_random_state",  # teacher: gym-pusht 0-99
+                  "student of near-hard shac, randomised": "student_{preset}_shacchosen_random_state",  # teacher: the near-hard sweep's, gym-pusht 0-99
                   "pixel student of shac best": "student_{preset}_shacbest_gym_pixels",
                   "pose reader + selected student": "reader_{preset}_shacselected_gym_pixels",  # frames, read as poses
                   "keypoint reader + selected student": "keypoints_{preset}_shacselected_gym_pixels",  # learned reading

@@ -110,7 +110,7 @@ SOURCES = (  # (column title, summary.csv under docs/compare)
 README_SOURCES = ("pusht", "gym_pusht_fair")  # the README's columns: LogPush's test split, gym-pusht held out
 README_METHODS = ("planner MPC", "iLQR MPC", "MPPI", "ppo", "ppo 10M", "ppo compiled", "sac", "sac compiled", "shac",
                   "shac 16M, margin, chosen near-hard", "diffusion", "dagger student",
-                  "student of shac selected, randomised", "pixel student of shac best",
+                  "student of shac selected, randomised", "student of near-hard shac, randomised", "pixel student of shac best",
                   "keypoint reader + selected student")  # the README's rows
 
 

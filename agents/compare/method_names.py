@@ -14,7 +14,8 @@ FIRST_ORDER_NAMES = ("shac", "shac 128 copies", "shac 16M", "shac 16M, margin", 
 IMITATION_NAMES = ("bc", "dagger", "diffusion")
 TEACHER_NAMES = ("dagger student", "dagger student pixels", "dagger student gym pixels", "diffusion teacher",
                  "diffusion teacher pixels", "student of shac best", "student of shac best, randomised",
-                 "student of shac best, noise", "student of shac selected, randomised", "student of ilqr", "pixel student of shac best",
+                 "student of shac best, noise", "student of shac selected, randomised",
+                 "student of near-hard shac, randomised", "student of ilqr", "pixel student of shac best",
                  "pixel student of ilqr", "pose reader + selected student", "keypoint reader + selected student")  # imitation of a teacher (agents.teaching)
 METHOD_NAMES = (PLANNER_NAMES + SHOOTING_NAMES + GLOBAL_NAMES + RL_NAMES + LONG_RL_NAMES + COMPILED_RL_NAMES + FIRST_ORDER_NAMES + IMITATION_NAMES
                 + TEACHER_NAMES)

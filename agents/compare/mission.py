@@ -26,14 +26,15 @@ NOT_STORED_FOR_PUSHT = ("dagger student gym pixels", "shac 128 copies", "shac 16
                         "shac 16M, margin, chosen near-hard", "shac 16M, margin, chosen near-hard, seeds 5-9",
                         "student of shac best",
                         "student of shac best, randomised", "student of shac best, noise", "pixel student of shac best",
-                        "student of shac selected, randomised", "student of ilqr", "pixel student of ilqr",
+                        "student of shac selected, randomised", "student of near-hard shac, randomised", "student of ilqr",
+                        "pixel student of ilqr",
                         "pose reader + selected student", "keypoint reader + selected student")
 MISSION_METHODS = tuple(n for n in METHOD_NAMES if n not in ("planner open-loop", "ppo+curriculum", "sac+curriculum",
                                                               "global planner")  # its search per task: on request (--methods)
                         + NOT_STORED_FOR_PUSHT)
 WORLD_MISSION_METHODS = ("planner MPC", "iLQR MPC", "MPPI", "ppo", "ppo compiled", "shac", "shac 16M, margin, chosen near-hard",
                          "student of shac best",
-                         "student of shac selected, randomised", "pixel student of shac best",
+                         "student of shac selected, randomised", "student of near-hard shac, randomised", "pixel student of shac best",
                          "pose reader + selected student", "keypoint reader + selected student")  # stored for pusht_gym
 PRECISION_COST = {"w_position": 30, "w_angle": 30}  # the planners' cost in gym-pusht (docs/gym_pusht.md)
 WORLDS = ("logpush", "gym-pusht")
