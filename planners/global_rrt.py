@@ -75,7 +75,7 @@ class GlobalOptions(ILQROptions):
     positions' half width.  seed: of the sampling.
     """
 
-    rho_smooth: float = 1e-2
+    rho_smooth: float = 1e-3
     extensions: int = 1000
     search_time_s: Optional[float] = None
     extend_steps: int = 10
@@ -151,7 +151,7 @@ def edge(ps, pt, q, sigma, moves, used, target, goal, S, damping, steps: int):
     5) and warm starts after each step, the commands (M + steps, 2) m and the coverage of
     ``goal`` after each step (the first ``used + steps`` rows; the rest repeat the start)."""
 
-    def command(j, q, sigma):
+    def command(q, sigma):
         c, B = linearise(ps, q, sigma)
         Bs, e = S[:, None] * B, S * wrapped(target - c)
         u = jnp.linalg.solve(Bs.T @ Bs + damping / pt.u_max**2 * jnp.eye(2), Bs.T @ e)
@@ -159,7 +159,7 @@ def edge(ps, pt, q, sigma, moves, used, target, goal, S, damping, steps: int):
 
     def body(j, carry):
         q, sigma, states, sigmas, controls = carry
-        u = jax.lax.cond(j < used, lambda: moves[j], lambda: command(j, q, sigma))
+        u = jax.lax.cond(j < used, lambda: moves[j], lambda: command(q, sigma))
         q, sigma = dynamics(pt, q, u, sigma)
         return q, sigma, states.at[j].set(q), sigmas.at[j].set(sigma), controls.at[j].set(u)
 

@@ -15,7 +15,7 @@ pytestmark = pytest.mark.xdist_group("global_planner")
 PARAMS = preset("pusht", disks=((0.0, 0.0, 0.06),))  # a disk between start and goal
 Q0 = np.array([-0.36, 0.0, -0.22, 0.0, -math.pi / 2])  # pusher behind the T, the T left of the disk
 GOAL = np.array([0.22, 0.0, -math.pi / 2])  # right of it, same angle
-GLOBAL = GlobalOptions(extensions=200, handoff=None, approach_bias=0.0)
+GLOBAL = GlobalOptions(extensions=200, handoff=None, approach_bias=0.0, rho_smooth=1e-2)
 
 
 @pytest.fixture(scope="module")
