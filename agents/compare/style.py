@@ -45,7 +45,7 @@ STYLES = {  # display name -> (colour, marker): planners squares and diamonds, l
     "student of shac best, randomised": ("#8ca252", "P"),
     "student of shac best, noise": ("#bd9e39", "P"),
     "student of shac selected, randomised": ("#e7969c", "D"),
-    "student of near-hard shac, randomised": ("#d6616b", "D"),
+    "student of near-hard shac, randomised": ("#a55194", "D"),
     "pose reader + selected student": ("#7b4173", "P"),
     "keypoint reader + selected student": ("#ce6dbd", "P"),
     "pixel student of shac best": ("#9c9ede", "P"),
