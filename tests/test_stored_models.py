@@ -1,7 +1,8 @@
-"""Every model stored in ``models/`` (every run of every folder, Diffusion Policy on its own
-push-T layout included) still loads through ``agents.models.load_agent`` (the class paths
-its files record included) and acts one step in LogPush; where its test-suite CSV is
-stored, it replays the first task of that CSV to the same outcome."""
+"""Every model folder stored in ``models/`` (a sweep: its first run; Diffusion Policy on its
+own push-T layout included) still loads through ``agents.models.load_agent`` (the class paths
+its files record included) and acts one step in LogPush (a hard-suite run: in a task of its
+kind); where its test-suite CSV is stored, it replays the first task of that CSV to the same
+outcome.  Every run's files, each seed's too, are read whole by ``test_registry``."""
 import csv
 import json
 from pathlib import Path
@@ -9,10 +10,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from agents.evaluation.evaluate import run_suite
+from agents.evaluation.evaluate import hard_batch, run_suite
 from agents.evaluation.runs import RUN_FILE, SEED_PREFIX
 from agents.evaluation.suites import get_suite, preset_of
 from agents.models import load_agent
+from logpush_env.hard_tasks import make_task
+from logpush_env.registration import HARD_ID
 from logpush_env.vector_env import make_batched
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
@@ -29,8 +32,9 @@ def stored_rows(run_dir: Path):
     return found[0].stem[len("eval_"):].replace("_test", "/test"), rows
 
 
-FIRST_RUNS = sorted(r for r in {(p.parent if p.name.startswith(SEED_PREFIX) else p): p
-                                 for p in reversed(RUN_DIRS)}.values() if stored_rows(r))  # BC stores summaries only
+FOLDER_RUNS = sorted({(p.parent if p.name.startswith(SEED_PREFIX) else p): p
+                      for p in reversed(RUN_DIRS)}.values())  # one run per folder: a sweep's first seed
+FIRST_RUNS = [r for r in FOLDER_RUNS if stored_rows(r)]  # BC stores summaries only
 
 
 def test_there_are_stored_models():
@@ -41,14 +45,17 @@ def test_there_are_stored_models():
     assert len(folders) >= 50 and len(RUN_DIRS) >= 150 and len(FIRST_RUNS) >= 10
 
 
-@pytest.mark.parametrize("run_dir", RUN_DIRS, ids=lambda p: str(p.relative_to(MODELS)))
+@pytest.mark.parametrize("run_dir", FOLDER_RUNS, ids=lambda p: str(p.relative_to(MODELS)))
 def test_stored_model_loads_and_acts(run_dir):
     agent = load_agent(run_dir)
     run = json.loads((run_dir / RUN_FILE).read_text())
     assert (agent.env_id, agent.rho) == (run.get("env_id", agent.env_id), run.get("rho", agent.rho))
-    env = make_batched(preset_of(agent.env_id), 1, rho=agent.rho, obs_type=agent.obs_type)
-    env.seed(0)
-    obs, _ = env.reset()
+    if agent.env_id == HARD_ID:  # no preset of its own: a batch at a test task of its kind
+        _, obs = hard_batch([make_task(get_suite(f"hard_{agent.hard_kind}/test", 1).seeds[0])], agent.obs_type)
+    else:
+        env = make_batched(preset_of(agent.env_id), 1, rho=agent.rho, obs_type=agent.obs_type)
+        env.seed(0)
+        obs, _ = env.reset()
     agent.reset()
     action = np.asarray(agent.act(obs))
     assert action.shape == (1, 2) and np.all(np.abs(action) <= 1.0)
