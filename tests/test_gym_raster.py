@@ -93,8 +93,14 @@ def drawn_by_pygame(pygame, draw, size=64) -> np.ndarray:
 
 
 def test_primitives_equal_pygame_s(pygame_module):
-    """Filled polygons (rotated boxes), disks and 4 px lines, against pygame drawing them."""
-    from logpush_env.gym_raster import disk_mask, polygon_mask, wide_line_mask
+    """Filled polygons (rotated boxes), disks and 4 px lines, against pygame drawing them
+    (the masks jitted once, as the rasterizer calls them: op by op they took 10 s)."""
+    import jax
+
+    from logpush_env import gym_raster
+
+    polygon_mask, wide_line_mask = jax.jit(gym_raster.polygon_mask), jax.jit(gym_raster.wide_line_mask)
+    disk_mask = gym_raster.disk_mask
 
     pygame, rng = pygame_module, np.random.default_rng(1)
     cols, rows = np.arange(64)[None, :], np.arange(64)[:, None]

@@ -34,7 +34,10 @@ def stored_rows(run_dir: Path):
 
 FOLDER_RUNS = sorted({(p.parent if p.name.startswith(SEED_PREFIX) else p): p
                       for p in reversed(RUN_DIRS)}.values())  # one run per folder: a sweep's first seed
-FIRST_RUNS = [r for r in FOLDER_RUNS if stored_rows(r)]  # BC stores summaries only
+# BC stores summaries only; a hard-suite run's 300-step episodes in its kind's world (44-76
+# contact rows) took 4-10 s each to replay: its env is checked against the Gymnasium one instead
+# (tests/test_hard_rl.py)
+FIRST_RUNS = [r for r in FOLDER_RUNS if stored_rows(r) and not r.parent.name.startswith("hard_")]
 
 
 def test_there_are_stored_models():
