@@ -8,7 +8,12 @@ plan: the heuristic push and zero controls; then its own last plan shifted by th
 taken, and the heuristic) and keeps the plan of lower cost; between plans its action is
 the plan's next one.  It shadows whatever trajectory the copy follows (the student's
 actions included): a plan always starts from the state the copy is in.  With
-``replan_every=1`` every label is a fresh plan's first action at that very state.
+``replan_every=1`` every label is a fresh plan's first action at that very state; with
+``warm_start=False`` as well, every plan starts from the first plan's two starts, so that a
+label is a function of the state and goal alone (the same state met twice gets the same label).
+Plans are made at the continuation's final rho (``final_rho`` of the options, default the
+preset's), executed and judged at the preset's: ``final_rho=1e-2`` is a teacher that plans on
+a smoother model.
 """
 from __future__ import annotations
 
@@ -34,14 +39,17 @@ class ILQRExpert:
     obs_type = "state"
     iterate = "planner"
 
-    def __init__(self, preset: str, rho: float | None = None, replan_every: int = 10, options=None, **changes):
+    def __init__(self, preset: str, rho: float | None = None, replan_every: int = 10, warm_start: bool = True,
+                 options=None, **changes):
         if isinstance(replan_every, bool) or not isinstance(replan_every, (int, np.integer)) or replan_every < 1:
             raise ValueError(f"replan_every must be an integer >= 1, got {replan_every!r}")
+        if not isinstance(warm_start, bool):
+            raise ValueError(f"warm_start must be True or False, got {warm_start!r}")
         from logpush_env.registration import ENV_IDS
 
         self.params = preset_params(preset) if rho is None else preset_params(preset, rho=rho)
         self.env_id = next(env_id for env_id, name in ENV_IDS.items() if name == preset)
-        self.rho, self.replan_every = float(self.params.rho), int(replan_every)
+        self.rho, self.replan_every, self.warm_start = float(self.params.rho), int(replan_every), warm_start
         self.options = updated(ILQROptions, options, "iLQR", **changes)
         self.planning_s, self.plans = 0.0, 0
         self.reset()
@@ -65,7 +73,7 @@ class ILQRExpert:
         start = time.perf_counter()
         goals = np.array([target_goal(self.params, q[i], goals[i]) for i in range(n)])
         fresh = np.array([heuristic_controls(self.params, q[i], goals[i], horizon) for i in range(n)])
-        if self._controls is None:  # as ILQRController: (heuristic, zeros), then (shifted plan, heuristic)
+        if self._controls is None or not self.warm_start:  # as ILQRController: (heuristic, zeros), then (shifted plan, heuristic)
             starts = (fresh, np.zeros_like(fresh))
         else:  # the last plan shifted by the steps taken, zero controls appended
             tail = self._controls[:, self._index :]

@@ -1,0 +1,68 @@
+"""The planner teacher's variants: labels that are a function of the state (no warm start),
+and a teacher that plans on a smoother model than the one it is executed in."""
+import numpy as np
+import pytest
+
+import logpush_env  # noqa: F401
+from agents.evaluation.suites import get_suite
+from agents.teaching.teacher import load_teacher, teacher_actions
+from logpush_env.params import preset
+from logpush_env.vector_env import make_batched
+
+# the shooting planners' worker: the same iLQR shapes as test_planner_expert's
+pytestmark = pytest.mark.xdist_group("shooting")
+OPTIONS = dict(horizon=12, iterations=5, final_iterations=10)
+N = 2
+
+
+def labels_along(expert, actions):
+    """The expert's labels at the states of a box rollout from the first demo tasks that executes
+    ``actions`` (steps, N, 2) whatever the labels; returns (labels (steps, N, 2), states)."""
+    env = make_batched("box", N, rho=expert.rho)
+    env.seed(int(get_suite("box/demos", N).seeds[0]))
+    env.reset()
+    expert.reset()
+    labels, states = [], []
+    for a in actions:
+        states.append(np.asarray(env.states).copy())
+        labels.append(teacher_actions(expert, env))
+        env.step(a)
+    return np.array(labels), np.array(states)
+
+
+def test_state_determined_labels_depend_on_the_state_alone():
+    """Without a warm start, a label is the same whoever met the state before: along a random
+    trajectory each label equals a fresh expert's first label at that state; the same state met
+    again (a rerun after other states) gets the same label."""
+    actions = np.random.default_rng(0).uniform(-1, 1, (4, N, 2))
+    options = dict(replan_every=1, warm_start=False, **OPTIONS)
+    expert = load_teacher("ilqr", preset="box", planner_options=options)
+    labels, states = labels_along(expert, actions)
+    assert expert.plans == len(actions)
+    again, _ = labels_along(expert, actions)  # the expert's last plans are of other states now
+    np.testing.assert_array_equal(again, labels)
+    fresh = load_teacher("ilqr", preset="box", planner_options=options)
+    env = make_batched("box", N, rho=fresh.rho)
+    for t in (1, 3):  # states met mid-trajectory, labelled by an expert that never saw the earlier ones
+        fresh.reset()
+        env.states = states[t]
+        np.testing.assert_allclose(teacher_actions(fresh, env), labels[t], atol=1e-9)
+
+
+def test_a_smoothed_teacher_plans_at_its_rho_and_is_executed_at_the_presets():
+    box = preset("box")
+    smooth = load_teacher("ilqr", preset="box", planner_options=dict(final_rho=1e-2, **OPTIONS))
+    assert smooth.rho == box.rho  # the env the labels are executed in keeps the preset's rho
+    assert smooth.rho != 1e-2
+    planned_at = load_teacher("ilqr", preset="box", planner_options=dict(rho=1e-2, **OPTIONS))
+    actions = np.random.default_rng(1).uniform(-1, 1, (1, N, 2))
+    labels, _ = labels_along(smooth, actions)
+    ref, _ = labels_along(planned_at, actions)
+    np.testing.assert_allclose(labels, ref, atol=1e-9)  # the same plans: made on the rho 1e-2 model
+    hard, _ = labels_along(load_teacher("ilqr", preset="box", planner_options=OPTIONS), actions)
+    assert not np.allclose(labels, hard, atol=1e-4)  # and not the preset's
+
+
+def test_warm_start_must_be_a_boolean():
+    with pytest.raises(ValueError, match="warm_start must be True or False, got 'no'"):
+        load_teacher("ilqr", planner_options={"warm_start": "no"})
