@@ -5,6 +5,7 @@ run as MPC on its first tasks with the share solved per kind.
     python benchmarks/hard_suite.py --planner ilqr --suite hard/validation --tasks 6 [--max-steps 300] [--seeds S ...]
     python benchmarks/hard_suite.py --planner ilqr --waypoints --seeds 2000000 2000001 2000002
     python benchmarks/hard_suite.py --planner global ilqr --suite hard/test --tasks 9
+    python benchmarks/hard_suite.py --planner ilqr mppi global --suite hard/test --tasks 18 --csv docs/hard/planners.csv
     python benchmarks/hard_suite.py --search-only --rho-smooth 1e-2 1e-3 1e-4 --seeds 1000001 1000002
 
 The picture shows the first task of each kind of ``hard/test``: the world (grey), the start
@@ -16,12 +17,18 @@ goal, in one budget of ``--max-steps``: a way to show that a task is solvable.  
 planners run on the same tasks one after the other; the global planner's rows split its
 planning into the search's and the tracking's seconds (compiles left out: one step of each
 kind's first task runs before the clock).  ``--search-only`` runs the global planner's search alone (no env)
-at each ``--rho-smooth``: solved, coverage, path steps, extensions, seconds.
+at each ``--rho-smooth``: solved, coverage, path steps, extensions, seconds.  ``--csv``
+appends each planner run's rows to a CSV (planner, seed, kind, success, coverage, steps,
+planning s, search s, wall s), replacing that planner's earlier rows of the same tasks: the
+stored results that ``logpush report`` tabulates beside the learners'
+(docs/environment_contact.md).
 """
 from __future__ import annotations
 
 import argparse
+import csv
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -87,6 +94,26 @@ def run(planner: str, seeds, max_steps: int, options: dict | None = None) -> lis
     print(f"{planner}: {sum(r['success'] for r in rows)} of {len(rows)} solved, median planning "
           f"{np.median([r['plan_time_s'] for r in rows]):.1f} s")
     return rows
+
+
+CSV_FIELDS = ("planner", "seed", "kind", "success", "coverage", "steps", "plan_time_s", "search_s", "wall_s")
+
+
+def store(path, planner: str, rows) -> None:
+    """Write ``rows`` of ``planner`` into the CSV at ``path``, keeping its other rows (those of
+    other planners, or of other tasks)."""
+    path = Path(path)
+    kept = []
+    if path.is_file():
+        with path.open(newline="") as f:
+            kept = [r for r in csv.DictReader(f)
+                    if not (r["planner"] == planner and int(r["seed"]) in {int(x["seed"]) for x in rows})]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", newline="") as f:
+        writer = csv.DictWriter(f, CSV_FIELDS)
+        writer.writeheader()
+        writer.writerows(kept)
+        writer.writerows({"planner": planner, **{k: r.get(k) for k in CSV_FIELDS[1:]}} for r in rows)
 
 
 def search_only(seeds, rhos, options: dict | None = None) -> list:
@@ -171,6 +198,7 @@ def main(argv=None) -> None:
     parser.add_argument("--rho-smooth", type=float, nargs="+", help="the global planner's rho_smooth (N m)")
     parser.add_argument("--extensions", type=int, help="the global planner's search budget")
     parser.add_argument("--search-only", action="store_true", help="the global planner's search alone")
+    parser.add_argument("--csv", help="store each planner's rows in this CSV (docs/hard/planners.csv)")
     args = parser.parse_args(argv)
     seeds = args.seeds or get_suite(args.suite, args.tasks).seeds
     search = dict({"extensions": args.extensions} if args.extensions else {})
@@ -189,7 +217,9 @@ def main(argv=None) -> None:
         search_only(seeds, args.rho_smooth or [None], search)
     for planner in args.planner or ():
         options = dict(search, **({"rho_smooth": args.rho_smooth[0]} if args.rho_smooth else {})) if planner == "global" else None
-        run(planner, seeds, args.max_steps, options)
+        rows = run(planner, seeds, args.max_steps, options)
+        if args.csv:
+            store(args.csv, planner, rows)
     if not (args.figure or args.planner or args.search_only):
         parser.error("nothing to do: pass --figure, --planner and/or --search-only")
 

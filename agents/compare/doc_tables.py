@@ -15,6 +15,7 @@ from pathlib import Path
 
 from ..evaluation.figures import save_figure
 from ..imitation.demo_scaling import EVAL_DIR, SOURCES as DEMO_SOURCES, scaling_figure, scaling_rows, scaling_table as demo_table
+from ..teaching.teacher_study import study_figure, study_rows, study_table
 from .method_names import TEACHER_NAMES
 from .style import display_name
 
@@ -627,6 +628,16 @@ def planner_demos_figure(root, path) -> Path:
     return scaling_figure(scaling_rows(planner_demo_models(root)), path)
 
 
+def teacher_study_table(root=".") -> str:
+    """docs/imitation.md's table of the teacher variants' students (``teaching.teacher_study``)."""
+    return study_table(study_rows(root))
+
+
+def teacher_study_figure(root, path) -> Path:
+    """The figure of ``teacher_study_table``'s rows."""
+    return study_figure(study_rows(root), path)
+
+
 def planner_demo_models(root) -> list:
     """The stored Diffusion Policies trained on LogPush-made demonstrations and evaluated in gym-pusht."""
     return sorted(p for prefix in DEMO_SOURCES for p in (Path(root) / MODELS).glob(prefix + "*")
@@ -714,3 +725,39 @@ def bootstrap_table(root=".") -> str:
         ("min", lambda p: f"{p[1]['min']:.4g}"), ("max", lambda p: f"{p[1]['max']:.4g}"),
         ("5th - 95th percentile", lambda p: f"{p[1]['p5']:.4g} - {p[1]['p95']:.4g}"),
     ], spread.items(), rule=["---", "---:", "---:", "---:", "---"])
+
+
+HARD_PLANNERS = Path("docs/hard/planners.csv")  # benchmarks/hard_suite.py --csv
+HARD_LEARNERS = (("compiled PPO (rejax), one policy per kind", "hard_{kind}_ppo_rejax"),)  # (method, models/ folder)
+HARD_KINDS = ("obstacle", "wall", "slot")
+
+
+def hard_suite_table(root=".") -> str:
+    """docs/environment_contact.md's table of every method on ``hard/test``: per kind the tasks
+    solved of those the planners ran (HARD_PLANNERS), the learners on the same tasks (their stored
+    evaluations of each kind's test split, one row per seed) and on the whole split."""
+    planners = read_csv(Path(root) / HARD_PLANNERS)
+    seeds = {int(r["seed"]) for r in planners}
+    rows = []
+    for name in dict.fromkeys(r["planner"] for r in planners):
+        mine = [r for r in planners if r["planner"] == name]
+        times = sorted(float(r["plan_time_s"]) for r in mine)
+        rows.append({"method": f"{name} (MPC)" if name != "global" else "global planner (RRT + iLQR)",
+                     **{k: [r["success"] == "True" for r in mine if r["kind"] == k] for k in HARD_KINDS},
+                     "time": f"{times[len(times) // 2]:.1f} / {times[-1]:.1f}", "whole": "-"})
+    for method, pattern in HARD_LEARNERS:
+        for seed in sorted({p.name for k in HARD_KINDS for p in (Path(root) / MODELS / pattern.format(kind=k)).glob("seed_*")}):
+            episodes = {k: read_csv(Path(root) / MODELS / pattern.format(kind=k) / seed / f"eval_hard_{k}_test.csv")
+                        for k in HARD_KINDS}
+            whole = [r["success"] == "True" for k in HARD_KINDS for r in episodes[k]]
+            rows.append({"method": f"{method}, {seed.replace('_', ' ')}",
+                         **{k: [r["success"] == "True" for r in episodes[k] if int(r["seed"]) in seeds] for k in HARD_KINDS},
+                         "time": "-", "whole": f"{sum(whole)} of {len(whole)}"})
+
+    def share(solved):
+        return f"{sum(solved)} of {len(solved)}" if solved else "-"
+
+    return markdown_table([("method", itemgetter("method"))] + [(k, lambda r, k=k: share(r[k])) for k in HARD_KINDS] + [
+        ("all", lambda r: share([x for k in HARD_KINDS for x in r[k]])),
+        ("planning s per task: median / max", itemgetter("time")), ("whole test split (100 tasks)", itemgetter("whole")),
+    ], rows)
