@@ -101,27 +101,37 @@ def test_arrows_point_down(graph, low, high):
     assert not upward
 
 
-def test_every_module_imports_in_a_fresh_interpreter():
-    """Every module, imported one after the other in a new interpreter (the circle test above
-    is the static half: with no circle, the order does not matter)."""
+@pytest.fixture(scope="module")
+def fresh_interpreter():
+    """One new interpreter for the two checks below (an interpreter's start and its imports
+    cost seconds): the ``train`` parser with only the imports that it makes, then every module
+    imported one after the other, then the full parser.  Its stdout: ``imported`` once every
+    module imported, then the parsers' JSON line; stderr: the traceback of what failed."""
     names = sorted(n for n in modules() if not n.endswith("__main__"))
-    code = f"import importlib\nfor name in {names!r}:\n    importlib.import_module(name)\n"
-    done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stderr[-3000:]
-
-
-def test_each_command_parses_with_only_its_own_imports():
-    """``logpush train`` builds the built-in commands and ``train`` only (no torch, CasADi or
-    rliable imported), and the full parser has exactly the built-ins and one command per
-    entry point, named as it."""
     code = ("import sys, json\nfrom importlib.metadata import entry_points\nfrom logpush_env.cli import PLUGIN_GROUP, "
             "build_parser\nparser = build_parser('train')\nheavy = [m for m in ('torch', 'casadi', 'rliable') "
             "if m in sys.modules]\ncommands = lambda p: sorted(p._subparsers._group_actions[0].choices)\n"
-            "print(json.dumps([heavy, commands(parser), commands(build_parser()), "
+            "train_only = commands(parser)\n"
+            f"import importlib\nfor name in {names!r}:\n    importlib.import_module(name)\nprint('imported')\n"
+            "print(json.dumps([heavy, train_only, commands(build_parser()), "
             "sorted(e.name for e in entry_points(group=PLUGIN_GROUP))]))\n")
-    done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    return subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=300)
+
+
+def test_every_module_imports_in_a_fresh_interpreter(fresh_interpreter):
+    """Every module, imported one after the other in a new interpreter (the circle test above
+    is the static half: with no circle, the order does not matter)."""
+    done = fresh_interpreter
+    assert "imported" in done.stdout.splitlines(), done.stderr[-3000:]
+
+
+def test_each_command_parses_with_only_its_own_imports(fresh_interpreter):
+    """``logpush train`` builds the built-in commands and ``train`` only (no torch, CasADi or
+    rliable imported), and the full parser has exactly the built-ins and one command per
+    entry point, named as it (the heavy modules counted before every module is imported)."""
+    done = fresh_interpreter
     assert done.returncode == 0, done.stderr[-3000:]
-    heavy, train_only, every, plugins = json.loads(done.stdout)
+    heavy, train_only, every, plugins = json.loads(done.stdout.splitlines()[-1])
     builtins = ["animate", "forcefield", "simulate"]
     assert heavy == [] and train_only == sorted(builtins + ["train"]) and every == sorted(builtins + plugins)
 
