@@ -124,3 +124,12 @@ def kill_and_rerun():
         return killed
 
     return run
+
+
+def pytest_collection_modifyitems(items):
+    """Each test module not given an ``xdist_group`` of its own is one group (``--dist
+    loadgroup`` keeps it on one worker): its module fixtures are built, and the functions
+    that it jits are traced and compiled, in one process rather than in each."""
+    for item in items:
+        if item.get_closest_marker("xdist_group") is None:
+            item.add_marker(pytest.mark.xdist_group(f"module {item.module.__name__}"))
