@@ -126,10 +126,15 @@ def kill_and_rerun():
     return run
 
 
+# modules whose tests share nothing in-process (each runs its own mission): left ungrouped, so
+# that their long tests, scheduled last (the fewest tests per group go last), spread over the workers
+UNGROUPED = {"test_mission"}
+
+
 def pytest_collection_modifyitems(items):
     """Each test module not given an ``xdist_group`` of its own is one group (``--dist
     loadgroup`` keeps it on one worker): its module fixtures are built, and the functions
     that it jits are traced and compiled, in one process rather than in each."""
     for item in items:
-        if item.get_closest_marker("xdist_group") is None:
+        if item.get_closest_marker("xdist_group") is None and item.module.__name__ not in UNGROUPED:
             item.add_marker(pytest.mark.xdist_group(f"module {item.module.__name__}"))
