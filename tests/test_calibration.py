@@ -60,7 +60,9 @@ def test_truth_predicts_its_own_transitions(recording):
 
 
 def test_fit_loss_gradient_matches_finite_differences(recording):
-    starts, actions, after = recording.windows(4)
+    # 128 windows of 5 steps: the shapes of test_fit_recovers_known_parameters's minibatches,
+    # so that the loss's gradient is compiled once for both
+    starts, actions, after = (a[:128] for a in recording.windows(5))
     start = preset("pusht").replace(mu=0.2, com_y=-0.003)
     free = C.free_values(start, NAMES)
     loss, grad = C.loss_and_gradient(start, NAMES, free, starts, actions, after)

@@ -214,10 +214,36 @@ def _q_next(params, q, u, rho):
     return step(dataclasses.replace(params, rho=rho), q, u, rtol=1e-12).q_next
 
 
-# params a pytree argument: the presets of one geometry share these compiles
-_Q_NEXT = jax.jit(_q_next)
-_JACOBIANS = jax.jit(jax.jacfwd(_q_next, argnums=(1, 2, 3)))
-_REVERSE = jax.jit(jax.grad(lambda params, x, u, rho: _q_next(params, x, u, rho)[2], argnums=1))
+def _derivatives(params, q, u, rho, reverse):
+    """q_next's Jacobians with respect to (q, u, rho) (forward mode), q_next itself (their
+    primal) and, with ``reverse``, the gradient of q_next[2] with respect to q (reverse mode)."""
+    def twice(q, u, rho):
+        q_next = _q_next(params, q, u, rho)
+        return q_next, q_next
+
+    jacobians, q_next = jax.jacfwd(twice, argnums=(0, 1, 2), has_aux=True)(q, u, rho)
+    return jacobians, q_next, jax.grad(lambda x: _q_next(params, x, u, rho)[2])(q) if reverse else None
+
+
+# params a pytree argument: the presets of one geometry share this compile, which gives the
+# values and both modes' derivatives (about half the cost of a jitted function for each)
+_DERIVATIVES = jax.jit(_derivatives, static_argnames="reverse")
+
+
+def check_gradients(params, q, u, rho, reverse=True):
+    """The Jacobians of q_next against central differences (q and u: 1e-7, rho: 0.1 %) and,
+    with ``reverse``, reverse mode against forward mode; returns d q_next / d q."""
+    def f(q, u, rho):  # (jacobians, q_next, reverse-mode row) from one compile
+        return _DERIVATIVES(params, jnp.asarray(q, jnp.float64), jnp.asarray(u, jnp.float64), rho, reverse=reverse)
+
+    (jq, ju, jr), _, vjp = f(q, u, rho)
+    np.testing.assert_allclose(jq, finite_difference(lambda x: f(x, u, rho)[1], q, 1e-7), atol=1e-5)
+    np.testing.assert_allclose(ju, finite_difference(lambda x: f(q, x, rho)[1], u, 1e-7), atol=1e-5)
+    fd_rho = (np.asarray(f(q, u, rho * 1.001)[1]) - np.asarray(f(q, u, rho / 1.001)[1])) / (rho * 1.001 - rho / 1.001)
+    np.testing.assert_allclose(jr, fd_rho, rtol=1e-3, atol=1e-3)
+    if reverse:  # reverse mode agrees with forward mode
+        np.testing.assert_allclose(vjp, jq[2], atol=1e-10)
+    return np.asarray(jq)
 
 
 def test_gradients_match_finite_differences(params):
@@ -225,19 +251,7 @@ def test_gradients_match_finite_differences(params):
     for _ in range(3):
         q = contact_start(params, rng.uniform(-0.03, 0.03), standoff=0.003)
         u = rng.uniform(-1, 1, 2) * params.u_max
-        rho = float(params.rho) * 10
-
-        def f(q, u, rho):
-            return _Q_NEXT(params, q, u, rho)
-
-        jq, ju, jr = _JACOBIANS(params, jnp.asarray(q), jnp.asarray(u), rho)
-        np.testing.assert_allclose(jq, finite_difference(lambda x: f(x, u, rho), q, 1e-7), atol=1e-5)
-        np.testing.assert_allclose(ju, finite_difference(lambda x: f(q, x, rho), u, 1e-7), atol=1e-5)
-        fd_rho = (np.asarray(f(q, u, rho * 1.001)) - np.asarray(f(q, u, rho / 1.001))) / (rho * 1.001 - rho / 1.001)
-        np.testing.assert_allclose(jr, fd_rho, rtol=1e-3, atol=1e-3)
-        # reverse mode agrees with forward mode
-        vjp = _REVERSE(params, jnp.asarray(q), jnp.asarray(u), rho)
-        np.testing.assert_allclose(vjp, jq[2], atol=1e-10)
+        check_gradients(params, q, u, float(params.rho) * 10)
 
 
 def test_jit_and_vmap_over_params_agree_with_single_calls(jit_step):

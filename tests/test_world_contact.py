@@ -250,7 +250,7 @@ def test_gradients_through_world_contact_match_finite_differences():
     """d q_next / d (q, u, rho) against central differences at states in contact with a wall,
     the disk and the triangle (the T pressed on them, the pusher on the disk): the implicit
     gradients hold on the world's rows, where the solve runs over the configuration."""
-    from test_dynamics import _JACOBIANS, _Q_NEXT, finite_difference
+    from test_dynamics import check_gradients
 
     params, rho = T_WORLD, 1e-4
     into_wall = (np.array([-0.2, 0.05 - 0.132 - params.pusher_radius - 0.003, -0.2, 0.05, 0.0]), [0.0, 0.02])
@@ -261,13 +261,7 @@ def test_gradients_through_world_contact_match_finite_differences():
     wall = states[-1][0]
     assert abs(t_shape(params, wall).bounds[3] - 0.25) < 1e-3  # the last one presses on the wall
     for q, u in states:
-        f = lambda q, u, rho: _Q_NEXT(params, q, u, rho)  # noqa: E731
-        jq, ju, jr = _JACOBIANS(params, jnp.asarray(q), jnp.asarray(u), rho)
-        assert np.abs(jq).max() > 0.1
-        np.testing.assert_allclose(jq, finite_difference(lambda x: f(x, u, rho), q, 1e-7), atol=1e-5)
-        np.testing.assert_allclose(ju, finite_difference(lambda x: f(q, x, rho), u, 1e-7), atol=1e-5)
-        fd_rho = (np.asarray(f(q, u, rho * 1.001)) - np.asarray(f(q, u, rho / 1.001))) / (rho * 1.001 - rho / 1.001)
-        np.testing.assert_allclose(jr, fd_rho, rtol=1e-3, atol=1e-3)
+        assert np.abs(check_gradients(params, q, u, rho, reverse=False)).max() > 0.1
 
 
 def test_the_planners_casadi_trace_of_world_contact_is_the_simulators():
