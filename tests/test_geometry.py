@@ -166,9 +166,13 @@ def test_bad_smoothing_is_refused():
 @pytest.mark.parametrize("smoothing", [0.0, 1e-5])  # e / smoothing reaches -1e4 inside the bar
 def test_distance_and_its_derivatives_stay_finite_deep_inside(smoothing):
     params = preset("pusht", smoothing=smoothing)
-    phi = jax.jit(lambda q: jnp.stack([c.phi for c in block_contacts(JAX_OPS, params, [q[i] for i in range(5)])]))
+    def phi(q):
+        return jnp.stack([c.phi for c in block_contacts(JAX_OPS, params, [q[i] for i in range(5)])])
+
+    # each jitted whole: one compile apiece, not one per operation of the derivatives
+    value, jacobian, hessian = jax.jit(phi), jax.jit(jax.jacfwd(phi)), jax.jit(jax.hessian(lambda x: phi(x).sum()))
     for q in ([0.09, 0.04, 0.0, 0.0, 0.0], [0.0, -0.1, 0.0, 0.0, 0.2], [0.3, 0.3, 0.0, 0.0, 1.0]):
         q = jnp.asarray(q)
-        assert np.all(np.isfinite(np.asarray(phi(q))))
-        assert np.all(np.isfinite(np.asarray(jax.jacfwd(phi)(q))))
-        assert np.all(np.isfinite(np.asarray(jax.hessian(lambda x: phi(x).sum())(q))))
+        assert np.all(np.isfinite(np.asarray(value(q))))
+        assert np.all(np.isfinite(np.asarray(jacobian(q))))
+        assert np.all(np.isfinite(np.asarray(hessian(q))))

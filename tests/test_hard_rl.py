@@ -51,7 +51,8 @@ def test_hard_gymnax_env_resets_to_the_tasks_of_its_bank(wall_env):
     seeds = hard_training_seeds("wall", BANK)
     assert all(kind_of(s) == "wall" for s in seeds) and max(seeds) < min(SPLIT_SEEDS.values())
     np.testing.assert_array_equal(q0[2], make_task(seeds[2]).q0)
-    _, states = jax.vmap(env.reset_env, in_axes=(0, None))(jax.random.split(jax.random.PRNGKey(1), 32), params)
+    reset = jax.jit(jax.vmap(env.reset_env, in_axes=(0, None)))  # one compile, not one per operation
+    _, states = reset(jax.random.split(jax.random.PRNGKey(1), 32), params)
     q, g = np.asarray(states.physics.q), np.asarray(states.physics.goal)
     match = [np.flatnonzero(np.all(q0 == qi, axis=1) & np.all(goal == gi, axis=1)) for qi, gi in zip(q, g)]
     assert all(len(m) == 1 for m in match)

@@ -12,7 +12,6 @@ import pytest
 import shapely.geometry as sg
 
 from logpush_env import functional as F
-from logpush_env.dynamics import step
 from logpush_env.params import preset
 
 BOX = preset("box", rho=1e-8)  # near-hard contact: no force at a distance to speak of
@@ -48,7 +47,7 @@ def test_a_straight_push_on_a_face_moves_the_box_alike(physics):
     assert four[2] <= u[0] and abs(four[3]) < 1e-9  # pushed along the normal, never past the command
 
 
-def test_substeps_are_solves_of_equal_parts_each_from_the_last(physics):
+def test_substeps_are_solves_of_equal_parts_each_from_the_last(physics, jit_step):
     params = preset("pusht_gym", rho=1e-4)
     rng = np.random.default_rng(3)
     k = 3
@@ -58,7 +57,7 @@ def test_substeps_are_solves_of_equal_parts_each_from_the_last(physics):
         u = rng.uniform(-params.u_max, params.u_max, 2)
         chained, sigma = jnp.asarray(q), jnp.zeros(params.n_rows)
         for _ in range(k):
-            result = step(params, chained, u / k, sigma)
+            result = jit_step(params, chained, u / k, sigma)
             chained, sigma = result.q_next, result.sigma
         np.testing.assert_allclose(physics(params.replace(substeps=k), q, u), chained, rtol=0, atol=1e-12)
 
