@@ -27,10 +27,10 @@ def test_complementarity_and_gap_consistency(params, jit_step):
     q = contact_start(params)
     u = np.array([0.0, params.u_max])
     r = jit_step(params, q, u)
-    Q, b, phi, J = problem_data(params, q, u)
+    Q, b, phi, J = _PROBLEM_DATA(params, q, u)
     assert bool(r.converged)
     np.testing.assert_allclose(np.asarray(r.s * r.lam), params.rho, rtol=1e-12)
-    np.testing.assert_allclose(np.asarray(phi + J @ in_com_coordinates(params, q, r.dq)), np.asarray(r.s), atol=1e-9)
+    np.testing.assert_allclose(np.asarray(phi + J @ _IN_COM(params, q, r.dq)), np.asarray(r.s), atol=1e-9)
     assert np.all(np.asarray(r.lam) > 0) and np.all(np.asarray(r.s) > 0)
 
 
@@ -40,8 +40,8 @@ def test_force_balance(params, jit_step):
     q = contact_start(params)
     u = np.array([0.01, params.u_max])
     r = jit_step(params, q, u)
-    Q, b, _, J = problem_data(params, q, u)
-    dz = np.asarray(in_com_coordinates(params, q, r.dq))  # problem_data's coordinates
+    Q, b, _, J = _PROBLEM_DATA(params, q, u)
+    dz = np.asarray(_IN_COM(params, q, r.dq))  # problem_data's coordinates
     np.testing.assert_allclose(Q @ dz + b, np.asarray(J.T @ r.lam), atol=1e-9)
     pusher_force = params.k_a * (np.asarray(u) - np.asarray(r.dq[:2]))  # applied by the spring, N
     block_force = params.mass / params.h**2 * dz[2:4]  # the centre of mass's
@@ -68,7 +68,7 @@ def test_no_contact_block_barely_moves(params, jit_step):
     q = contact_start(params, standoff=0.2)
     u = np.array([params.u_max, 0.0])
     r = jit_step(params, q, u)
-    gap = float(min_gap(params, jnp.asarray(q)))
+    gap = float(_MIN_GAP(params, jnp.asarray(q)))
     assert gap > 0.19
     block_step = float(np.linalg.norm(np.asarray(r.dq[2:4])))
     bound = params.n_rows * params.rho / (gap - params.u_max) * params.h**2 / params.mass
@@ -157,7 +157,7 @@ def test_recovers_from_penetration(params, jit_step):
             r = jit_step(params, q, np.zeros(2), sigma)
             assert bool(r.converged)
             q, sigma = np.asarray(r.q_next), r.sigma
-        assert float(min_gap(params, jnp.asarray(q))) > -1e-3
+        assert float(_MIN_GAP(params, jnp.asarray(q))) > -1e-3
 
 
 def in_com_coordinates(params, q, dq):
@@ -172,13 +172,20 @@ def barrier_objective(params, q, u, dq):
     return 0.5 * dq @ Q @ dq + b @ dq - params.rho * jnp.sum(jnp.log(phi + J @ dq))
 
 
+# jitted whole (params a pytree argument): one compile per geometry, not one per operation
+_PROBLEM_DATA = jax.jit(problem_data)
+_IN_COM = jax.jit(in_com_coordinates)
+_MIN_GAP = jax.jit(min_gap)
+_BARRIER_GRADIENT = jax.jit(jax.grad(barrier_objective, argnums=3))  # with respect to dq
+
+
 def test_barrier_gradient_vanishes_at_the_answer(params, jit_step):
     rng = np.random.default_rng(5)
     for _ in range(5):
         q = contact_start(params, rng.uniform(-0.03, 0.03))
         u = rng.uniform(-1, 1, 2) * params.u_max
         r = jit_step(params, q, u)
-        grad = jax.grad(lambda dq: barrier_objective(params, q, u, dq))(r.dq)
+        grad = _BARRIER_GRADIENT(params, q, u, r.dq)
         assert float(jnp.max(jnp.abs(grad))) < 1e-8  # N; forces are ~1 N
 
 
@@ -189,14 +196,14 @@ def test_matches_an_independent_interior_point_solver(params, jit_step):
     for _ in range(3):
         q = contact_start(params, rng.uniform(-0.03, 0.03), standoff=0.002)
         u = rng.uniform(-1, 1, 2) * params.u_max
-        Q, b, phi, J = (np.asarray(a) for a in problem_data(params, q, u))
+        Q, b, phi, J = (np.asarray(a) for a in _PROBLEM_DATA(params, q, u))
         x = ca.MX.sym("dq", params.nq)
         gaps = ca.DM(phi) + ca.DM(J) @ x
         f = 0.5 * ca.dot(x, ca.DM(Q) @ x) + ca.dot(ca.DM(b), x) - params.rho * ca.sum1(ca.log(gaps))
         solver = ca.nlpsol("s", "ipopt", {"x": x, "f": f, "g": gaps}, {"print_time": 0, "ipopt": {"print_level": 0, "tol": 1e-12}})
         sol = solver(x0=np.zeros(params.nq), lbg=1e-12, ubg=np.inf)
         assert solver.stats()["success"]
-        dz = in_com_coordinates(params, q, jit_step(params, q, u).dq)
+        dz = _IN_COM(params, q, jit_step(params, q, u).dq)
         np.testing.assert_allclose(np.asarray(dz), np.asarray(sol["x"]).ravel(), atol=1e-7)
 
 

@@ -137,12 +137,14 @@ def test_a_command_past_the_workspace_edge_gets_a_gradient_back_inside(spec):
     edge = p.pusher_bound
     q = jnp.array([[edge, 0.0, 0.1, 0.1]])  # pusher on the right edge, box elsewhere
     outward = jnp.array([[0.5, 0.3]])
-    moved = jax.jacobian(lambda a: F.command(p, q[0], a))(outward[0])  # d u / d action
+    # each jitted whole: one compile apiece, not one per operation
+    moved = jax.jit(jax.jacobian(lambda a: F.command(p, q[0], a)))(outward[0])  # d u / d action
     assert moved[0, 0] == 0.0 and moved[1, 1] > 0  # clipped along x, free along y
-    assert np.isclose(float(wall_overshoot(p, q, outward)[0]), 0.25)  # (0.5 u_max / u_max)^2
-    grad = jax.grad(lambda a: wall_overshoot(p, q, a).sum())(outward)
+    overshoot = jax.jit(lambda a: wall_overshoot(p, q, a))
+    assert np.isclose(float(overshoot(outward)[0]), 0.25)  # (0.5 u_max / u_max)^2
+    grad = jax.jit(jax.grad(lambda a: overshoot(a).sum()))(outward)
     assert grad[0, 0] > 0 and grad[0, 1] == 0.0
-    assert float(wall_overshoot(p, q, -outward)[0]) == 0.0
+    assert float(overshoot(-outward)[0]) == 0.0
 
 
 @pytest.mark.parametrize("kwargs, name", [
@@ -232,11 +234,13 @@ def test_randomised_copies_step_with_their_own_parameters(randomised, loss_and_g
     @jax.jit
     def rollout(k_a):
         params = spec.params.replace(rho=rho)
-        s = env
-        for t in range(spec.window):
-            action = state.actor.sample(state.norm(_observe(params, spec.config, s)), noise[t], spec.stochastic)
-            s = jax.vmap(lambda k, x, a: F.env_step(params.replace(k_a=k), spec.config, x, a)[0])(k_a, s, action)
-        return s.q
+
+        def one(s, eps):  # a scan: the step traced and compiled once, not once per step of the window
+            action = state.actor.sample(state.norm(_observe(params, spec.config, s)), eps, spec.stochastic)
+            step = jax.vmap(lambda k, x, a: F.env_step(params.replace(k_a=k), spec.config, x, a)[0])
+            return step(k_a, s, action), None
+
+        return jax.lax.scan(one, env, noise)[0].q
 
     own = np.asarray(rollout(jnp.asarray(values[:, 0])))
     nominal = np.asarray(rollout(jnp.full(spec.n_envs, spec.params.k_a)))
