@@ -66,3 +66,25 @@ def test_a_smoothed_teacher_plans_at_its_rho_and_is_executed_at_the_presets():
 def test_warm_start_must_be_a_boolean():
     with pytest.raises(ValueError, match="warm_start must be True or False, got 'no'"):
         load_teacher("ilqr", planner_options={"warm_start": "no"})
+
+
+def test_teacher_demonstrations_go_on_to_the_success_threshold_they_are_given():
+    """With ``success_threshold`` 0.97 every episode of the teacher ends at coverage >= 0.97 (the
+    env's 0.95 ends them earlier) and keeps the steps of its 0.95 run as its start; a threshold
+    outside (0, 1] is refused by name."""
+    from agents.teaching.teacher import load_teacher, rollout_batch, teacher_demos
+    from logpush_env.coverage import coverage
+
+    params = preset("pusht_gym")
+    teacher = load_teacher("models/pusht_gym_shac/seed_0")
+    seeds = get_suite("pusht_gym/demos", 2).seeds
+    plain, _ = rollout_batch(teacher, "pusht_gym", seeds, teacher.rho, 300)
+    margin, _ = rollout_batch(teacher, "pusht_gym", seeds, teacher.rho, 300, success_threshold=0.97)
+    for (q1, a1, goal, ok1), (q2, a2, _, ok2) in zip(plain, margin):
+        assert ok1 and ok2
+        final = [coverage(params.boxes, q[-1][2:5], goal) for q in (q1, q2)]
+        assert 0.95 <= final[0] < 0.97 <= final[1]
+        assert len(a2) > len(a1)
+        np.testing.assert_array_equal(a2[: len(a1)], a1)  # the same teacher from the same states
+    with pytest.raises(ValueError, match="success_threshold must be in \\(0, 1\\], got 1.5"):
+        teacher_demos("models/pusht_gym_shac/seed_0", 1, "unused", success_threshold=1.5)

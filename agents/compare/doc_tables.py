@@ -10,6 +10,7 @@ from __future__ import annotations
 import csv
 import functools
 import json
+import statistics
 from operator import itemgetter
 from pathlib import Path
 
@@ -108,8 +109,10 @@ SOURCES = (  # (column title, summary.csv under docs/compare)
 )
 
 
-README_SOURCES = ("pusht", "gym_pusht_fair")  # the README's columns: LogPush's test split, gym-pusht held out
-README_METHODS = ("planner MPC", "iLQR MPC", "MPPI", "ppo", "ppo 10M", "ppo compiled", "sac", "sac compiled", "shac",
+README_SOURCES = ("pusht", "gym_pusht_fair", "hard")  # the README's columns: LogPush's test split, gym-pusht held out,
+# the hard suite (hard_summary)
+README_METHODS = ("planner MPC", "iLQR MPC", "MPPI", "global planner", "ppo", "ppo 10M", "ppo compiled", "sac",
+                  "sac compiled", "shac",
                   "shac 16M, margin, chosen near-hard", "diffusion", "dagger student",
                   "student of shac selected, randomised", "student of near-hard shac, randomised", "pixel student of shac best",
                   "keypoint reader + selected student")  # the README's rows
@@ -139,6 +142,8 @@ def headline_table(root=".", only=None, names=None) -> str:
     sources = [(title, Path(root) / COMPARE / name / "summary.csv") for title, name in SOURCES
                if names is None or name in names]
     sources = [(title, read_summary(path)) for title, path in sources if path.is_file()]
+    if (names is None or "hard" in names) and (Path(root) / HARD_PLANNERS).is_file():
+        sources.append((HARD_TITLE, hard_summary(root)))
     methods = [m for m in dict.fromkeys(m for _, table in sources for m in table) if only is None or m in only]
     columns = [("method", display_name)]
     columns += [(title, lambda m, table=table: headline_cell(table.get(m))) for title, table in sources]
@@ -728,8 +733,11 @@ def bootstrap_table(root=".") -> str:
 
 
 HARD_PLANNERS = Path("docs/hard/planners.csv")  # benchmarks/hard_suite.py --csv
-HARD_LEARNERS = (("compiled PPO (rejax), one policy per kind", "hard_{kind}_ppo_rejax"),)  # (method, models/ folder)
+HARD_LEARNERS = (("compiled PPO (rejax), one policy per kind", "hard_{kind}_ppo_rejax", "ppo compiled"),)
+# (method, models/ folder of each kind, its compare name)
 HARD_KINDS = ("obstacle", "wall", "slot")
+HARD_PLANNER_NAMES = {"ilqr": "iLQR MPC", "mppi": "MPPI", "ipopt": "planner MPC", "global": "global planner"}  # compare's names
+HARD_TITLE = "hard suite: the first `hard/test` tasks the planners ran (learners: one policy per kind, seeds pooled)"
 
 
 def hard_suite_table(root=".") -> str:
@@ -741,14 +749,13 @@ def hard_suite_table(root=".") -> str:
     rows = []
     for name in dict.fromkeys(r["planner"] for r in planners):
         mine = [r for r in planners if r["planner"] == name]
-        times = sorted(float(r["plan_time_s"]) for r in mine)
-        rows.append({"method": f"{name} (MPC)" if name != "global" else "global planner (RRT + iLQR)",
+        times = [float(r["plan_time_s"]) for r in mine]
+        rows.append({"method": HARD_PLANNER_NAMES[name],
                      **{k: [r["success"] == "True" for r in mine if r["kind"] == k] for k in HARD_KINDS},
-                     "time": f"{times[len(times) // 2]:.1f} / {times[-1]:.1f}", "whole": "-"})
-    for method, pattern in HARD_LEARNERS:
-        for seed in sorted({p.name for k in HARD_KINDS for p in (Path(root) / MODELS / pattern.format(kind=k)).glob("seed_*")}):
-            episodes = {k: read_csv(Path(root) / MODELS / pattern.format(kind=k) / seed / f"eval_hard_{k}_test.csv")
-                        for k in HARD_KINDS}
+                     "time": f"{statistics.median(times):.1f} / {max(times):.1f}", "whole": "-"})
+    for method, pattern, _ in HARD_LEARNERS:
+        for seed in hard_seeds(root, pattern):
+            episodes = hard_episodes(root, pattern, seed)
             whole = [r["success"] == "True" for k in HARD_KINDS for r in episodes[k]]
             rows.append({"method": f"{method}, {seed.replace('_', ' ')}",
                          **{k: [r["success"] == "True" for r in episodes[k] if int(r["seed"]) in seeds] for k in HARD_KINDS},
@@ -761,3 +768,40 @@ def hard_suite_table(root=".") -> str:
         ("all", lambda r: share([x for k in HARD_KINDS for x in r[k]])),
         ("planning s per task: median / max", itemgetter("time")), ("whole test split (100 tasks)", itemgetter("whole")),
     ], rows)
+
+
+def hard_seeds(root, pattern: str) -> list:
+    """The seed folders (``seed_<k>``) that every kind's stored learner of ``pattern`` has."""
+    folders = [{p.name for p in (Path(root) / MODELS / pattern.format(kind=k)).glob("seed_*")} for k in HARD_KINDS]
+    return sorted(set.intersection(*folders))
+
+
+def hard_episodes(root, pattern: str, seed: str) -> dict:
+    """kind -> the rows of the stored learner's evaluation on that kind's test split."""
+    return {k: read_csv(Path(root) / MODELS / pattern.format(kind=k) / seed / f"eval_hard_{k}_test.csv")
+            for k in HARD_KINDS}
+
+
+def hard_summary(root=".") -> dict:
+    """The headline table's hard-suite column: compare name -> a summary row (``success_ci``: the
+    mean success on the planners' tasks with a bootstrap interval over episodes; a planner's
+    median planning s per task; a learner's seeds as ``runs``)."""
+    from ..evaluation.statistics import format_interval, interval_estimates
+
+    planners = read_csv(Path(root) / HARD_PLANNERS)
+    seeds = {int(r["seed"]) for r in planners}
+
+    def row(successes, **extra):
+        est = interval_estimates({"m": [[float(x)] for x in successes]})["m"]
+        return {"success_ci": format_interval(est["mean"], est["mean_ci"]), **extra}
+
+    table = {}
+    for name in dict.fromkeys(r["planner"] for r in planners):
+        mine = [r for r in planners if r["planner"] == name]
+        table[HARD_PLANNER_NAMES[name]] = row([r["success"] == "True" for r in mine],
+                                              planning_s_per_task=statistics.median(float(r["plan_time_s"]) for r in mine))
+    for _, pattern, method in HARD_LEARNERS:
+        runs = hard_seeds(root, pattern)
+        table[method] = row([r["success"] == "True" for seed in runs for rows in hard_episodes(root, pattern, seed).values()
+                             for r in rows if int(r["seed"]) in seeds], runs=len(runs))
+    return table

@@ -18,6 +18,7 @@ EVAL_DIR = "gym_pusht_eval"
 SOURCES = {  # stored model name prefix -> the teacher whose demonstrations it learned
     "diffusion_pusht_mpc_": "iLQR MPC, recorded in gym-pusht",
     "diffusion_pusht_shac_": "SHAC actor, made in LogPush's pusht_gym and exported",
+    "diffusion_pusht_shacm97_": "SHAC actor, each episode on to coverage 0.97, made in LogPush and exported",
 }
 HUMAN_ANCHORS = (  # (label, pc_success / 100): policies trained on the 206 human episodes, in gym-pusht
     ("LeRobot diffusion_pusht (206 human episodes, 500 episodes)", 0.654),
@@ -63,7 +64,9 @@ def scaling_table(rows) -> str:
 
 def scaling_figure(rows, path) -> Path:
     """Success (pc_success / 100) and avg_max_reward against demonstration episodes (log
-    scale), one colour per teacher, with the human-data anchors as lines; saved at ``path`` (PNG)."""
+    scale), one colour per teacher (its line through the shortest training of each episode
+    count; the same data trained longer as stars), with the human-data anchors as lines;
+    saved at ``path`` (PNG)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -72,9 +75,14 @@ def scaling_figure(rows, path) -> Path:
     fig, ax = plt.subplots(figsize=(6.0, 4.0))
     for index, source in enumerate(dict.fromkeys(r["source"] for r in rows)):
         mine = [r for r in rows if r["source"] == source]
-        x, colour = [r["episodes"] for r in mine], f"C{index}"
-        ax.plot(x, [r["pc_success"] / 100 for r in mine], "o-", color=colour, label=f"pc_success: {source}")
-        ax.plot(x, [r["avg_max_reward"] for r in mine], "s--", color=colour, label=f"avg_max_reward: {source}")
+        line = [min((r for r in mine if r["episodes"] == n), key=lambda r: r["gradient_steps"])
+                for n in dict.fromkeys(r["episodes"] for r in mine)]  # per episode count the shortest training
+        x, colour = [r["episodes"] for r in line], f"C{index}"
+        ax.plot(x, [r["pc_success"] / 100 for r in line], "o-", color=colour, label=f"pc_success: {source}")
+        ax.plot(x, [r["avg_max_reward"] for r in line], "s--", color=colour, label=f"avg_max_reward: {source}")
+        for r in (r for r in mine if r not in line):  # the same data trained longer
+            ax.plot(r["episodes"], r["pc_success"] / 100, "*", color=colour, markersize=11,
+                    label=f"pc_success, {r['gradient_steps']:,} gradient steps ({r['model']})")
     for (label, value), style in zip(HUMAN_ANCHORS, (":", "-.")):
         ax.axhline(value, color="gray", linestyle=style, label=label)
     ax.set(xscale="log" if rows else "linear", xlabel="demonstration episodes", ylabel="score in gym-pusht", ylim=(0, 1.02),

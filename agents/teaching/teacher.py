@@ -67,10 +67,12 @@ def teacher_actions(teacher, env) -> np.ndarray:
     return np.asarray(teacher.act(env.state_obs), np.float64).reshape(env.num_envs, 2)
 
 
-def rollout_batch(agent, preset: str, seeds, rho: float, max_steps: int) -> tuple:
-    """The teacher on consecutive ``seeds`` in lockstep: per episode (configurations (T+1, nq),
+def rollout_batch(agent, preset: str, seeds, rho: float, max_steps: int, success_threshold: float | None = None) -> tuple:
+    """The teacher on consecutive ``seeds`` in lockstep, each episode ending at coverage
+    ``success_threshold`` (default the env's, 0.95): per episode (configurations (T+1, nq),
     actions (T, 2), goal (3,), success), and the teacher's total act time (s)."""
-    env = make_batched(preset, len(seeds), rho=rho, max_episode_steps=max_steps)
+    threshold = {} if success_threshold is None else {"success_threshold": float(success_threshold)}
+    env = make_batched(preset, len(seeds), rho=rho, max_episode_steps=max_steps, **threshold)
     env.seed(int(seeds[0]))
     env.reset()
     agent.reset()
@@ -97,13 +99,17 @@ def rollout_batch(agent, preset: str, seeds, rho: float, max_steps: int) -> tupl
 
 def teacher_demos(expert, episodes: int, out, rho=None, max_steps: int = 300, images: bool = True,
                   batch: int = 256, progress: bool = True, iterate: str = "chosen", preset: str | None = None,
-                  planner_options=None) -> dict:
+                  planner_options=None, success_threshold: float | None = None) -> dict:
     """Write ``episodes`` demonstrations of the teacher ``expert`` (``load_teacher``: a run
-    folder, its ``best/`` actor unless ``iterate`` is ``last``; or ``ilqr`` on ``preset``) into ``out``."""
+    folder, its ``best/`` actor unless ``iterate`` is ``last``; or ``ilqr`` on ``preset``) into ``out``;
+    with ``success_threshold`` each episode goes on to that coverage (a margin past the
+    env's 0.95, so that a learner sees the pushes that finish the task, not a stop at its edge)."""
     if isinstance(episodes, bool) or not isinstance(episodes, (int, np.integer)) or episodes < 1:
         raise ValueError(f"episodes must be an integer >= 1, got {episodes!r}")
     if isinstance(batch, bool) or not isinstance(batch, (int, np.integer)) or batch < 1:
         raise ValueError(f"batch must be an integer >= 1, got {batch!r}")
+    if success_threshold is not None and not 0 < float(success_threshold) <= 1:
+        raise ValueError(f"success_threshold must be in (0, 1], got {success_threshold!r}")
     agent = load_teacher(expert, iterate, preset, planner_options)
     preset = preset_of(agent.env_id)
     rho = check_rho(agent.rho if rho is None else rho)
@@ -112,7 +118,9 @@ def teacher_demos(expert, episodes: int, out, rho=None, max_steps: int = 300, im
     out.mkdir(parents=True, exist_ok=True)
     params = preset_params(preset, rho=rho)
     attrs = {"env_id": suite.env_id, "preset": preset, "rho": rho, "planner": "teacher", "teacher": teacher_name(expert),
-             **({"planner_options": dict(planner_options)} if planner_options else {}), "teacher_iterate": agent.iterate, "max_steps": int(max_steps), "split": suite.name, "units": "SI: m, rad; actions in [-1, 1] (x u_max m)"}
+             **({"planner_options": dict(planner_options)} if planner_options else {}),
+             **({"success_threshold": float(success_threshold)} if success_threshold is not None else {}),
+             "teacher_iterate": agent.iterate, "max_steps": int(max_steps), "split": suite.name, "units": "SI: m, rad; actions in [-1, 1] (x u_max m)"}
     journal = checkpoints.Journal(out / JOURNAL, {**attrs, "images": images, "batch": int(batch)})
     done = journal.done()
     start = time.perf_counter()
@@ -122,7 +130,7 @@ def teacher_demos(expert, episodes: int, out, rho=None, max_steps: int = 300, im
             continue
         chunk = seeds[k : k + batch]
         tick = time.perf_counter()
-        made, spent = rollout_batch(agent, preset, chunk, rho, max_steps)
+        made, spent = rollout_batch(agent, preset, chunk, rho, max_steps, success_threshold)
         rolled = time.perf_counter() - tick
         journal.add(f"job_{k}", ([episode_record(params, seed, *episode, spent / len(chunk), images)
                                   for seed, episode in zip(chunk, made)], spent, rolled))
@@ -171,6 +179,8 @@ def add_expert_option(demos) -> None:
                        help="--expert ilqr: where the episodes run; gym-pusht writes Diffusion Policy's push-T zarr "
                             "(gym-pusht's seeds from --first-seed)")
     demos.add_argument("--first-seed", type=int, default=0, help="--world gym-pusht: the first episode's seed")
+    demos.add_argument("--success-threshold", type=float, default=None,
+                       help="--expert: each episode goes on to this coverage (default the env's, 0.95)")
     from ..evaluation.runs import add_iterate_option
 
     add_iterate_option(demos, "--expert: the teacher")
@@ -190,8 +200,11 @@ def add_expert_option(demos) -> None:
                                  planner_options=parse_overrides(args.option), progress=not args.no_progress)
         if args.planner != "ipopt":
             raise ValueError("--expert demonstrations take no --planner (--expert ilqr is the iLQR MPC)")
+        if args.success_threshold is not None and args.world != "logpush":
+            raise ValueError("--success-threshold goes with --world logpush")
         return teacher_demos(args.expert, args.episodes, args.out, rho=args.rho, max_steps=args.max_steps,
                              images=not args.no_images, batch=args.batch, progress=not args.no_progress,
-                             iterate=args.iterate, preset=args.preset, planner_options=parse_overrides(args.option))
+                             iterate=args.iterate, preset=args.preset, planner_options=parse_overrides(args.option),
+                             success_threshold=args.success_threshold)
 
     demos.set_defaults(func=run)
