@@ -3,6 +3,7 @@ finite differences, reproducibility of one compiled iteration, a real decrease o
 on a fixed start, a saved model acting through the controller interface, and argument
 checks.  One tiny shape (4 box copies, windows of 4 steps, 8-unit networks) is shared."""
 import csv
+import functools
 import json
 import math
 
@@ -43,11 +44,17 @@ def loss_and_grad():
     return eqx.filter_jit(eqx.filter_value_and_grad(window_loss, has_aux=True))
 
 
-def fixed_start(spec, state):
-    """Every copy at the same box start: pusher left of the box, box off the goal (m)."""
+@functools.partial(jax.jit, static_argnums=1)
+def _fixed_envs(params, n_envs):
+    """n_envs copies of one box start: pusher left of the box, box off the goal (m); jitted
+    whole (params a pytree argument), not op by op at each call."""
     q = jnp.array([-0.15, 0.05, -0.05, 0.08])
-    env = jax.vmap(lambda _: F.reset_state(spec.params, q, F.default_goal(spec.params)))(jnp.arange(spec.n_envs))
-    return state._replace(env=env, elapsed=jnp.zeros(spec.n_envs, jnp.int32))
+    return jax.vmap(lambda _: F.reset_state(params, q, F.default_goal(params)))(jnp.arange(n_envs))
+
+
+def fixed_start(spec, state):
+    """Every copy at the same box start (``_fixed_envs``)."""
+    return state._replace(env=_fixed_envs(spec.params, spec.n_envs), elapsed=jnp.zeros(spec.n_envs, jnp.int32))
 
 
 def test_window_gradient_matches_central_differences(spec, loss_and_grad):
