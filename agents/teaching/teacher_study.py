@@ -15,7 +15,6 @@ from pathlib import Path
 VARIANTS = (  # (stored student, the teacher variant)
     ("student_pusht_gym_shacchosen_small_state", "SHAC actor (reference)"),
     ("student_pusht_gym_ilqrfresh_state", "iLQR, state-determined, plans at the preset's rho"),
-    ("student_pusht_gym_ilqrfresh_rho1e-3_state", "iLQR, state-determined, plans at rho 1e-3"),
     ("student_pusht_gym_ilqrfresh_rho1e-2_state", "iLQR, state-determined, plans at rho 1e-2"),
 )
 EVAL_DIR = "gym_pusht_eval"
@@ -73,12 +72,12 @@ def study_figure(rows, path) -> Path:
     high = [(r["gym_ci"] or (s, s))[1] - s for s, r in zip(success, rows)]
     ax.bar(x, success, yerr=[low, high], color="#4c78a8", capsize=3, label="student in gym-pusht")
     ax.set(ylim=(0, 1.05), ylabel="student success in gym-pusht", xticks=list(x),
-           title="One DAgger student, one label budget, four teachers")
+           title=f"One DAgger student, one label budget, {len(rows)} teachers")
     ax.set_xticklabels([r["variant"].replace(", ", ",\n") for r in rows], fontsize=7)
     loss = ax.twinx()
     loss.semilogy(list(x), [r["loss_teacher_states"] for r in rows], "o", color="#e45756",
                   label="training loss on the teacher's states")
     loss.set_ylabel("training loss, round 0 (log)", color="#e45756")
     handles = [h for a in (ax, loss) for h in a.get_legend_handles_labels()[0]]
-    ax.legend(handles, [h.get_label() for h in handles], fontsize=7, loc="upper right")
+    ax.legend(handles, [h.get_label() for h in handles], fontsize=7, loc="center right")
     return save_figure(fig, path, dpi=120)
