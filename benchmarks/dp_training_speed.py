@@ -34,7 +34,7 @@ ACT_STEPS = (10, 5, 3)
 
 
 def train_rate(threads: int, batch: int, dims, ema_on: bool, steps: int, repeats: int) -> float:
-    """Samples per second of AdamW steps (noise loss, backward, step, schedule-free, EMA if ``ema_on``)."""
+    """Samples per second of AdamW steps (noise loss, backward, step, no learning-rate schedule, EMA if ``ema_on``)."""
     from diffusers.training_utils import EMAModel
 
     torch.set_num_threads(threads)

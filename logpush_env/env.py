@@ -106,8 +106,6 @@ class LogPushEnv(gym.Env):
             raise ValueError(f"unknown reward_type {reward_type!r}; choose one of {F.REWARD_TYPES}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"unknown render_mode {render_mode!r}; choose one of {self.metadata['render_modes']}")
-        if not 0 < float(success_threshold) <= 1:
-            raise ValueError(f"success_threshold must be in (0, 1], got {success_threshold!r}")
         if not isinstance(walls, (bool, np.bool_)):
             raise ValueError(f"walls must be True or False, got {walls!r}")
         if not isinstance(hard, (bool, np.bool_)):
@@ -125,7 +123,7 @@ class LogPushEnv(gym.Env):
             from .hard_tasks import kind_params
 
             self.params = kind_params("obstacle", self.params)  # each reset sets its task's world
-        self.config = F.Config(reward_type, bool(random_goal) or self.hard, float(success_threshold))
+        self.config = F.Config(reward_type, bool(random_goal) or self.hard, F.check_success_threshold(success_threshold))
         self._kernel = kernel(self.params, self.config, obs_type)
         self._vector = param_vector(self.params)
         self.obs_type = obs_type

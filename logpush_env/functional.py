@@ -35,6 +35,13 @@ class Config(NamedTuple):
     success_threshold: float = 0.95
 
 
+def check_success_threshold(value) -> float:
+    """``value`` as a float in (0, 1] (the coverage that ends an episode), or a ValueError naming it."""
+    if not 0 < float(value) <= 1:
+        raise ValueError(f"success_threshold must be in (0, 1], got {value!r}")
+    return float(value)
+
+
 class State(NamedTuple):
     """q (nq,), sigma (n_rows,) the solver's warm start, goal (3,) = (x, y, theta)."""
 

@@ -252,6 +252,8 @@ def make_batched(preset: str = "pusht", num_envs: int = 1, rho=None, max_episode
     """A ``BatchedEnv`` for a preset (``randomise``: per-copy parameter ranges, as
     ``BatchedEnv``; ``substeps``: as ``ModelParams``); ``config`` as ``functional.Config``."""
     params = preset_params(preset, substeps=substeps, **({} if rho is None else {"rho": check_rho(rho)}))
+    if "success_threshold" in config:
+        config["success_threshold"] = F.check_success_threshold(config["success_threshold"])
     return BatchedEnv(params, F.Config(**config), num_envs, max_episode_steps, obs_type, randomise, randomise_seed)
 
 

@@ -744,11 +744,9 @@ def hard_suite_table(root=".") -> str:
     """docs/environment_contact.md's table of every method on ``hard/test``: per kind the tasks
     solved of those the planners ran (HARD_PLANNERS), the learners on the same tasks (their stored
     evaluations of each kind's test split, one row per seed) and on the whole split."""
-    planners = read_csv(Path(root) / HARD_PLANNERS)
-    seeds = {int(r["seed"]) for r in planners}
+    runs, seeds = hard_planner_runs(root)
     rows = []
-    for name in dict.fromkeys(r["planner"] for r in planners):
-        mine = [r for r in planners if r["planner"] == name]
+    for name, mine in runs.items():
         times = [float(r["plan_time_s"]) for r in mine]
         rows.append({"method": HARD_PLANNER_NAMES[name],
                      **{k: [r["success"] == "True" for r in mine if r["kind"] == k] for k in HARD_KINDS},
@@ -770,6 +768,14 @@ def hard_suite_table(root=".") -> str:
     ], rows)
 
 
+def hard_planner_runs(root) -> tuple:
+    """(planner -> its rows of HARD_PLANNERS, in the file's order; the task seeds they ran)."""
+    runs = {}
+    for r in read_csv(Path(root) / HARD_PLANNERS):
+        runs.setdefault(r["planner"], []).append(r)
+    return runs, {int(r["seed"]) for rows in runs.values() for r in rows}
+
+
 def hard_seeds(root, pattern: str) -> list:
     """The seed folders (``seed_<k>``) that every kind's stored learner of ``pattern`` has."""
     folders = [{p.name for p in (Path(root) / MODELS / pattern.format(kind=k)).glob("seed_*")} for k in HARD_KINDS]
@@ -788,16 +794,14 @@ def hard_summary(root=".") -> dict:
     median planning s per task; a learner's seeds as ``runs``)."""
     from ..evaluation.statistics import format_interval, interval_estimates
 
-    planners = read_csv(Path(root) / HARD_PLANNERS)
-    seeds = {int(r["seed"]) for r in planners}
+    runs, seeds = hard_planner_runs(root)
 
     def row(successes, **extra):
         est = interval_estimates({"m": [[float(x)] for x in successes]})["m"]
         return {"success_ci": format_interval(est["mean"], est["mean_ci"]), **extra}
 
     table = {}
-    for name in dict.fromkeys(r["planner"] for r in planners):
-        mine = [r for r in planners if r["planner"] == name]
+    for name, mine in runs.items():
         table[HARD_PLANNER_NAMES[name]] = row([r["success"] == "True" for r in mine],
                                               planning_s_per_task=statistics.median(float(r["plan_time_s"]) for r in mine))
     for _, pattern, method in HARD_LEARNERS:

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from logpush_env import functional as F
 from logpush_env.env import check_rho
 from logpush_env.params import preset as preset_params
 from logpush_env.vector_env import make_batched
@@ -108,8 +109,8 @@ def teacher_demos(expert, episodes: int, out, rho=None, max_steps: int = 300, im
         raise ValueError(f"episodes must be an integer >= 1, got {episodes!r}")
     if isinstance(batch, bool) or not isinstance(batch, (int, np.integer)) or batch < 1:
         raise ValueError(f"batch must be an integer >= 1, got {batch!r}")
-    if success_threshold is not None and not 0 < float(success_threshold) <= 1:
-        raise ValueError(f"success_threshold must be in (0, 1], got {success_threshold!r}")
+    if success_threshold is not None:
+        F.check_success_threshold(success_threshold)
     agent = load_teacher(expert, iterate, preset, planner_options)
     preset = preset_of(agent.env_id)
     rho = check_rho(agent.rho if rho is None else rho)

@@ -12,12 +12,13 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from ..imitation.demo_scaling import EVAL_DIR
+
 VARIANTS = (  # (stored student, the teacher variant)
     ("student_pusht_gym_shacchosen_small_state", "SHAC actor (reference)"),
     ("student_pusht_gym_ilqrfresh_state", "iLQR, state-determined, plans at the preset's rho"),
     ("student_pusht_gym_ilqrfresh_rho1e-2_state", "iLQR, state-determined, plans at rho 1e-2"),
 )
-EVAL_DIR = "gym_pusht_eval"
 
 
 def study_rows(root=".") -> list:
@@ -33,8 +34,7 @@ def study_rows(root=".") -> list:
         rounds = [h for h in run["history"] if h["round"] != "polish"]
         evaluation = folder / EVAL_DIR / "summary.json"
         gym = json.loads(evaluation.read_text()) if evaluation.is_file() else {}
-        rows.append({"name": name, "variant": variant, "labels": run["samples"], "rounds": len(rounds),
-                     "episodes": run["settings"]["episodes"], "loss_teacher_states": rounds[0]["loss"],
+        rows.append({"name": name, "variant": variant, "labels": run["samples"], "loss_teacher_states": rounds[0]["loss"],
                      "loss_last": run["history"][-1]["loss"], "test_success": run.get("test_success"),
                      "gym_success": gym.get("success_rate"), "gym_ci": gym.get("success_ci"),
                      "gym_episodes": gym.get("episodes"), "wall_s": run["wall_time_s"]})
