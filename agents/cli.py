@@ -102,7 +102,7 @@ def _evaluate(args) -> dict:
         raise ValueError("--substeps applies to LogPush's suites (the model's contact), not to --world")
     from .models import evaluate_model
 
-    common = dict(iterate=args.iterate, out=args.out, progress=not args.no_progress, executor=args.executor,
+    common = dict(iterate=args.iterate, acting=parse_overrides(args.act), out=args.out, progress=not args.no_progress, executor=args.executor,
                   workers=args.workers, address=args.address)
     if args.world is not None:
         return evaluate_model(args.model, world=args.world, episodes=args.episodes, first_seed=args.first_seed,
@@ -182,6 +182,8 @@ def add_evaluate(subparsers) -> None:
                     help="run in an independent world instead of the suite: gym-pusht (pymunk, through the bridge)")
     ev.add_argument("--episodes", type=int, default=100, help="--world: episodes (seeds from --first-seed)")
     ev.add_argument("--first-seed", type=int, default=0, help="--world: the first episode's seed")
+    ev.add_argument("--act", action="append", default=[], metavar="KEY=VALUE",
+                    help="replace an acting setting of a diffusion policy (execute, inference_steps), repeatable")
     add_iterate_option(ev, "the model (every seed of a sweep)")
     ev.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_executor_arguments(ev, "a sweep's seeds")

@@ -18,6 +18,7 @@ from .evaluation.stored_files import damage, read_json
 SB3_ALGOS = ("ppo", "sac", "tqc", "crossq")  # agents.rl.hyperparams.ALGORITHMS (not imported here: it imports SB3)
 FIRST_ORDER_ALGOS = ("shac", "apg")
 COMPILED_ALGOS = ("rejax_ppo", "rejax_sac")  # PPO and SAC compiled with the env (agents.compiled_rl)
+ACTING_ALGOS = ("diffusion", "diffusion_pusht")  # learners whose acting settings load_agent can replace
 READER_ALGOS = ("pose_reader", "keypoint_reader")  # a reader of the state off frames, ahead of a stored state policy
 EXTRAS = {"learn": ("equinox", "optax"), "diffusion": ("diffusers",), "rl": ("rejax", "gymnax"),
           "contrib": ("sb3_contrib",)}  # pyproject.toml's extras that a stored model's loading imports
@@ -41,27 +42,33 @@ def run_algo(model_dir) -> str:
     return f"{run['backend']}_{run['algo']}" if run.get("backend") == "rejax" else run["algo"]
 
 
-def load_agent(model_dir, iterate: str = "chosen"):
+def load_agent(model_dir, iterate: str = "chosen", acting: dict | None = None):
     """The agent stored in ``model_dir`` by the learner named in its run.json: its ``best/``
     actor (chosen on the validation suite) where the run keeps one, unless ``iterate`` is
-    ``last``.  The agent's ``iterate`` says which it is (``best`` or ``last``).  A ValueError
-    names an unknown algo, a missing extra, or the stored file that does not read whole."""
-    algo = run_algo(model_dir)
+    ``last``.  ``acting`` (a diffusion policy's ``execute``, ``inference_steps``) replaces
+    trained settings for acting.  The agent's ``iterate`` says which it is (``best`` or
+    ``last``), its ``acting`` what was replaced.  A ValueError names an unknown algo, acting
+    settings its learner takes none of, a missing extra, or the stored file that does not
+    read whole."""
+    algo, acting = run_algo(model_dir), dict(acting or {})
     if algo not in LOADERS:
         raise ValueError(f"model directory {str(model_dir)!r} holds a run of unknown algo {algo!r}; "
                          f"known: {sorted(LOADERS)}")
+    if acting and algo not in ACTING_ALGOS:
+        raise ValueError(f"acting settings {sorted(acting)} apply to {' and '.join(ACTING_ALGOS)} models; "
+                         f"{str(model_dir)!r} holds {algo}")
     needs = missing_extra(model_dir)
     if needs:
         raise ValueError(f"model directory {str(model_dir)!r}: {needs}")
     path = chosen_dir(model_dir, iterate)
     try:
-        agent = LOADERS[algo](path)
+        agent = LOADERS[algo](path, **acting)
     except Exception as error:  # a damaged file reads as whatever its reader raises: name it instead
         problem = damage(path)
         if problem:
             raise ValueError(problem) from error
         raise
-    agent.iterate = "best" if path != Path(model_dir) else "last"
+    agent.iterate, agent.acting = ("best" if path != Path(model_dir) else "last"), acting
     return agent
 
 
@@ -108,16 +115,16 @@ def _keypoint_reader(path):  # learned keypoints of the block, ahead of a stored
     return ReaderAgent(load_agent(Path(path) / POLICY_DIR), KeypointReader.load(path).read_state)
 
 
-def _diffusion(path):
+def _diffusion(path, **acting):
     from .imitation.diffusion import DiffusionAgent
 
-    return DiffusionAgent.load(path)
+    return DiffusionAgent.load(path, **acting)
 
 
-def _pusht_diffusion(path):  # Diffusion Policy on its own push-T layout (gym-pusht's units)
+def _pusht_diffusion(path, **acting):  # Diffusion Policy on its own push-T layout (gym-pusht's units)
     from .imitation.pusht_policy import PushTDiffusionAgent
 
-    return PushTDiffusionAgent.load(path)
+    return PushTDiffusionAgent.load(path, **acting)
 
 
 LOADERS = {**dict.fromkeys(SB3_ALGOS, _sb3), **dict.fromkeys(COMPILED_ALGOS, _compiled), "bc": _bc,
@@ -162,21 +169,22 @@ def stored_models(folder=None) -> Path:
                      "(a clone's models/ folder)")
 
 
-def agent_loader(iterate: str = "chosen"):
-    """``load_agent`` with ``iterate`` fixed (a picklable module-level callable for executors)."""
+def agent_loader(iterate: str = "chosen", acting: dict | None = None):
+    """``load_agent`` with ``iterate`` and ``acting`` fixed (a picklable callable for executors)."""
     from functools import partial
 
-    return load_agent if iterate == "chosen" else partial(load_agent, iterate=iterate)
+    return load_agent if iterate == "chosen" and not acting else partial(load_agent, iterate=iterate, acting=acting)
 
 
-def evaluate_model(model_dir, iterate: str = "chosen", world: str | None = None, **kwargs) -> dict:
-    """The agent of ``model_dir``'s learner (``iterate``: as ``load_agent``), or every seed of
+def evaluate_model(model_dir, iterate: str = "chosen", world: str | None = None, acting: dict | None = None,
+                   **kwargs) -> dict:
+    """The agent of ``model_dir``'s learner (``iterate``, ``acting``: as ``load_agent``), or every seed of
     a sweep: on a seeded LogPush suite (``agents.evaluation.evaluate.evaluate_model``;
     keywords: suite, n_tasks, rho, out, progress, executor, workers, address, substeps), or in
     ``world`` (``agents.evaluation.episodes.evaluate_in_world``; keywords: episodes,
     first_seed, max_steps, out, progress, executor, workers, address)."""
     if world is None:
-        return evaluate.evaluate_model(model_dir, agent_loader(iterate), **kwargs)
+        return evaluate.evaluate_model(model_dir, agent_loader(iterate, acting), **kwargs)
     from .evaluation.episodes import evaluate_in_world
 
-    return evaluate_in_world(model_dir, agent_loader(iterate), world, **kwargs)
+    return evaluate_in_world(model_dir, agent_loader(iterate, acting), world, **kwargs)

@@ -13,7 +13,11 @@ actions included): a plan always starts from the state the copy is in.  With
 label is a function of the state and goal alone (the same state met twice gets the same label).
 Plans are made at the continuation's final rho (``final_rho`` of the options, default the
 preset's), executed and judged at the preset's: ``final_rho=1e-2`` is a teacher that plans on
-a smoother model.
+a smoother model.  With ``guide_weight`` > 0 and a ``guide`` (a callable: states (n, nq) and
+goals (n, 3) -> the controls (n, horizon, 2) m that a policy commands from them, e.g. a DAgger
+student's own plan) it is policy-guided: each plan starts from the guide's controls as well as
+the heuristic, and the guide term (``ilqr.guide_cost``) keeps it near them (guided policy
+search, Levine and Koltun 2013; PLATO, Kahn et al. 2017).  Until a guide is set it plans unguided.
 """
 from __future__ import annotations
 
@@ -23,6 +27,7 @@ import numpy as np
 
 from logpush_env.params import preset as preset_params
 
+from .checks import check_number
 from .ilqr import ILQROptions, solve
 from .initial_guess import heuristic_controls
 from .options import updated
@@ -40,17 +45,19 @@ class ILQRExpert:
     iterate = "planner"
 
     def __init__(self, preset: str, rho: float | None = None, replan_every: int = 10, warm_start: bool = True,
-                 options=None, **changes):
+                 guide_weight: float = 0.0, options=None, **changes):
         if isinstance(replan_every, bool) or not isinstance(replan_every, (int, np.integer)) or replan_every < 1:
             raise ValueError(f"replan_every must be an integer >= 1, got {replan_every!r}")
         if not isinstance(warm_start, bool):
             raise ValueError(f"warm_start must be True or False, got {warm_start!r}")
+        check_number("guide_weight", guide_weight, strict=False)
         from logpush_env.registration import ENV_IDS
 
         self.params = preset_params(preset) if rho is None else preset_params(preset, rho=rho)
         self.env_id = next(env_id for env_id, name in ENV_IDS.items() if name == preset)
         self.rho, self.replan_every, self.warm_start = float(self.params.rho), int(replan_every), warm_start
         self.options = updated(ILQROptions, options, "iLQR", **changes)
+        self.guide_weight, self.guide = float(guide_weight), None
         self.planning_s, self.plans = 0.0, 0
         self.reset()
 
@@ -71,15 +78,20 @@ class ILQRExpert:
 
     def _replan(self, q, goals, n: int, horizon: int) -> None:
         start = time.perf_counter()
+        guided = self.guide is not None and self.guide_weight > 0
+        reference = np.asarray(self.guide(q, goals), float) if guided else np.zeros((n, horizon, 2))
         goals = np.array([target_goal(self.params, q[i], goals[i]) for i in range(n)])
         fresh = np.array([heuristic_controls(self.params, q[i], goals[i], horizon) for i in range(n)])
-        if self._controls is None or not self.warm_start:  # as ILQRController: (heuristic, zeros), then (shifted plan, heuristic)
+        if guided:
+            starts = (reference, fresh)
+        elif self._controls is None or not self.warm_start:  # as ILQRController: (heuristic, zeros), then (shifted plan, heuristic)
             starts = (fresh, np.zeros_like(fresh))
         else:  # the last plan shifted by the steps taken, zero controls appended
             tail = self._controls[:, self._index :]
             starts = (np.concatenate([tail, np.zeros((n, horizon - tail.shape[1], 2))], axis=1), fresh)
         result = solve(self.params, np.concatenate([q, q]), np.concatenate([goals, goals]), np.concatenate(starts),
-                       self.options, final_rho=self.options.final_rho or self.rho)
+                       self.options, final_rho=self.options.final_rho or self.rho,
+                       reference=np.concatenate([reference, reference]), w_guide=self.guide_weight if guided else 0.0)
         cost = result.cost.reshape(2, n)  # ties keep the first start, as argmin does
         self._controls = np.where((cost[1] < cost[0])[:, None, None], result.controls[n:], result.controls[:n])
         self._index = 0

@@ -171,15 +171,24 @@ def backward(A, B, lx, lu, lxx, luu, lo, hi, mu):
 
 
 # --- one task -------------------------------------------------------------------------
-def _stage_costs(params, weights, goal, n):
+def guide_cost(params, w_guide, controls, reference):
+    """The guide term: w_guide |u_k - r_k|^2 / u_max^2, averaged over the steps (controls
+    and reference (N, 2) m); it keeps a plan near a reference (a policy's own controls:
+    guided policy search, Levine and Koltun 2013; PLATO, Kahn et al. 2017)."""
+    d = controls - reference
+    return w_guide * jnp.mean(jnp.sum(d * d, axis=-1)) / params.u_max**2
+
+
+def _stage_costs(params, weights, goal, n, w_guide):
     """The cost's stage functions: of a state q_k (k >= 1; ``last``: k = N, the terminal
-    term added) and of a control, the 1/N included."""
+    term added) and of a control u_k with its reference r_k (the guide term), the 1/N included."""
 
     def state(q, last):
         return state_cost(JAX_OPS, params, weights, q, goal) / n + jnp.where(last, terminal_cost(params, weights, q, goal), 0.0)
 
-    def control(u):
-        return control_cost(params, weights, u) / n
+    def control(u, r):
+        d = u - r
+        return (control_cost(params, weights, u) + w_guide * (d[0] * d[0] + d[1] * d[1]) / params.u_max**2) / n
 
     return state, control
 
@@ -196,17 +205,18 @@ class Solution(NamedTuple):
     accepted: jax.Array
 
 
-def solve_one(params, weights, q0, goal, controls, rhos, mu0):
+def solve_one(params, weights, q0, goal, controls, rhos, mu0, reference, w_guide):
     """iLQR for one task: start q0 (nq,), goal (3,), initial controls (N, 2) m, one rho per
-    iteration (n_iter,).  Returns a ``Solution``."""
+    iteration (n_iter,), the guide term's reference (N, 2) m and weight (0: none).
+    Returns a ``Solution``."""
     n = controls.shape[0]
     sigma0 = jnp.zeros(params.n_rows)
     alphas = jnp.asarray(ALPHAS)
-    state_fn, control_fn = _stage_costs(params, weights, goal, n)
+    state_fn, control_fn = _stage_costs(params, weights, goal, n, w_guide)
     last = jnp.arange(1, n + 1) == n
 
     def cost_of(p, states, us):
-        return trajectory_cost(p, weights, states, us, goal)
+        return trajectory_cost(p, weights, states, us, goal) + guide_cost(p, w_guide, us, reference)
 
     def forward(p, states, us, k, K, alpha):
         def body(carry, stage):
@@ -231,8 +241,8 @@ def solve_one(params, weights, q0, goal, controls, rhos, mu0):
         x1 = states[1:]
         lx = jax.vmap(jax.grad(state_fn))(x1, last)
         lxx = jax.vmap(jax.hessian(state_fn))(x1, last)
-        lu = jax.vmap(jax.grad(control_fn))(us)
-        luu = jax.vmap(jax.hessian(control_fn))(us)
+        lu = jax.vmap(jax.grad(control_fn))(us, reference)
+        luu = jax.vmap(jax.hessian(control_fn))(us, reference)
         lo, hi = jax.vmap(lambda q: control_bounds(p, q))(states[:-1])
         lo, hi = lo - us, hi - us
         k, K = backward(A, B, lx, lu, lxx, luu, lo, hi, mu)
@@ -255,8 +265,8 @@ def solve_one(params, weights, q0, goal, controls, rhos, mu0):
 def compiled(weights: CostWeights):
     """``solve_one`` vmapped over tasks (q0, goal, controls) and jitted; params and the
     rho array are arguments, so one compile serves a shape."""
-    batched = jax.vmap(lambda p, q0, goal, us, rhos, mu0: solve_one(p, weights, q0, goal, us, rhos, mu0),
-                       in_axes=(None, 0, 0, 0, None, None))
+    batched = jax.vmap(lambda p, q0, goal, us, rhos, mu0, ref, w: solve_one(p, weights, q0, goal, us, rhos, mu0, ref, w),
+                       in_axes=(None, 0, 0, 0, None, None, 0, None))
     return jax.jit(batched)
 
 
@@ -282,11 +292,13 @@ class ILQRResult(NamedTuple):
     wall_time_s: float
 
 
-def solve(params, starts, goals, controls, options: ILQROptions, final_rho: Optional[float] = None) -> ILQRResult:
+def solve(params, starts, goals, controls, options: ILQROptions, final_rho: Optional[float] = None,
+          reference=None, w_guide: float = 0.0) -> ILQRResult:
     """Plan a batch: starts (B, nq), goals (B, 3) (angles: the copies nearest the starts),
     initial controls (B, N, 2) m, on ``params`` (geometry smoothing: ``options.smoothing``)
     with the continuation down to ``final_rho`` (default ``options.final_rho``, else
-    ``params.rho``)."""
+    ``params.rho``); ``w_guide`` > 0 adds the guide term (``guide_cost``) towards
+    ``reference`` (B, N, 2) m."""
     starts, goals, controls = (jnp.asarray(a, jnp.float64) for a in (starts, goals, controls))
     batch = starts.shape[0]
     if starts.shape != (batch, params.nq) or goals.shape != (batch, 3) or controls.shape != (batch, options.horizon, 2):
@@ -294,12 +306,16 @@ def solve(params, starts, goals, controls, options: ILQROptions, final_rho: Opti
             f"shapes {starts.shape}, {goals.shape}, {controls.shape}; expected ({batch}, {params.nq}), ({batch}, 3), "
             f"({batch}, {options.horizon}, 2)"
         )
+    check_number("w_guide", w_guide, strict=False)
+    reference = jnp.zeros_like(controls) if reference is None else jnp.asarray(reference, jnp.float64)
+    if reference.shape != controls.shape:
+        raise ValueError(f"reference must have the controls' shape {controls.shape}, got {reference.shape}")
     if options.smoothing is not None:
         params = params.replace(smoothing=options.smoothing)
     final = float(final_rho or options.final_rho or params.rho)
     rhos = jnp.asarray(iteration_rhos(options, final))
     tic = time.perf_counter()
-    out = compiled(options.weights)(params, starts, goals, controls, rhos, float(options.mu0))
+    out = compiled(options.weights)(params, starts, goals, controls, rhos, float(options.mu0), reference, w_guide)
     out = jax.tree_util.tree_map(np.asarray, out)
     us = out.controls
     return ILQRResult(us / params.u_max, us, out.states, out.cost, out.costs, out.accepted, time.perf_counter() - tic)

@@ -160,6 +160,32 @@ def test_evaluate_runs_every_learner_by_one_path(tmp_path, capsys):
     assert len(summary["success_rate_ci95"]) == 2 and 0 <= summary["dp_score"] <= 1
     pytest.importorskip("gym_pusht")
     result = registry.evaluate_model(MODELS / "diffusion_pusht_mpc_206", world="gym-pusht", episodes=2, first_seed=1000,
-                                     max_steps=3, out=tmp_path / "gym", progress=False)
+                                     max_steps=3, out=tmp_path / "gym", progress=False, acting={"execute": 4})
     assert (result["world"], result["episodes"], result["batch"]) == ("gym-pusht (plain)", 2, 50)
     assert read_json(tmp_path / "gym" / "summary.json")["episodes"] == 2
+    assert result["acting"] == {"execute": 4}
+
+
+def test_acting_settings_replace_a_diffusion_policys_own(capsys):
+    """``acting`` (``logpush evaluate --act``) changes how often a diffusion policy samples and
+    with how many DDIM steps, nothing else; other keys and other learners are refused by name."""
+    from logpush_env.cli import main
+
+    trained = registry.load_agent(MODELS / "diffusion_pusht_mpc_206").gym_policy
+    policy = registry.load_agent(MODELS / "diffusion_pusht_mpc_206", acting={"execute": 2, "inference_steps": 5}).gym_policy
+    assert (trained.s["execute"], len(trained.ddim.timesteps)) == (8, 10)
+    assert (policy.s["execute"], len(policy.ddim.timesteps)) == (2, 5)
+    assert {k: v for k, v in policy.s.items() if k not in ("execute", "inference_steps")} == \
+        {k: v for k, v in trained.s.items() if k not in ("execute", "inference_steps")}
+    obs = np.array([[256.0, 400.0, 300.0, 250.0, 1.0]])
+    chunks = []
+    for _ in range(4):
+        policy.act(obs)
+        chunks.append(policy._chunk)
+    assert chunks[0] is chunks[1] and chunks[1] is not chunks[2] and chunks[2] is chunks[3]  # a new chunk every 2 steps
+    with pytest.raises(ValueError, match=r"only execute and inference_steps can be overridden at load, got \['horizon'\]"):
+        registry.load_agent(MODELS / "diffusion_pusht_mpc_206", acting={"horizon": 8})
+    with pytest.raises(SystemExit) as exit_info:
+        main(["evaluate", "--model", str(MODELS / "student_pusht_state"), "--act", "execute=4", "--no-progress"])
+    assert exit_info.value.code == 2
+    assert "acting settings ['execute'] apply to diffusion and diffusion_pusht models" in capsys.readouterr().err

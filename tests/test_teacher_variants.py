@@ -88,3 +88,74 @@ def test_teacher_demonstrations_go_on_to_the_success_threshold_they_are_given():
         np.testing.assert_array_equal(a2[: len(a1)], a1)  # the same teacher from the same states
     with pytest.raises(ValueError, match="success_threshold must be in \\(0, 1\\], got 1.5"):
         teacher_demos("models/pusht_gym_shac/seed_0", 1, "unused", success_threshold=1.5)
+
+
+def toy_student(n_obs: int, seed: int = 0):
+    """A small untrained state student (a fixed MLP, seeded)."""
+    import torch
+
+    from agents.imitation.student_policy import StudentAgent, StudentPolicy
+
+    torch.manual_seed(seed)
+    return StudentAgent(StudentPolicy("state", n_obs, [16], 32, 2), "state", "logpush_env/PushBox-v0", preset("box").rho)
+
+
+def test_a_students_plan_is_what_it_commands_in_the_env():
+    """The guide's controls from a state are the pusher displacements the student commands when
+    it acts in the batched env from that state on (the same step, the same observations)."""
+    from agents.teaching.student_plan import StudentPlan
+
+    env = make_batched("box", N)
+    env.seed(int(get_suite("box/demos", N).seeds[0]))
+    obs, _ = env.reset()
+    student = toy_student(obs.shape[1])
+    q0, _, goals = env.layout.unpack_state(np.asarray(env.states))
+    plan = StudentPlan(student, env.params, env.config, 5)(q0, goals)
+    params, commanded = env.params, []
+    for _ in range(5):
+        q = env.layout.unpack_state(np.asarray(env.states))[0]
+        action = student.act(obs)
+        target = np.clip(q[:, :2] + np.clip(action, -1, 1) * params.u_max, -params.pusher_bound, params.pusher_bound)
+        commanded.append(target - q[:, :2])
+        obs = env.step(action)["obs"]
+    assert plan.shape == (N, 5, 2)
+    np.testing.assert_allclose(plan, np.stack(commanded, 1), atol=1e-9)
+    assert np.abs(plan).max() > 0.1 * params.u_max  # the student moves: the comparison is not of zeros
+
+
+def test_a_policy_guided_teacher_plans_near_its_guide():
+    """With a guide, the teacher's plans start from the guide's controls and the guide term pulls
+    them towards it: at large weights, the larger the nearer (small ones may settle in another
+    local plan); at weight 0 the guide is ignored; a negative weight is refused by name."""
+    actions = np.zeros((1, N, 2))
+    reference = np.zeros((N, OPTIONS["horizon"], 2))
+    reference[..., 0] = 0.8 * preset("box").u_max  # push along +x, whatever the task
+
+    def distance(weight):
+        expert = load_teacher("ilqr", preset="box", planner_options=dict(guide_weight=weight, **OPTIONS))
+        expert.guide = lambda q, goals: reference
+        labels, _ = labels_along(expert, actions)
+        return np.abs(labels[0] * expert.params.u_max - reference[:, 0]).max(), labels
+
+    plain, _ = labels_along(load_teacher("ilqr", preset="box", planner_options=OPTIONS), actions)
+    d0, unguided = distance(0.0)
+    np.testing.assert_array_equal(unguided, plain)
+    d_small, _ = distance(100.0)
+    d_large, _ = distance(1e3)
+    assert d_large < d_small < d0
+    assert d_large < 0.05 * preset("box").u_max
+    with pytest.raises(ValueError, match="guide_weight must be a finite number >= 0, got -1"):
+        load_teacher("ilqr", planner_options={"guide_weight": -1})
+
+
+def test_dagger_guides_the_teacher_with_its_student():
+    """From round 1 on, the student's rollouts give the teacher its guide: the student's own plan."""
+    from agents.teaching.student_plan import StudentPlan
+    from agents.teaching.student_training import collect
+
+    teacher = load_teacher("ilqr", preset="box", planner_options=dict(guide_weight=1.0, replan_every=1, **OPTIONS))
+    student = toy_student(make_batched("box", 1).layout.n_obs)
+    seeds = get_suite("box/demos", N).seeds
+    data = collect(teacher, student, "box", "state", seeds, teacher.rho, 0.0, 2, np.random.default_rng(0))
+    assert isinstance(teacher.guide, StudentPlan) and teacher.guide.student is student
+    assert data["labels"].shape == (2 * N, 2) and np.isfinite(data["labels"]).all()

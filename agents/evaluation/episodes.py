@@ -158,7 +158,8 @@ def evaluate_in_world(model_dir, load, world: str = "gym-pusht", episodes: int =
             env.close()
         where = {"world": world}
     path = write_csv(rows, out / "episodes.csv", EPISODE_KEYS)
-    summary = {"model": str(model_dir), "iterate": getattr(agent, "iterate", "last"), **where,
+    summary = {"model": str(model_dir), "iterate": getattr(agent, "iterate", "last"),
+               **({"acting": agent.acting} if getattr(agent, "acting", None) else {}), **where,
                "first_seed": int(first_seed), **world_summary(rows), "wall_time_s": time.perf_counter() - start,
                "csv": str(path)}
     (out / "summary.json").write_text(json.dumps(summary, indent=2))

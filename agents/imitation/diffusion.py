@@ -69,6 +69,16 @@ EVAL_BATCH = 2048  # samples per forward pass when measuring the loss
 THRESHOLD = 0.95  # coverage of success, the paper's score's scale
 
 
+ACTING_SETTINGS = ("execute", "inference_steps")  # what acting may change in a trained policy
+
+
+def check_acting(overrides: dict) -> None:
+    """A ValueError naming any ``overrides`` key that is not an acting setting."""
+    unknown = set(overrides) - set(ACTING_SETTINGS)
+    if unknown:
+        raise ValueError(f"only {' and '.join(ACTING_SETTINGS)} can be overridden at load, got {sorted(unknown)}")
+
+
 def check_settings(settings: dict) -> dict:
     """DEFAULTS updated by ``settings``; a ValueError names a bad or unknown one."""
     unknown = set(settings) - set(DEFAULTS)
@@ -364,9 +374,7 @@ class DiffusionAgent:
         (process-wide) thread count unless None."""
         model_dir = Path(model_dir)
         run = read_run(model_dir, "diffusion")
-        unknown = set(overrides) - {"execute", "inference_steps"}
-        if unknown:
-            raise ValueError(f"only execute and inference_steps can be overridden at load, got {sorted(unknown)}")
+        check_acting(overrides)
         s = check_settings({**run["settings"], **overrides})
         if torch_threads is not None:
             torch.set_num_threads(int(torch_threads))

@@ -29,7 +29,7 @@ from logpush_env.params import preset
 from ..evaluation.runs import RUN_FILE, stored_path
 from ..evaluation.stored_files import read_json
 from ..evaluation.suites import preset_of
-from .diffusion import MinMax, check_settings, edge_padded, history_index, network, sample, schedulers, train_epoch
+from .diffusion import MinMax, check_acting, check_settings, edge_padded, history_index, network, sample, schedulers, train_epoch
 from .pusht_zarr import block_keypoints, read_pusht_zarr
 
 ALGO = "diffusion_pusht"
@@ -117,11 +117,15 @@ class PushTDiffusionPolicy:
         self.reset()
 
     @classmethod
-    def load(cls, model_dir, seed: int = 0) -> "PushTDiffusionPolicy":
+    def load(cls, model_dir, seed: int = 0, **acting) -> "PushTDiffusionPolicy":
+        """The policy saved in ``model_dir``; ``acting`` (``execute``, ``inference_steps``)
+        replaces the trained settings for acting."""
         run = read_json(Path(model_dir) / RUN_FILE)
         if run.get("algo") != ALGO:
             raise ValueError(f"{str(model_dir)!r} holds no push-T zarr diffusion policy (algo {run.get('algo')!r})")
-        model = network(check_settings(run["settings"]), len(run["obs_norm"]["low"]))
+        check_acting(acting)
+        run = {**run, "settings": check_settings({**run["settings"], **acting})}
+        model = network(run["settings"], len(run["obs_norm"]["low"]))
         model.load_state_dict(torch.load(Path(model_dir) / MODEL_FILE, weights_only=True))
         return cls(model, run, seed)
 
@@ -159,8 +163,8 @@ class PushTDiffusionAgent:
         self.rho = float(self.params.rho)
 
     @classmethod
-    def load(cls, model_dir) -> "PushTDiffusionAgent":
-        return cls(PushTDiffusionPolicy.load(model_dir))
+    def load(cls, model_dir, **acting) -> "PushTDiffusionAgent":
+        return cls(PushTDiffusionPolicy.load(model_dir, **acting))
 
     def reset(self) -> None:
         self.gym_policy.reset()

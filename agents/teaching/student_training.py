@@ -14,6 +14,9 @@ aggregate, and the student trains on the whole aggregate for ``updates`` minibat
 (Adam, warm start; frames random-shifted by ``shift`` pooled pixels, as DrQ).  After the last
 round, ``polish`` more minibatches on the aggregate with the learning rate falling linearly
 to 0 (at a constant rate the last round's student is one noisy snapshot of many).
+With the iLQR teacher and ``--planner-option guide_weight=W`` (> 0) the teacher is policy-guided
+from round 1 on: its guide is the current student's own plan (``student_plan.StudentPlan``),
+so that its labels are plans near what the student does (PLATO, Kahn et al. 2017).
 
 Student: frames -> ``FrameEncoder`` (the pixel learners' CNN with a spatial softmax, and
 the pusher read from its colour) -> MLP -> tanh (2,); states -> normalised (the round-0
@@ -44,6 +47,7 @@ from logpush_env.vector_env import make_batched
 from .. import checkpoints
 from ..evaluation.runs import RUN_FILE
 from ..evaluation.suites import get_suite, preset_of
+from .student_plan import StudentPlan
 from .teacher import load_teacher, teacher_actions, teacher_name
 from ..imitation.student_policy import MODEL_FILE, StudentAgent, StudentPolicy, check_obs_type
 
@@ -102,6 +106,8 @@ def collect(teacher, student: StudentAgent | None, preset: str, obs_type: str, s
     env.seed(int(seeds[0]))
     obs, _ = env.reset()
     teacher.reset()
+    if student is not None and getattr(teacher, "guide_weight", 0) > 0:  # the policy-guided teacher
+        teacher.guide = StudentPlan(student, env.params, env.config, teacher.options.horizon)
     live, success = np.ones(len(seeds), bool), np.zeros(len(seeds), bool)
     parts = {k: [] for k in ("configs", "goals", "obs", "labels")}
     teacher_steps = steps = 0
