@@ -85,6 +85,13 @@ def hard_bank(kind: str, n: int, preset: str = "pusht"):
     return q0, goal
 
 
+def bank_task(key, tasks_q0, tasks_goal):
+    """One task of a bank (``hard_bank``'s starts (n, nq) and goals (n, 3)), uniformly by index:
+    (start (nq,), goal (3,)); jittable."""
+    index = jax.random.randint(key, (), 0, tasks_q0.shape[0])
+    return tasks_q0[index], tasks_goal[index]
+
+
 class GymnaxPushEnv(environment.Environment):
     """Push-T (or any preset) for gymnax-style trainers; the arguments as ``LogPushEnv``'s,
     ``randomise`` as the vector env's, ``max_episode_steps`` the truncation."""
@@ -146,8 +153,7 @@ class GymnaxPushEnv(environment.Environment):
         if self.hard_kind is None:
             q, goal = F.sample_task(params.model, k_task, self.config.random_goal)
         else:  # one task of the bank
-            index = jax.random.randint(k_task, (), 0, params.tasks_q0.shape[0])
-            q, goal = params.tasks_q0[index], params.tasks_goal[index]
+            q, goal = bank_task(k_task, params.tasks_q0, params.tasks_goal)
         state = EnvState(physics=F.reset_state(params.model, q, goal), time=jnp.asarray(0, jnp.int32),
                          values=self.draw_values(k_values))
         return self.get_obs(state, params), state

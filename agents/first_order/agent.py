@@ -14,7 +14,7 @@ from logpush_env import functional as F
 from logpush_env.params import preset
 
 from ..evaluation.runs import read_run
-from ..evaluation.suites import preset_of
+from ..evaluation.suites import base_preset
 from .iteration import n_obs
 from .networks import Actor, Normalizer
 
@@ -37,13 +37,15 @@ def _deterministic(actor: Actor, norm: Normalizer, obs):
 
 class FirstOrderAgent:
     """Deterministic actions tanh(mean) in (-1, 1) of a SHAC or APG actor on raw ``state``
-    observations (n_obs,) or (N, n_obs) -> (2,) or (N, 2)."""
+    observations (n_obs,) or (N, n_obs) -> (2,) or (N, 2); ``hard_kind``: the hard task kind
+    it was trained on (its default suite's, ``hard_<kind>/test``), or None."""
 
     batched = True
     obs_type = "state"
 
-    def __init__(self, actor: Actor, norm: Normalizer, env_id: str | None = None, rho=None):
-        self.actor, self.norm, self.env_id, self.rho = actor, norm, env_id, rho
+    def __init__(self, actor: Actor, norm: Normalizer, env_id: str | None = None, rho=None,
+                 hard_kind: str | None = None):
+        self.actor, self.norm, self.env_id, self.rho, self.hard_kind = actor, norm, env_id, rho, hard_kind
 
     @classmethod
     def load(cls, model_dir) -> "FirstOrderAgent":
@@ -51,12 +53,13 @@ class FirstOrderAgent:
         model_dir = Path(model_dir)
         run = read_run(model_dir)
         hp = run["hyperparams"]
-        size = n_obs(preset(preset_of(run["env_id"])), F.Config())
+        kind = hp.get("kind")  # the hard env's: the goal is observed
+        size = n_obs(preset(base_preset(run["env_id"])), F.Config(random_goal=kind is not None))
         skeleton = Actor(size, tuple(hp["hidden"]), hp["activation"], hp["log_std_init"], jax.random.PRNGKey(0))
         actor = eqx.tree_deserialise_leaves(model_dir / ACTOR_FILE, skeleton)
         with np.load(model_dir / NORMALIZER_FILE) as stats:
             norm = Normalizer(**{k: jnp.asarray(stats[k]) for k in Normalizer._fields})
-        return cls(actor, norm, run["env_id"], run["rho"])
+        return cls(actor, norm, run["env_id"], run["rho"], kind)
 
     def reset(self) -> None:
         """Start of a task (the actor keeps no state)."""

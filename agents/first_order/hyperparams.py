@@ -40,6 +40,10 @@ Override any key with ``--hp key=value`` (a Python literal).  Keys:
 - ``randomise``: domain randomisation of the training copies, {parameter: [low, high]}
   (``logpush_env.randomisation``; not rho, which the schedule sets): each copy draws its
   parameters anew with each task.  Validation runs on the nominal model.  None: no randomisation.
+- ``kind``, ``train_tasks`` (the hard env ``logpush_env/PushTHard-v0`` only): the hard task
+  kind trained on (``obstacle``, ``wall``, ``slot``; one policy per kind) and the size of the
+  bank of training tasks every reset draws from (``gymnax_env.hard_bank``, the compiled PPO's);
+  the validation suite is then ``hard_<kind>/validation``.
 """
 from __future__ import annotations
 
@@ -47,7 +51,8 @@ import copy
 import math
 
 from logpush_env.functional import REWARD_TYPES
-from logpush_env.registration import ENV_IDS
+from logpush_env.hard_tasks import KINDS
+from logpush_env.registration import ENV_IDS, HARD_ID
 
 from ..seed_sweep import positive_int
 
@@ -89,7 +94,8 @@ DEFAULTS = dict(
 # rho_start 1e-2 over half of 2.5M steps 75% at 0.5M, 100% from 1.5M on (over half of 1.5M:
 # 0% for seeds 0 and 1).  The 5-seed box sweep at 2.5M: test success 1, 1, 0.13, 1, 0; the
 # push-T presets got no tuning (docs/first_order.md).
-PRESETS = {env_id: dict(rho_start=1e-2) for env_id in ENV_IDS}
+PRESETS = {**{env_id: dict(rho_start=1e-2) for env_id in ENV_IDS},
+           HARD_ID: dict(rho_start=1e-2, kind="obstacle", train_tasks=1024)}  # the compiled PPO's kind and bank
 
 
 def check_algo(algo: str) -> str:
@@ -105,9 +111,9 @@ def hyperparams(env_id: str, overrides: dict | None = None) -> dict:
     if env_id not in PRESETS:
         raise ValueError(f"unknown env id {env_id!r}; choose one of {sorted(PRESETS)}")
     hp = copy.deepcopy({**DEFAULTS, **PRESETS[env_id]})
-    unknown = sorted(set(overrides or {}) - set(DEFAULTS))
+    unknown = sorted(set(overrides or {}) - set(hp))
     if unknown:
-        raise ValueError(f"unknown first-order hyperparameter(s) {unknown}; known: {sorted(DEFAULTS)}")
+        raise ValueError(f"unknown first-order hyperparameter(s) {unknown} for {env_id}; known: {sorted(hp)}")
     hp.update(overrides or {})
     _check(hp)
     for key in ("betas", "hidden", "critic_hidden"):
@@ -164,6 +170,10 @@ def _check(hp: dict) -> None:
         raise ValueError(f"stochastic must be True or False, got {hp['stochastic']!r}")
     if hp["reward_type"] not in REWARD_TYPES:
         raise ValueError(f"unknown reward_type {hp['reward_type']!r}; choose one of {list(REWARD_TYPES)}")
+    if "kind" in hp and hp["kind"] not in KINDS:
+        raise ValueError(f"unknown hard task kind {hp['kind']!r}; choose one of {list(KINDS)}")
+    if "train_tasks" in hp:
+        positive_int("train_tasks", hp["train_tasks"])
     if (hp["n_envs"] * hp["window"]) % hp["critic_batches"]:
         raise ValueError(f"critic_batches ({hp['critic_batches']!r}) must divide n_envs x window "
                          f"({hp['n_envs']} x {hp['window']})")

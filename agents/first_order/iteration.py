@@ -11,6 +11,11 @@ at each episode end within the window), is differentiated through
 the step (the physics' implicit gradients) into the actor.  SHAC then fits the critic to
 TD(lambda) targets of the window and soft-updates the target critic.  Everything (rollout,
 gradients, Adam steps) is one ``eqx.filter_jit`` call per iteration.
+
+On the hard suite (``Spec.hard_kind``) the model is the kind's world and every task, at
+initialisation and at each reset, is one of the compiled PPO's bank of training tasks
+(``gymnax_env.hard_bank``, baked into the program as a constant), uniformly by index; the
+goal is observed, as the hard env observes it.
 """
 from __future__ import annotations
 
@@ -22,6 +27,8 @@ import jax.numpy as jnp
 import optax
 
 from logpush_env import functional as F
+from logpush_env.gymnax_env import bank_task, hard_bank
+from logpush_env.hard_tasks import kind_params
 from logpush_env.params import ModelParams
 
 from .networks import Actor, Critic, Normalizer
@@ -56,25 +63,36 @@ class Spec(NamedTuple):
     randomise: tuple = ()  # domain randomisation: ((parameter, low, high), ...), drawn per copy and episode
     forward_rho: Optional[float] = None  # the rollout's states follow this rho (N m), gradients the schedule's
     forward_substeps: int = 1  # ... and these substeps (``surrogate_step``)
+    hard_kind: Optional[str] = None  # the hard task kind (``hard_tasks.KINDS``) trained on, or None
+    n_hard_tasks: int = 0  # ... and the size of its bank of training tasks (``gymnax_env.hard_bank``)
 
     @classmethod
     def create(cls, params: ModelParams, algo: str, hp: dict, max_episode_steps: int,
                iterations: Optional[int] = None) -> "Spec":
         """From checked hyperparameters (``hyperparams.hyperparams``); ``iterations``: the run's
-        length, which a ``linear`` lr schedule spans."""
+        length, which a ``linear`` lr schedule spans.  With a hard ``kind`` in ``hp``, ``params``
+        (the base preset's) get the kind's world and the goal is observed."""
         keys = [k for k in cls._fields
                 if k not in ("params", "config", "algo", "max_episode_steps", "actor_decay_steps", "randomise",
-                             "forward_rho", "forward_substeps")]
+                             "forward_rho", "forward_substeps", "hard_kind", "n_hard_tasks")]
         decay = int(iterations) if hp.get("lr_schedule") == "linear" and iterations else None
-        config = F.Config(reward_type=hp["reward_type"], success_threshold=float(hp["success_threshold"]))
+        kind = hp.get("kind")
+        config = F.Config(reward_type=hp["reward_type"], random_goal=kind is not None,
+                          success_threshold=float(hp["success_threshold"]))
         randomise = tuple((name, float(low), float(high)) for name, (low, high) in (hp.get("randomise") or {}).items())
-        return cls(params=params, config=config, algo=algo, max_episode_steps=int(max_episode_steps),
-                   actor_decay_steps=decay, randomise=randomise, forward_rho=hp.get("forward_rho"),
-                   forward_substeps=int(hp.get("forward_substeps", 1)), **{k: hp[k] for k in keys})
+        return cls(params=params if kind is None else kind_params(kind, params), config=config, algo=algo,
+                   max_episode_steps=int(max_episode_steps), actor_decay_steps=decay, randomise=randomise,
+                   forward_rho=hp.get("forward_rho"), forward_substeps=int(hp.get("forward_substeps", 1)),
+                   hard_kind=kind, n_hard_tasks=int(hp.get("train_tasks", 0)), **{k: hp[k] for k in keys})
 
     @property
     def critic(self) -> bool:
         return self.algo == "shac"
+
+    @property
+    def bank(self) -> Optional[tuple]:
+        """(hard kind, bank size) of the tasks drawn (``new_tasks``), or None: ``F.sample_task``'s."""
+        return None if self.hard_kind is None else (self.hard_kind, self.n_hard_tasks)
 
 
 class TrainState(NamedTuple):
@@ -111,12 +129,14 @@ def optimizer(lr: float, spec: Spec, decay_steps: Optional[int] = None) -> optax
 
 
 @eqx.filter_jit  # one compile where it is called outside a compiled iteration (the gradient study)
-def new_tasks(params: ModelParams, config: F.Config, keys):
-    """Fresh episodes for keys (N, 2), split as the env's reset splits them: (next keys, states)."""
+def new_tasks(params: ModelParams, config: F.Config, keys, bank: Optional[tuple] = None):
+    """Fresh episodes for keys (N, 2), split as the env's reset splits them: (next keys, states).
+    ``bank`` (``Spec.bank``): each a task of ``hard_bank(*bank)`` (a constant), uniformly by index."""
     split = jax.vmap(jax.random.split)(keys)
+    tasks = None if bank is None else tuple(jnp.asarray(a) for a in hard_bank(*bank))
 
     def one(key):
-        q, goal = F.sample_task(params, key, config.random_goal)
+        q, goal = F.sample_task(params, key, config.random_goal) if bank is None else bank_task(key, *tasks)
         return F.reset_state(params, q, goal)
 
     return split[:, 0], jax.vmap(one)(split[:, 1])
@@ -144,7 +164,7 @@ def init_state(spec: Spec, seed: int) -> TrainState:
     actor = Actor(size, spec.hidden, spec.activation, spec.log_std_init, k_actor)
     critic = Critic(size, spec.critic_hidden, spec.activation, spec.gamma, k_critic) if spec.critic else None
     first_keys = jax.random.split(k_env, spec.n_envs)
-    task_keys, env = new_tasks(spec.params, spec.config, first_keys)
+    task_keys, env = new_tasks(spec.params, spec.config, first_keys, spec.bank)
     return TrainState(
         actor=actor, critic=critic, target=critic,
         actor_opt=optimizer(spec.actor_lr, spec, spec.actor_decay_steps).init(eqx.filter(actor, eqx.is_array)),
@@ -214,7 +234,7 @@ def window_loss(actor: Actor, spec: Spec, state: TrainState, rho, noise):
         last = t == spec.window - 1
         total = total + disc * reward_for_actor + jnp.where(done | last, disc * spec.gamma * v_next, 0.0)
         disc = jnp.where(done, 1.0, disc * spec.gamma)
-        next_keys, fresh = new_tasks(params, cfg, task_keys)
+        next_keys, fresh = new_tasks(params, cfg, task_keys, spec.bank)
         env = jax.tree.map(lambda a, b: jnp.where(done.reshape((-1,) + (1,) * (a.ndim - 1)), a, b), fresh, nxt)
         if spec.randomise:  # static: a run without randomisation draws nothing
             values = jnp.where(done[:, None], draw_values(spec, task_keys), values)

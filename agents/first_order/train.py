@@ -1,4 +1,6 @@
-"""Training of SHAC or APG on a LogPush env id.
+"""Training of SHAC or APG on a LogPush env id; on the hard env (``logpush_env/PushTHard-v0``)
+on one task kind's world, from the compiled PPO's bank of training tasks (``--hp kind=wall``,
+``train_tasks``; ``iteration``), validated on ``hard_<kind>/validation``.
 
 ``train(...)`` writes into ``out`` the SB3 runs' layout: ``actor.eqx`` and ``normalizer.npz``
 (the final model), ``run.json`` (settings, hyperparameters, versions, wall time, env steps,
@@ -32,12 +34,12 @@ from tqdm import tqdm
 
 from logpush_env import functional as F
 from logpush_env.params import preset as preset_params
-from logpush_env.registration import MAX_EPISODE_STEPS
+from logpush_env.registration import HARD_ID, MAX_EPISODE_STEPS
 
 from .. import checkpoints
 from ..evaluation.evaluate import run_suite, summarize
 from ..evaluation.runs import BEST_DIR, EVAL_FILE, EVAL_KEYS, RUN_FILE, write_choice
-from ..evaluation.suites import standard_suite
+from ..evaluation.suites import PRESET_ENV, base_preset, standard_suite
 from ..rho_curriculum import RhoCurriculum
 from ..seed_sweep import positive_int
 from ..train_args import check_run, checked_randomise, target_rho
@@ -61,7 +63,8 @@ def schedule(rho: float, rho_start, fraction: float):
 def check_train_args(algo, env_id, timesteps, n_envs, seed, rho, obs_type, overrides):
     """Checked (algo, preset name, timesteps, hyperparameters, target rho); a ValueError names a bad value."""
     algo = check_algo(algo)
-    preset, timesteps, overrides = check_run(env_id, timesteps, n_envs, seed, obs_type, overrides,
+    base_id = PRESET_ENV[base_preset(env_id)] if env_id == HARD_ID else env_id  # the hard env: its preset's checks
+    preset, timesteps, overrides = check_run(base_id, timesteps, n_envs, seed, obs_type, overrides,
                                              "first-order learners")
     hp = hyperparams(env_id, overrides)
     for key in ("randomise", "validation_randomise"):
@@ -88,7 +91,7 @@ def train(algo: str, env_id: str, timesteps: int, out, n_envs: int | None = None
         rho_start = hp["rho_start"]  # the preset's curriculum, when it lowers rho
     rho_at = schedule(rho, rho_start, curriculum_fraction)
     eval_freq = positive_int("eval_freq", eval_freq) if eval_freq is not None else max(timesteps // 20, 1)
-    suite = standard_suite(env_id, "validation", n_eval_tasks)
+    suite = standard_suite(env_id, "validation", n_eval_tasks, hp.get("kind"))  # hard: the kind's tasks
     validation_rho = rho if hp["validation_rho"] is None else hp["validation_rho"]
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -125,7 +128,7 @@ def train(algo: str, env_id: str, timesteps: int, out, n_envs: int | None = None
         evaluated = steps - last_eval >= eval_freq or i == iterations - 1
         if evaluated:
             tick = time.perf_counter()
-            agent = FirstOrderAgent(state.actor, state.norm, env_id, rho)
+            agent = FirstOrderAgent(state.actor, state.norm, env_id, rho, hp.get("kind"))
             record_eval = {"timesteps": steps, "wall_time_s": tick - start, "train_rho": train_rho,
                            **summarize(run_suite(agent, suite, rho=validation_rho, success_threshold=hp["validation_threshold"],
                                                  randomise=hp["validation_randomise"],
@@ -155,6 +158,7 @@ def train(algo: str, env_id: str, timesteps: int, out, n_envs: int | None = None
         "algo": algo,
         "env_id": env_id,
         "preset": preset,
+        **({"hard_kind": hp["kind"], "train_tasks": hp["train_tasks"]} if "kind" in hp else {}),
         "obs_type": "state",
         "rho": rho,
         "curriculum": rho_at.as_dict() if rho_start is not None else None,
