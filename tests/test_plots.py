@@ -8,7 +8,7 @@ import pytest
 
 from agents.evaluation.curves import mean_curve, plot_learning_curves, read_runs, run_label
 
-FIELDS = ("timesteps", "wall_time_s", "success_rate")
+FIELDS = ("timesteps", "wall_time_s", "success_rate", "final_coverage_mean")
 
 
 def fake_run(path, seed, successes, net=(256, 256)):
@@ -20,7 +20,7 @@ def fake_run(path, seed, successes, net=(256, 256)):
         writer = csv.writer(f)
         writer.writerow(FIELDS)
         for i, success in enumerate(successes):
-            writer.writerow([(i + 1) * 1000, (i + 1) * 10.0 + seed, success])
+            writer.writerow([(i + 1) * 1000, (i + 1) * 10.0 + seed, success, 0.5 + success / 2])
 
 
 @pytest.fixture
@@ -46,3 +46,12 @@ def test_a_sweep_is_read_as_its_seeds_and_averaged_where_all_reached(sweep_and_r
 def test_the_plot_is_written(sweep_and_run, tmp_path):
     path = plot_learning_curves(sweep_and_run, tmp_path / "out" / "curves.png")
     assert path.is_file() and path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_the_coverage_curve_is_drawn_and_an_unknown_curve_refused(sweep_and_run, tmp_path):
+    _, mean = mean_curve(read_runs([sweep_and_run[0]])[0], "final_coverage_mean")
+    np.testing.assert_allclose(mean, [0.55, 0.7])
+    path = plot_learning_curves(sweep_and_run, tmp_path / "coverage.png", key="final_coverage_mean")
+    assert path.is_file()
+    with pytest.raises(ValueError, match="unknown curve 'return'"):
+        plot_learning_curves(sweep_and_run, tmp_path / "x.png", key="return")

@@ -13,6 +13,8 @@ from .figures import save_figure
 from .runs import EVAL_FILE, RUN_FILE
 
 SUCCESS = "success_rate"
+Y_LABELS = {SUCCESS: "validation success (coverage >= 0.95)",
+            "final_coverage_mean": "validation final coverage, mean"}  # the curves that can be drawn
 X_AXES = (("timesteps", "env steps"), ("wall_time_s", "training wall time, s"))  # one row each
 
 
@@ -44,10 +46,13 @@ def mean_curve(runs, key: str, x: str = "timesteps") -> tuple[list[float], list[
     return tuple([sum(float(rows[i][k]) for _, rows in runs) / len(runs) for i in range(n)] for k in (x, key))
 
 
-def plot_learning_curves(run_dirs, path) -> Path:
-    """One column per preset, rows: validation success rate against env steps and against
-    training wall time (s, evaluations included).  A sweep directory is drawn as its seeds
-    (thin) and their mean (bold, labelled with the number of seeds)."""
+def plot_learning_curves(run_dirs, path, key: str = SUCCESS) -> Path:
+    """One column per preset, rows: validation ``key`` (``Y_LABELS``: success rate or mean
+    final coverage) against env steps and against training wall time (s, evaluations
+    included).  A sweep directory is drawn as its seeds (thin) and their mean (bold,
+    labelled with the number of seeds)."""
+    if key not in Y_LABELS:
+        raise ValueError(f"unknown curve {key!r}; choose one of {sorted(Y_LABELS)}")
     import matplotlib
 
     matplotlib.use("Agg")
@@ -64,10 +69,10 @@ def plot_learning_curves(run_dirs, path) -> Path:
             ax = axes[row][col]
             if len(runs) > 1:
                 for _, rows in runs:
-                    ax.plot([float(r[x]) for r in rows], [float(r[SUCCESS]) for r in rows], color=color,
+                    ax.plot([float(r[x]) for r in rows], [float(r[key]) for r in rows], color=color,
                             alpha=0.3, lw=0.8)
-            ax.plot(*mean_curve(runs, SUCCESS, x), color=color, lw=2, marker=".", label=label)
-            ax.set_ylabel("validation success (coverage >= 0.95)")
+            ax.plot(*mean_curve(runs, key, x), color=color, lw=2, marker=".", label=label)
+            ax.set_ylabel(Y_LABELS[key])
             ax.set_xlabel(name)
             ax.set_ylim(-0.02, 1.02)
             ax.set_title(f"{first['preset']} ({first['eval_suite']})" if row == 0 else "")
@@ -81,8 +86,9 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("runs", nargs="+", help="`logpush train` output directories (a sweep: all its seeds)")
     parser.add_argument("--out", required=True, help="PNG path")
+    parser.add_argument("--key", default=SUCCESS, choices=sorted(Y_LABELS), help="the validation curve drawn")
     args = parser.parse_args(argv)
-    print(plot_learning_curves(args.runs, args.out))
+    print(plot_learning_curves(args.runs, args.out, args.key))
 
 
 if __name__ == "__main__":
