@@ -125,3 +125,24 @@ def test_demo_scaling_rows_table_and_figure_come_from_each_models_files(tmp_path
     with pytest.raises(ValueError, match="'dp_c' is not a model of LogPush-made demonstrations"):
         source_of("dp_c")
     assert scaling_figure(rows, tmp_path / "fig" / "scaling.png").stat().st_size > 1000
+
+
+def test_acting_rows_name_each_evaluations_settings_the_trained_ones_where_none_replaced(tmp_path):
+    """The model's own evaluation reads as its trained acting; each ``acting/`` evaluation as the
+    settings it replaced (the rest trained), sorted by seeds and then by executed steps, longest first."""
+    from agents.imitation.demo_scaling import ACTING_DIR, EVAL_DIR, acting_rows, acting_table
+
+    model = tmp_path / "diffusion_pusht_shac_a"
+    evaluations = {EVAL_DIR: ({}, 1000, 88.8), f"{ACTING_DIR}/two": ({"execute": 2}, 1000, 100.0),
+                   f"{ACTING_DIR}/four_val": ({"execute": 4, "inference_steps": 5}, 7000, 99.0)}
+    for folder, (acting, first, success) in evaluations.items():
+        (model / folder).mkdir(parents=True)
+        (model / folder / "summary.json").write_text(json.dumps(
+            {"first_seed": first, "episodes": 500, "pc_success": success, "avg_max_reward": 0.99,
+             **({"acting": acting} if acting else {})}))
+    (model / "run.json").write_text(json.dumps({"settings": {"execute": 8, "inference_steps": 10}}))
+    rows = acting_rows([model])
+    assert [(r["execute"], r["inference_steps"], r["first_seed"], r["pc_success"]) for r in rows] == [
+        (8, 10, 1000, 88.8), (2, 10, 1000, 100.0), (4, 5, 7000, 99.0)]
+    table = acting_table(rows).splitlines()
+    assert len(table) == 5 and table[3] == "| diffusion_pusht_shac_a | 2 | 10 | 500 (1000-1499) | 100.0 | 0.990 |"

@@ -15,7 +15,8 @@ from operator import itemgetter
 from pathlib import Path
 
 from ..evaluation.figures import save_figure
-from ..imitation.demo_scaling import EVAL_DIR, SOURCES as DEMO_SOURCES, scaling_figure, scaling_rows, scaling_table as demo_table
+from ..imitation.demo_scaling import (ACTING_DIR, EVAL_DIR, SOURCES as DEMO_SOURCES, acting_rows, acting_table, scaling_figure,
+                                      scaling_rows, scaling_table as demo_table)
 from ..teaching.teacher_study import study_figure, study_rows, study_table
 from .method_names import TEACHER_NAMES
 from .style import display_name
@@ -626,6 +627,12 @@ def planner_demos_table(root=".") -> str:
     """docs/data_engine.md's table of Diffusion Policy trained on LogPush-made demonstrations
     (``models/diffusion_pusht_mpc_*``, ``_shac_*``) and evaluated in plain gym-pusht (``demo_scaling``)."""
     return demo_table(scaling_rows(planner_demo_models(root)))
+
+
+def acting_study_table(root=".") -> str:
+    """docs/data_engine.md's table of the stored Diffusion Policies under other acting settings
+    (``demo_scaling.acting_rows``: the models with an ``acting/`` folder)."""
+    return acting_table(acting_rows(d for d in planner_demo_models(root) if (d / ACTING_DIR).is_dir()))
 
 
 def planner_demos_figure(root, path) -> Path:

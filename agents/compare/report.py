@@ -62,6 +62,7 @@ BLOCKS = (
     ("docs/diffusion.md", "stored diffusion models", tables.diffusion_table),
     ("docs/diffusion.md", "data scaling", tables.scaling_table),
     ("docs/data_engine.md", "planner demonstrations", tables.planner_demos_table),
+    ("docs/data_engine.md", "acting settings", tables.acting_study_table),
     ("docs/environment_contact.md", "hard suite", tables.hard_suite_table),
     ("docs/data_engine.md", "data engine benchmark", tables.data_engine_table),
 )

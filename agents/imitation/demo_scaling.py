@@ -4,7 +4,9 @@ policies trained on the 206 human episodes.
 
 Each point is a stored ``diffusion_pusht`` model (``run.json``: its dataset and episode
 count) and its plain gym-pusht evaluation (``EVAL_DIR/summary.json``, written by
-``logpush evaluate --world gym-pusht --out <model>/EVAL_DIR``).
+``logpush evaluate --world gym-pusht --out <model>/EVAL_DIR``).  The acting study's
+evaluations of a stored model with other acting settings (``logpush evaluate --act``) are
+``<model>/ACTING_DIR/<name>/summary.json`` (``acting_rows``).
 """
 from __future__ import annotations
 
@@ -15,6 +17,7 @@ from ..evaluation.figures import save_figure
 from ..evaluation.runs import RUN_FILE
 
 EVAL_DIR = "gym_pusht_eval"
+ACTING_DIR = "acting"
 SOURCES = {  # stored model name prefix -> the teacher whose demonstrations it learned
     "diffusion_pusht_mpc_": "iLQR MPC, recorded in gym-pusht",
     "diffusion_pusht_shac_": "SHAC actor, made in LogPush's pusht_gym and exported",
@@ -89,3 +92,32 @@ def scaling_figure(rows, path) -> Path:
            title="Diffusion Policy (keypoints) in plain gym-pusht")
     ax.legend(fontsize=7, loc="lower right")
     return save_figure(fig, path, dpi=120)
+
+
+def acting_rows(model_dirs) -> list:
+    """One row per evaluation under ``<model>/ACTING_DIR`` (and the model's own ``EVAL_DIR``,
+    its trained acting): model, executed chunk length, DDIM steps, seeds, episodes, LeRobot's two
+    metrics, by model, seeds and settings."""
+    rows = []
+    for folder in map(Path, model_dirs):
+        trained = json.loads((folder / RUN_FILE).read_text())["settings"]
+        for path in [folder / EVAL_DIR / "summary.json", *sorted((folder / ACTING_DIR).glob("*/summary.json"))]:
+            if not path.is_file():
+                continue
+            result = json.loads(path.read_text())
+            acting = {"execute": trained["execute"], "inference_steps": trained["inference_steps"],
+                      **result.get("acting", {})}
+            rows.append({"model": folder.name, **acting, "first_seed": result["first_seed"],
+                         "episodes": result["episodes"], "pc_success": result["pc_success"],
+                         "avg_max_reward": result["avg_max_reward"]})
+    return sorted(rows, key=lambda r: (r["model"], r["first_seed"], -r["execute"], r["inference_steps"]))
+
+
+def acting_table(rows) -> str:
+    """``acting_rows`` as a markdown table."""
+    lines = ["| model | executed steps per chunk | DDIM steps | gym-pusht episodes (seeds) | pc_success | "
+             "avg_max_reward |", "|---|---:|---:|---|---:|---:|"]
+    lines += [f"| {r['model']} | {r['execute']} | {r['inference_steps']} | {r['episodes']} ({r['first_seed']}-"
+              f"{r['first_seed'] + r['episodes'] - 1}) | {r['pc_success']:.1f} | {r['avg_max_reward']:.3f} |"
+              for r in rows]
+    return "\n".join(lines) + "\n"
