@@ -775,6 +775,33 @@ def hard_suite_table(root=".") -> str:
     ], rows)
 
 
+HARD_WALL_SWEEPS = (("SHAC", "hard_wall_shac"), ("compiled PPO (rejax)", "hard_wall_ppo_rejax"))  # (learner, sweep)
+
+
+def hard_wall_seeds_table(root=".") -> str:
+    """docs/rl.md's table of the learners' seeds on the wall kind (HARD_WALL_SWEEPS' summary.json:
+    ``logpush evaluate`` of each sweep on ``hard_wall/test``): per seed the tasks solved and the
+    mean final coverage, the success IQM and the training wall time per seed."""
+    sweeps = [(learner, stored_sweep(root, name)) for learner, name in HARD_WALL_SWEEPS]
+    return markdown_table([
+        ("learner", itemgetter(0)), ("seeds", lambda r: ", ".join(map(str, r[1]["seeds"]))),
+        ("env steps per seed", lambda r: f"{r[1]['runs'][0]['env_steps']:,}"),
+        ("test tasks solved per seed", lambda r: ", ".join(f"{round(x['success_rate'] * x['n_tasks'])} of {x['n_tasks']}"
+                                                           for x in r[1]["per_seed"])),
+        ("final coverage, mean, per seed", lambda r: ", ".join(f"{x['final_coverage_mean']:.2f}" for x in r[1]["per_seed"])),
+        ("success IQM [95% CI]", lambda r: IQM[1](r[1])),
+        ("training s per seed: mean (min-max)", lambda r: walls(r[1])),
+    ], sweeps)
+
+
+def hard_wall_curves_figure(root, path) -> Path:
+    """The wall kind's validation coverage curves of HARD_WALL_SWEEPS (``curves.plot_learning_curves``)."""
+    from ..evaluation.curves import plot_learning_curves
+
+    return plot_learning_curves([Path(root) / MODELS / name for _, name in HARD_WALL_SWEEPS], path,
+                                key="final_coverage_mean")
+
+
 def hard_planner_runs(root) -> tuple:
     """(planner -> its rows of HARD_PLANNERS, in the file's order; the task seeds they ran)."""
     runs = {}

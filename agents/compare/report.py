@@ -64,13 +64,15 @@ BLOCKS = (
     ("docs/data_engine.md", "planner demonstrations", tables.planner_demos_table),
     ("docs/data_engine.md", "acting settings", tables.acting_study_table),
     ("docs/environment_contact.md", "hard suite", tables.hard_suite_table),
+    ("docs/rl.md", "hard wall seeds", tables.hard_wall_seeds_table),
     ("docs/data_engine.md", "data engine benchmark", tables.data_engine_table),
 )
 FIGURES = (("docs/data_engine/dp_scaling.png", tables.planner_demos_figure),
            ("docs/imitation_teacher/teacher_variants.png", tables.teacher_study_figure),
            ("docs/race/pusht.png", partial(race_figure, preset="pusht")),
            ("docs/race/pusht_gym.png", partial(race_figure, preset="pusht_gym")),
-           ("docs/gym_pusht/near_hard.png", tables.near_hard_figure))  # (path, draw(root, path)): redrawn
+           ("docs/gym_pusht/near_hard.png", tables.near_hard_figure),
+           ("docs/hard/wall_learning_curves.png", tables.hard_wall_curves_figure))  # (path, draw(root, path)): redrawn
 
 
 def markers(name: str) -> tuple:
