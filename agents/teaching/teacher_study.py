@@ -18,6 +18,8 @@ VARIANTS = (  # (stored student, the teacher variant)
     ("student_pusht_gym_shacchosen_small_state", "SHAC actor (reference)"),
     ("student_pusht_gym_ilqrfresh_state", "iLQR, state-determined, plans at the preset's rho"),
     ("student_pusht_gym_ilqrfresh_rho1e-2_state", "iLQR, state-determined, plans at rho 1e-2"),
+    ("student_pusht_gym_ilqrfresh_rho1e-3_state", "iLQR, state-determined, plans at rho 1e-3"),
+    ("student_pusht_gym_ilqrfresh_rho1e-4_state", "iLQR, state-determined, plans at rho 1e-4"),
     ("student_pusht_gym_ilqrguided_state", "iLQR, state-determined, policy-guided by the student (guide weight 1)"),
     ("student_pusht_gym_ilqrguided_w10_state", "iLQR, state-determined, policy-guided by the student (guide weight 10)"),
 )
