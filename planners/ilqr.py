@@ -187,14 +187,13 @@ def _stage_costs(params, weights, goal, n, w_guide):
         return state_cost(JAX_OPS, params, weights, q, goal) / n + jnp.where(last, terminal_cost(params, weights, q, goal), 0.0)
 
     def control(u, r):
-        d = u - r
-        return (control_cost(params, weights, u) + w_guide * (d[0] * d[0] + d[1] * d[1]) / params.u_max**2) / n
+        return (control_cost(params, weights, u) + guide_cost(params, w_guide, u[None], r[None])) / n
 
     return state, control
 
 
 class Solution(NamedTuple):
-    """controls (N, 2) m; states (N+1, nq); cost at the final rho; costs (n_iter + 1,): the
+    """controls (N, 2) m; states (N+1, nq); cost at the final rho (with the guide term); costs (n_iter + 1,): the
     cost after each iteration (at that iteration's rho; first: the initial guess at the
     first rho); accepted (n_iter,) whether each iteration's step was taken."""
 
@@ -280,7 +279,7 @@ def iteration_rhos(options: ILQROptions, final_rho: float) -> np.ndarray:
 
 class ILQRResult(NamedTuple):
     """A batch of plans: actions (B, N, 2) in env units; controls (B, N, 2) m; states
-    (B, N+1, nq); cost (B,) at the final rho; costs (B, n_iter + 1); accepted (B, n_iter);
+    (B, N+1, nq); cost (B,) at the final rho (the guide term included); costs (B, n_iter + 1); accepted (B, n_iter);
     wall_time_s of the call (compile excluded after the first call of a shape)."""
 
     actions: np.ndarray
