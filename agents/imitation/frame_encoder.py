@@ -10,6 +10,7 @@ from __future__ import annotations
 import torch
 
 from ..rl.pixel_encoder import average_pool_weight, conv_encoder, pusher_from_frames
+from .frame_augment import FrameAugment
 
 
 def random_shift(images, shift: int, generator) -> torch.Tensor:
@@ -25,22 +26,24 @@ def random_shift(images, shift: int, generator) -> torch.Tensor:
 
 class FrameEncoder(torch.nn.Module):
     """Frames (N, 96, 96, 3) uint8 -> features (N, 2 * channels + 2): the CNN's keypoints of
-    the frame averaged over ``downsample`` x ``downsample`` blocks (and then shifted by
-    ``random_shift``, ``shift`` pooled pixels, when a generator is given) and the pusher's
-    centre read from the full, unshifted frame (``pusher_from_frames``, frames of ``style``)
-    over the half width ``workspace`` (m)."""
+    the frame averaged over ``downsample`` x ``downsample`` blocks (when a generator is given,
+    that image is augmented by ``augment``, a ``FrameAugment`` in its pixels, then shifted by
+    ``random_shift``, ``shift`` of its pixels) and the pusher's centre read from the full frame as it came
+    (``pusher_from_frames``, frames of ``style``) over the half width ``workspace`` (m)."""
 
     def __init__(self, workspace: float, channels: int = 16, shift: int = 2, downsample: int = 2,
-                 style: str = "pixels"):
+                 style: str = "pixels", augment: FrameAugment = FrameAugment()):
         super().__init__()
         self.encoder, self.workspace, self.shift = conv_encoder(int(channels)), float(workspace), int(shift)
-        self.style = style
+        self.style, self.augment = style, augment
         self.register_buffer("pool", average_pool_weight(int(downsample)), persistent=False)
         self.features = 2 * int(channels) + 2
 
     def forward(self, frames, generator=None):
         images = frames.to(torch.float32).permute(0, 3, 1, 2) / 255.0
         images = torch.nn.functional.conv2d(images, self.pool, stride=self.pool.shape[-1])
+        if generator is not None and self.augment.active:
+            images = self.augment(images, generator)
         if generator is not None and self.shift:
             images = random_shift(images, self.shift, generator)
         pusher = pusher_from_frames(frames, self.workspace, self.style) / self.workspace

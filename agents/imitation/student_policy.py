@@ -14,6 +14,7 @@ import torch
 from logpush_env.compiled import FRAME_TYPES
 
 from ..evaluation.runs import RUN_FILE
+from .frame_augment import FrameAugment
 from .frame_encoder import FrameEncoder
 
 MODEL_FILE = "model.pt"
@@ -28,13 +29,15 @@ def check_obs_type(obs_type: str) -> str:
 
 class StudentPolicy(torch.nn.Module):
     """Observations (N, n_obs) float32 or frames (N, 96, 96, 3) uint8 of ``obs_type`` -> actions
-    (N, 2) in [-1, 1] (the pusher's position is read from frames in image coordinates)."""
+    (N, 2) in [-1, 1] (the pusher's position is read from frames in image coordinates; frames
+    are augmented by ``augment`` in training, that is when ``forward`` gets a generator)."""
 
-    def __init__(self, obs_type: str, n_obs: int, hidden, channels: int, shift: int):
+    def __init__(self, obs_type: str, n_obs: int, hidden, channels: int, shift: int,
+                 augment: FrameAugment = FrameAugment()):
         super().__init__()
         self.frames = obs_type in FRAME_TYPES
         if self.frames:
-            self.encoder = FrameEncoder(1.0, channels, shift, style=obs_type)
+            self.encoder = FrameEncoder(1.0, channels, shift, style=obs_type, augment=augment)
             width = self.encoder.features
         else:
             self.register_buffer("mean", torch.zeros(n_obs))

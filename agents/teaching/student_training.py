@@ -11,7 +11,8 @@ teacher's rho; at every step each episode executes the teacher's action with pro
 teacher's own rollouts), else the student's.  The teacher labels every visited state (its
 deterministic action on the env's privileged ``state_obs``), the samples join the
 aggregate, and the student trains on the whole aggregate for ``updates`` minibatches
-(Adam, warm start; frames random-shifted by ``shift`` pooled pixels, as DrQ).  After the last
+(Adam, warm start; frames random-shifted by ``shift`` pooled pixels, as DrQ, and augmented
+by ``blur``, ``edge`` and ``colour``: ``agents.imitation.frame_augment``).  After the last
 round, ``polish`` more minibatches on the aggregate with the learning rate falling linearly
 to 0 (at a constant rate the last round's student is one noisy snapshot of many).
 With the iLQR teacher and ``--planner-option guide_weight=W`` (> 0) the teacher is policy-guided
@@ -49,11 +50,12 @@ from ..evaluation.runs import RUN_FILE
 from ..evaluation.suites import get_suite, preset_of
 from .student_plan import StudentPlan
 from .teacher import load_teacher, teacher_actions, teacher_name
+from ..imitation.frame_augment import KINDS, FrameAugment, check_augment
 from ..imitation.student_policy import MODEL_FILE, StudentAgent, StudentPolicy, check_obs_type
 
 DEFAULTS = dict(rounds=6, episodes=128, max_steps=300, beta=1.0, decay=0.5, updates=2000, batch_size=256, lr=1e-3,
                 hidden=(256, 256), channels=32, shift=2, polish=2000, eval_tasks=100, randomise=None,
-                action_noise=0.0, obs_noise=0.0)
+                action_noise=0.0, obs_noise=0.0, blur=0.0, edge=0.0, colour=0.0)
 
 
 def mixture_beta(round_: int, beta: float, decay: float) -> float:
@@ -74,6 +76,7 @@ def check_settings(**settings) -> dict:
     for name, low, high in (("beta", 0.0, 1.0), ("decay", 0.0, 1.0), ("action_noise", 0.0, 1.0), ("obs_noise", 0.0, 1.0)):
         if isinstance(s[name], bool) or not isinstance(s[name], (int, float)) or not low <= s[name] <= high:
             raise ValueError(f"{name} must be a number in [{low}, {high}], got {s[name]!r}")
+    check_augment(**{k: s[k] for k in KINDS})
     if not (isinstance(s["lr"], (int, float)) and s["lr"] > 0):
         raise ValueError(f"lr must be a number > 0, got {s['lr']!r}")
     if not all(isinstance(h, (int, np.integer)) and h >= 1 for h in s["hidden"]):
@@ -174,11 +177,14 @@ def train_student(expert, out, obs_type: str = "state", seed: int = 0, progress:
               **{k: v for k, v in s.items() if k not in ("eval_tasks", "polish", "rounds")}}
     if obs_type in FRAME_TYPES and s["obs_noise"]:
         raise ValueError(f"obs_noise is for state students; frames are random-shifted (shift), got obs_type {obs_type!r}")
+    if obs_type not in FRAME_TYPES and any(s[k] for k in KINDS):
+        raise ValueError(f"{list(KINDS)} augment frames; obs_type {obs_type!r} has none")
     probe = make_batched(preset, 1, rho=rho, randomise=s["randomise"])  # checks the ranges
     probe.seed(0)
     n_obs = int(probe.reset()[0].shape[1])
     torch.manual_seed(int(seed))
-    policy = StudentPolicy(obs_type, n_obs, s["hidden"], s["channels"], s["shift"])
+    policy = StudentPolicy(obs_type, n_obs, s["hidden"], s["channels"], s["shift"],
+                           FrameAugment(**{k: s[k] for k in KINDS}))
     optimizer = torch.optim.Adam(policy.parameters(), lr=s["lr"])
     generator = torch.Generator().manual_seed(int(seed))
     rng = np.random.default_rng(seed)
