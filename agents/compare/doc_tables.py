@@ -17,7 +17,7 @@ from pathlib import Path
 from ..evaluation.figures import save_figure
 from ..imitation.demo_scaling import (ACTING_DIR, EVAL_DIR, SOURCES as DEMO_SOURCES, acting_rows, acting_table, scaling_figure,
                                       scaling_rows, scaling_table as demo_table)
-from ..teaching.teacher_study import study_figure, study_rows, study_table
+from ..teaching.teacher_study import AUGMENT_VARIANTS, SELECT_DIR, study_figure, study_rows, study_table
 from .method_names import TEACHER_NAMES
 from .style import display_name
 
@@ -648,6 +648,18 @@ def teacher_study_table(root=".") -> str:
 def teacher_study_figure(root, path) -> Path:
     """The figure of ``teacher_study_table``'s rows."""
     return study_figure(study_rows(root), path)
+
+
+def augment_study_table(root=".") -> str:
+    """docs/imitation.md's table of the pixel students of one budget under each frame augmentation,
+    judged on gym-pusht's selection episodes (``teaching.teacher_study.AUGMENT_VARIANTS``)."""
+    return study_table(study_rows(root, AUGMENT_VARIANTS, SELECT_DIR), first="frame augmentation")
+
+
+def augment_study_figure(root, path) -> Path:
+    """The figure of ``augment_study_table``'s rows."""
+    return study_figure(study_rows(root, AUGMENT_VARIANTS, SELECT_DIR), path,
+                        title="One pixel student, one label budget, {n} frame augmentations")
 
 
 def planner_demo_models(root) -> list:

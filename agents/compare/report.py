@@ -54,6 +54,7 @@ BLOCKS = (
     ("docs/imitation.md", "teacher imitation", tables.teacher_table),
     ("docs/imitation.md", "teacher data", tables.teacher_data_table),
     ("docs/imitation.md", "teacher variants", tables.teacher_study_table),
+    ("docs/imitation.md", "pixel augmentation", tables.augment_study_table),
     ("docs/rl.md", "10M seeds", partial(tables.seeds_table, name="pusht_ppo_none_10M")),
     ("docs/rl.md", "compiled sweeps", partial(tables.sweep_table, names=tables.COMPILED_SWEEPS)),
     ("docs/rl.md", "compiled smoothing", partial(tables.sweep_table, names=tables.SMOOTHING_SWEEPS)),
@@ -69,6 +70,7 @@ BLOCKS = (
 )
 FIGURES = (("docs/data_engine/dp_scaling.png", tables.planner_demos_figure),
            ("docs/imitation_teacher/teacher_variants.png", tables.teacher_study_figure),
+           ("docs/imitation_teacher/pixel_augmentation.png", tables.augment_study_figure),
            ("docs/race/pusht.png", partial(race_figure, preset="pusht")),
            ("docs/race/pusht_gym.png", partial(race_figure, preset="pusht_gym")),
            ("docs/gym_pusht/near_hard.png", tables.near_hard_figure),

@@ -1,8 +1,9 @@
 """What makes a planner a good teacher: one DAgger student (its network and settings) and one
-label budget, taught by each variant of the teacher in ``VARIANTS``, judged in gym-pusht.
+label budget, taught by each variant of the teacher in ``VARIANTS``, judged in gym-pusht; and,
+the same way, what each frame augmentation does for one pixel student (``AUGMENT_VARIANTS``).
 
 A variant's stored student is ``models/<name>`` (``logpush train --algo dagger``), its gym-pusht
-evaluation ``models/<name>/gym_pusht_eval/summary.json`` (``logpush evaluate --world gym-pusht``).
+evaluation ``models/<name>/<eval_dir>/summary.json`` (``logpush evaluate --world gym-pusht``).
 ``study_rows`` reads both; ``study_table`` and ``study_figure`` show student success against the
 variant, beside the student's training loss on the teacher's own states (round 0: the teacher's
 rollouts only), the measure of how learnable the labels are.
@@ -23,20 +24,28 @@ VARIANTS = (  # (stored student, the teacher variant)
     ("student_pusht_gym_ilqrguided_state", "iLQR, state-determined, policy-guided by the student (guide weight 1)"),
     ("student_pusht_gym_ilqrguided_w10_state", "iLQR, state-determined, policy-guided by the student (guide weight 10)"),
 )
+AUGMENT_VARIANTS = (  # (stored pixel student, its augmentation): one small budget, the near-hard SHAC teacher
+    ("student_pusht_gym_shacchosen_small_gym_pixels", "random shift 2 (the default)"),
+    ("student_pusht_gym_shacchosen_small_gym_pixels_shift0", "no shift"),
+    ("student_pusht_gym_shacchosen_small_gym_pixels_blur", "shift 2, blur up to 1 px"),
+    ("student_pusht_gym_shacchosen_small_gym_pixels_edge", "shift 2, edge jitter 0.5"),
+    ("student_pusht_gym_shacchosen_small_gym_pixels_colour", "shift 2, colour noise 0.2"),
+)
+SELECT_DIR = "gym_pusht_select"  # gym-pusht's episodes 7000-7199, which no reported number uses
 
 
-def study_rows(root=".") -> list:
-    """One dict per variant whose student is stored: name, variant, labels, round-0 and last-round
-    training loss, LogPush test success, gym-pusht success [95% CI] and episodes (None where not
-    evaluated), training wall s."""
+def study_rows(root=".", variants=VARIANTS, eval_dir: str = EVAL_DIR) -> list:
+    """One dict per variant of ``variants`` whose student is stored: name, variant, labels, round-0
+    and last-round training loss, LogPush test success, gym-pusht success [95% CI] and episodes
+    (from ``eval_dir``; None where not evaluated), training wall s."""
     rows = []
-    for name, variant in VARIANTS:
+    for name, variant in variants:
         folder = Path(root) / "models" / name
         if not (folder / "run.json").is_file():
             continue
         run = json.loads((folder / "run.json").read_text())
         rounds = [h for h in run["history"] if h["round"] != "polish"]
-        evaluation = folder / EVAL_DIR / "summary.json"
+        evaluation = folder / eval_dir / "summary.json"
         gym = json.loads(evaluation.read_text()) if evaluation.is_file() else {}
         rows.append({"name": name, "variant": variant, "labels": run["samples"], "loss_teacher_states": rounds[0]["loss"],
                      "loss_last": run["history"][-1]["loss"], "test_success": run.get("test_success"),
@@ -45,9 +54,9 @@ def study_rows(root=".") -> list:
     return rows
 
 
-def study_table(rows) -> str:
-    """The markdown table of ``study_rows``."""
-    lines = ["| teacher variant | student | labelled states | training loss, teacher's states (round 0) | "
+def study_table(rows, first: str = "teacher variant") -> str:
+    """The markdown table of ``study_rows`` (``first``: the variants' column)."""
+    lines = [f"| {first} | student | labelled states | training loss, teacher's states (round 0) | "
              "loss, last | LogPush test | gym-pusht [95% CI] (episodes) | wall s |",
              "|---|---|---:|---:|---:|---:|---|---:|"]
     for r in rows:
@@ -59,9 +68,10 @@ def study_table(rows) -> str:
     return "\n".join(lines) + "\n"
 
 
-def study_figure(rows, path) -> Path:
-    """Student success in gym-pusht per teacher variant (bars, 95% interval) beside the training
-    loss on the teacher's own states (dots, log scale, right axis); saved at ``path`` (PNG)."""
+def study_figure(rows, path, title: str = "One DAgger student, one label budget, {n} teachers") -> Path:
+    """Student success in gym-pusht per variant (bars, 95% interval) beside the training loss on
+    the teacher's own states (dots, log scale, right axis), ``title`` ({n}: the variants); saved
+    at ``path`` (PNG)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -76,7 +86,7 @@ def study_figure(rows, path) -> Path:
     high = [(r["gym_ci"] or (s, s))[1] - s for s, r in zip(success, rows)]
     ax.bar(x, success, yerr=[low, high], color="#4c78a8", capsize=3, label="student in gym-pusht")
     ax.set(ylim=(0, 1.05), ylabel="student success in gym-pusht", xticks=list(x),
-           title=f"One DAgger student, one label budget, {len(rows)} teachers")
+           title=title.format(n=len(rows)))
     ax.set_xticklabels([r["variant"].replace(", ", ",\n") for r in rows], fontsize=7)
     loss = ax.twinx()
     loss.semilogy(list(x), [r["loss_teacher_states"] for r in rows], "o", color="#e45756",
