@@ -69,7 +69,10 @@ class GlobalOptions(ILQROptions):
     goal_bias, approach_bias, contact_prob: probabilities of sampling the goal, a pose on its
     approach (up to ``approach_length`` m from it) and of contact sampling.
     contacts: pusher placements scored per contact sample, at a node drawn from the
-    ``neighbours`` nearest the sample.  metric_eps: eps of the metric
+    ``neighbours`` nearest the sample.  entry: m; when > 0 and the goal has an approach
+    (``approach``), the controller goes through the entry pose, the goal moved ``entry`` along
+    its approach: the search aims at it, and the tracking ends there (within ``entry_tolerance``
+    m and rad) before the last push to the goal.  metric_eps: eps of the metric
     (scaled units).  damping: of the extension's least squares.  max_path_steps: nodes
     this many steps from the start are not extended.  region: m, the sampled block
     positions' half width.  seed: of the sampling.
@@ -91,6 +94,8 @@ class GlobalOptions(ILQROptions):
     max_path_steps: int = 240
     depth_weight: float = 3.0
     handoff: Optional[float] = 0.8
+    entry: float = 0.0
+    entry_tolerance: tuple = (0.005, 0.03)
     region: float = 0.3
     seed: int = 0
 
@@ -105,6 +110,11 @@ class GlobalOptions(ILQROptions):
         if self.handoff is not None and self.handoff > 1:
             raise ValueError(f"handoff must be a coverage in (0, 1] or None, got {self.handoff!r}")
         check_number("search_time_s", self.search_time_s, allow_none=True)
+        check_number("entry", self.entry, strict=False)
+        if len(self.entry_tolerance) != 2:
+            raise ValueError(f"entry_tolerance must be (m, rad), got {self.entry_tolerance!r}")
+        for value in self.entry_tolerance:
+            check_number("entry_tolerance", value)
         for name in ("goal_bias", "approach_bias", "contact_prob"):
             value = getattr(self, name)
             check_number(name, value, strict=False)
@@ -237,6 +247,15 @@ def approach(params, goal, cap: float = 0.05, delta: float = 0.01) -> np.ndarray
     return grad / norm if norm > 1e-9 else np.zeros(2)
 
 
+def entry_pose(params, goal, distance: float) -> Optional[np.ndarray]:
+    """The goal (3,) moved ``distance`` m along its approach (``approach``); None when
+    ``distance`` is 0 or the goal has no approach (no world near it)."""
+    out = approach(params, goal)
+    if not distance or not np.any(out):
+        return None
+    return np.asarray(goal, float) + np.array([*(distance * out), 0.0])
+
+
 # --- the search ---------------------------------------------------------------------------
 class SearchResult(NamedTuple):
     """The path from the start to the node that reached the goal (``solved``) or, else, to
@@ -275,61 +294,71 @@ def search(params, q0, goal, options: GlobalOptions, threshold: float = 0.95) ->
 
     metrics = [metrics_at(q0[None], sigma0)[0]]
     no_moves = np.zeros((options.route_steps, 2))
-    best, best_distance, solved, made = 0, np.inf, False, 0
     out = np.array([*approach(params, goal), 0.0])
+    made = 0
 
     def scaled(diff):
         diff = np.array(diff, float)
         diff[..., 2] = (diff[..., 2] + math.pi) % (2 * math.pi) - math.pi
         return diff * np.asarray(S)
 
-    while made < options.extensions and not solved:
-        if options.search_time_s is not None and time.perf_counter() - tic > options.search_time_s:
-            break
-        made += 1
-        draw = rng.random()
-        if draw < options.goal_bias:
-            target = np.asarray(goal, float)
-        elif draw < options.goal_bias + options.approach_bias:
-            target = np.asarray(goal, float) + rng.uniform(0.0, options.approach_length) * out
-        else:
-            target = free_pose(params, rng, options.region)
-        open_nodes = np.flatnonzero(np.asarray(depth) < options.max_path_steps)
-        e = scaled(target - np.array([nodes_q[i][2:] for i in open_nodes]))
-        moves, used = no_moves, 0
-        if rng.random() < options.contact_prob:
+    def grow(target_pose, cover_to: float) -> tuple:
+        """Extend the tree until a step covers ``target_pose`` to ``cover_to`` or the budget
+        ends: (reached, the node reached or else the nearest to ``target_pose``)."""
+        nonlocal made
+        reach = [float(np.sum(scaled(np.asarray(target_pose) - q[2:]) ** 2)) for q in nodes_q]
+        best, solved = int(np.argmin(reach)), False
+        best_distance = reach[best]
+        aim = jnp.asarray(target_pose, jnp.float64)
+        while made < options.extensions and not solved:
+            if options.search_time_s is not None and time.perf_counter() - tic > options.search_time_s:
+                break
+            made += 1
+            draw = rng.random()
+            if draw < options.goal_bias:
+                target = np.asarray(target_pose, float)
+            elif draw < options.goal_bias + options.approach_bias:
+                target = np.asarray(target_pose, float) + rng.uniform(0.0, options.approach_length) * out
+            else:
+                target = free_pose(params, rng, options.region)
+            open_nodes = np.flatnonzero(np.asarray(depth) < options.max_path_steps)
+            e = scaled(target - np.array([nodes_q[i][2:] for i in open_nodes]))
+            moves, used = no_moves, 0
             longer = 1.0 + options.depth_weight * np.asarray(depth)[open_nodes] / options.max_path_steps
-            nearest = np.argsort(np.sum(e * e, axis=1) * longer)[: options.neighbours]
-            i = int(open_nodes[rng.choice(nearest)])
-            q = nodes_q[i]
-            pushers = placements(params, q[2:], rng, options.contacts)
-            if len(pushers):
-                candidates = np.hstack([pushers, np.repeat(q[None, 2:], len(pushers), 0)])
-                m = metrics_at(candidates, nodes_sigma[i])
-                d = scaled(target - q[2:])
-                pick = pushers[int(np.argmin(np.einsum("i,nij,j->n", d, m, d)))]
-                moves = follow(route(params, q[2:], q[:2], pick), q[:2], float(params.u_max), options.route_steps)
-                used = int(np.max(np.flatnonzero(np.any(moves != 0, axis=1)), initial=-1)) + 1
-        else:
-            m = np.array([metrics[i] for i in open_nodes])
-            longer = 1.0 + options.depth_weight * np.asarray(depth)[open_nodes] / options.max_path_steps
-            i = int(open_nodes[np.argmin(np.einsum("ni,nij,nj->n", e, m, e) * longer)])
-        states, sigmas, controls, cover = (np.asarray(a)[: used + options.extend_steps] for a in extend_fn(
-            ps, params, jnp.asarray(nodes_q[i]), jnp.asarray(nodes_sigma[i]), jnp.asarray(moves), used,
-            jnp.asarray(target), goal_j, S, damping))
-        reached = np.flatnonzero(cover >= threshold)
-        if len(reached):
-            solved, last = True, int(reached[0]) + 1
-            states, sigmas, controls = states[:last], sigmas[:last], controls[:last]
-        nodes_q.append(states[-1])
-        nodes_sigma.append(sigmas[-1])
-        parent.append(i)
-        edges.append((states, controls))
-        depth.append(depth[i] + len(controls))
-        metrics.append(metrics_at(states[-1:], sigmas[-1])[0])
-        distance = float(np.sum(scaled(np.asarray(goal) - states[-1, 2:]) ** 2))
-        if solved or distance < best_distance:
-            best, best_distance = len(nodes_q) - 1, distance
+            if rng.random() < options.contact_prob:
+                nearest = np.argsort(np.sum(e * e, axis=1) * longer)[: options.neighbours]
+                i = int(open_nodes[rng.choice(nearest)])
+                q = nodes_q[i]
+                pushers = placements(params, q[2:], rng, options.contacts)
+                if len(pushers):
+                    candidates = np.hstack([pushers, np.repeat(q[None, 2:], len(pushers), 0)])
+                    m = metrics_at(candidates, nodes_sigma[i])
+                    d = scaled(target - q[2:])
+                    pick = pushers[int(np.argmin(np.einsum("i,nij,j->n", d, m, d)))]
+                    moves = follow(route(params, q[2:], q[:2], pick), q[:2], float(params.u_max), options.route_steps)
+                    used = int(np.max(np.flatnonzero(np.any(moves != 0, axis=1)), initial=-1)) + 1
+            else:
+                m = np.array([metrics[i] for i in open_nodes])
+                i = int(open_nodes[np.argmin(np.einsum("ni,nij,nj->n", e, m, e) * longer)])
+            states, sigmas, controls, cover = (np.asarray(a)[: used + options.extend_steps] for a in extend_fn(
+                ps, params, jnp.asarray(nodes_q[i]), jnp.asarray(nodes_sigma[i]), jnp.asarray(moves), used,
+                jnp.asarray(target), aim, S, damping))
+            reached = np.flatnonzero(cover >= cover_to)
+            if len(reached):
+                solved, last = True, int(reached[0]) + 1
+                states, sigmas, controls = states[:last], sigmas[:last], controls[:last]
+            nodes_q.append(states[-1])
+            nodes_sigma.append(sigmas[-1])
+            parent.append(i)
+            edges.append((states, controls))
+            depth.append(depth[i] + len(controls))
+            metrics.append(metrics_at(states[-1:], sigmas[-1])[0])
+            distance = float(np.sum(scaled(np.asarray(target_pose) - states[-1, 2:]) ** 2))
+            if solved or distance < best_distance:
+                best, best_distance = len(nodes_q) - 1, distance
+        return solved, best
+
+    solved, best = grow(goal, threshold)
     path_states, path_controls, node = [], [], best
     while node > 0:
         path_states.insert(0, edges[node][0])
@@ -348,8 +377,10 @@ class GlobalController(RecedingHorizonController):
     receding-horizon iLQR through the path's poses: every ``replan_every`` steps, from the env's
     state, to the path's pose ``horizon`` steps ahead of the steps taken (the goal once the
     path ends), from two starts, the path's own commands (the heuristic push once it has
-    ended) and the last plan shifted; the plan of lower cost is kept.  ``search_result``:
-    the episode's search; ``planning_time_s`` includes its time."""
+    ended) and the last plan shifted; the plan of lower cost is kept.  With ``entry`` > 0 the
+    search aims at the entry pose (``entry_pose``), and after the path the tracking goes there
+    first, then to the goal.  ``search_result``: the episode's search; ``planning_time_s``
+    includes its time."""
 
     def __init__(self, env, replan_every: int = 10, options: Optional[GlobalOptions] = None, **changes):
         self.options = updated(GlobalOptions, options, "global planner", **changes)
@@ -358,6 +389,7 @@ class GlobalController(RecedingHorizonController):
     def reset(self) -> None:
         super().reset()
         self.search_result: Optional[SearchResult] = None
+        self._entry: Optional[np.ndarray] = None
 
     @property
     def planning_time_s(self) -> float:
@@ -369,10 +401,13 @@ class GlobalController(RecedingHorizonController):
         q, horizon, rho = base.q, self.options.horizon, self.options.final_rho or base.rho
         params = base.params.replace(rho=rho)
         if self.search_result is None:
-            self.search_result = search(params, q, task_goal(self.env, q), self.options, base.config.success_threshold)
+            goal = task_goal(self.env, q)
+            self._entry = entry_pose(params, goal, self.options.entry)
+            self.search_result = search(params, q, goal if self._entry is None else self._entry, self.options,
+                                        base.config.success_threshold)
         path, k = self.search_result, self._steps
         ahead = k + horizon
-        goal = path.states[ahead, 2:] if ahead < len(path.controls) else task_goal(self.env, q)
+        goal = path.states[ahead, 2:] if ahead < len(path.controls) else self._after_path(q)
         zeros = np.zeros((horizon, 2))
         guess = (np.vstack([path.controls[k:], zeros])[:horizon] if k < len(path.controls)
                  else heuristic_controls(params, q, goal, horizon))
@@ -381,3 +416,13 @@ class GlobalController(RecedingHorizonController):
                        self.options, final_rho=rho)
         best = int(np.argmin(result.cost))
         return Plan(result.actions[best], result.controls[best], float(result.cost[best]), result.wall_time_s)
+
+    def _after_path(self, q) -> np.ndarray:
+        """The goal once the path has ended: the entry pose until the block is within
+        ``entry_tolerance`` of it (once), then the task's goal."""
+        if self._entry is not None:
+            error = q[2:] - self._entry
+            angle = abs((error[2] + math.pi) % (2 * math.pi) - math.pi)
+            if np.linalg.norm(error[:2]) <= self.options.entry_tolerance[0] and angle <= self.options.entry_tolerance[1]:
+                self._entry = None
+        return task_goal(self.env, q) if self._entry is None else self._entry

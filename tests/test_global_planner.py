@@ -48,6 +48,7 @@ def test_the_controller_is_named():
 @pytest.mark.parametrize("change", [
     dict(rho_smooth=0.0), dict(extensions=0), dict(goal_bias=1.5), dict(contact_prob=-0.1), dict(metric_eps=-1.0),
     dict(handoff=2.0), dict(approach_bias=0.9), dict(neighbours=0), dict(seed=-1), dict(search_time_s=0.0), dict(extend_steps=2.5), dict(horizon=0),
+    dict(entry=-0.1), dict(entry_tolerance=(0.005,)), dict(entry_tolerance=(0.005, 0.0)),
 ])
 def test_bad_options_are_refused_by_name(change):
     name = next(iter(change))
@@ -58,3 +59,26 @@ def test_bad_options_are_refused_by_name(change):
 def test_unknown_options_are_refused():
     with pytest.raises(ValueError, match="bogus"):
         GLOBAL.replace(bogus=1)
+
+
+def test_the_entry_pose_lies_straight_out_of_the_slots_pocket_and_the_tracking_passes_it_once():
+    import gymnasium as gym
+
+    from logpush_env import hard_tasks as H
+    from logpush_env.registration import HARD_ID
+    from planners.global_rrt import GlobalController, entry_pose
+
+    slot = H.kind_params("slot")
+    goal = H.slot_geometry(slot)[0]
+    np.testing.assert_allclose(entry_pose(slot, goal, 0.12), goal + [0.0, 0.12, 0.0], atol=1e-9)  # the pocket opens upwards
+    assert entry_pose(slot, goal, 0.0) is None and entry_pose(preset("pusht"), goal, 0.12) is None  # no entry, no world
+    env = gym.make(HARD_ID)
+    seed = next(s for s in range(2_000_000, 2_000_010) if H.kind_of(s) == "slot")
+    env.reset(seed=seed)
+    controller = GlobalController(env, entry=0.12, entry_tolerance=(0.005, 0.03))
+    controller._entry = entry = entry_pose(env.unwrapped.params, goal, 0.12)
+    far = np.array([0.0, 0.0, *(entry + [0.0, 0.006, 0.0])])  # 6 mm off: still the entry
+    np.testing.assert_array_equal(controller._after_path(far), entry)
+    near = np.array([0.0, 0.0, *(entry + [0.003, 0.0, 0.02])])  # within both tolerances: on to the goal, for good
+    np.testing.assert_allclose(controller._after_path(near)[:2], goal[:2])
+    np.testing.assert_allclose(controller._after_path(far)[:2], goal[:2])
