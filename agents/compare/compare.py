@@ -86,6 +86,7 @@ STORED_FOLDERS = {"ppo 10M": "{preset}_ppo_none_10M", "shac": "{preset}_shac",  
                   "student of shac selected, randomised": "student_{preset}_shacselected_random_state",  # teacher: gym-pusht 0-99
                   "student of near-hard shac, randomised": "student_{preset}_shacchosen_random_state",  # teacher: the near-hard sweep's, gym-pusht 0-99
                   "pixel student of shac best": "student_{preset}_shacbest_gym_pixels",
+                  "pixel student of near-hard shac, randomised": "student_{preset}_shacchosen_random_gym_pixels",
                   "pose reader + selected student": "reader_{preset}_shacselected_gym_pixels",  # frames, read as poses
                   "keypoint reader + selected student": "keypoints_{preset}_shacselected_gym_pixels",  # learned reading
                   "student of ilqr": "student_{preset}_ilqr_state",  # students of the batched iLQR MPC

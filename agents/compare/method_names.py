@@ -16,6 +16,7 @@ TEACHER_NAMES = ("dagger student", "dagger student pixels", "dagger student gym 
                  "diffusion teacher pixels", "student of shac best", "student of shac best, randomised",
                  "student of shac best, noise", "student of shac selected, randomised",
                  "student of near-hard shac, randomised", "student of ilqr", "pixel student of shac best",
+                 "pixel student of near-hard shac, randomised",
                  "pixel student of ilqr", "pose reader + selected student", "keypoint reader + selected student")  # imitation of a teacher (agents.teaching)
 METHOD_NAMES = (PLANNER_NAMES + SHOOTING_NAMES + GLOBAL_NAMES + RL_NAMES + LONG_RL_NAMES + COMPILED_RL_NAMES + FIRST_ORDER_NAMES + IMITATION_NAMES
                 + TEACHER_NAMES)

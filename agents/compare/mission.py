@@ -26,6 +26,7 @@ NOT_STORED_FOR_PUSHT = ("dagger student gym pixels", "shac 128 copies", "shac 16
                         "shac 16M, margin, chosen near-hard", "shac 16M, margin, chosen near-hard, seeds 5-9",
                         "student of shac best",
                         "student of shac best, randomised", "student of shac best, noise", "pixel student of shac best",
+                        "pixel student of near-hard shac, randomised",
                         "student of shac selected, randomised", "student of near-hard shac, randomised", "student of ilqr",
                         "pixel student of ilqr",
                         "pose reader + selected student", "keypoint reader + selected student")
@@ -35,6 +36,7 @@ MISSION_METHODS = tuple(n for n in METHOD_NAMES if n not in ("planner open-loop"
 WORLD_MISSION_METHODS = ("planner MPC", "iLQR MPC", "MPPI", "ppo", "ppo compiled", "shac", "shac 16M, margin, chosen near-hard",
                          "student of shac best",
                          "student of shac selected, randomised", "student of near-hard shac, randomised", "pixel student of shac best",
+                         "pixel student of near-hard shac, randomised",
                          "pose reader + selected student", "keypoint reader + selected student")  # stored for pusht_gym
 PRECISION_COST = {"w_position": 30, "w_angle": 30}  # the planners' cost in gym-pusht (docs/gym_pusht.md)
 WORLDS = ("logpush", "gym-pusht")

@@ -48,6 +48,7 @@ BLOCKS = (
                                      "student_pusht_gym_shacselected_random_state",
                                      "student_pusht_gym_shacchosen_random_state",
                                      "student_pusht_gym_shacbest_gym_pixels",
+                                     "student_pusht_gym_shacchosen_random_gym_pixels",
                                      "student_pusht_gym_ilqr_state"),
         columns=("student", "teacher", "lever", "samples", "training", "test"))),
     ("docs/imitation.md", "gym-pusht frames", tables.frame_style_table),
