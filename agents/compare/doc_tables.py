@@ -788,16 +788,19 @@ def hard_suite_table(root=".") -> str:
 
 
 HARD_WALL_SWEEPS = (("SHAC", "hard_wall_shac"), ("compiled PPO (rejax)", "hard_wall_ppo_rejax"))  # (learner, sweep)
+HARD_SEED_SWEEPS = tuple((f"{learner}, {kind}", f"hard_{kind}_{sweep}") for kind in ("wall", "obstacle", "slot")
+                         for learner, sweep in (("SHAC", "shac"), ("compiled PPO (rejax)", "ppo_rejax")))
 
 
-def hard_wall_seeds_table(root=".") -> str:
-    """docs/rl.md's table of the learners' seeds on the wall kind (HARD_WALL_SWEEPS' summary.json:
-    ``logpush evaluate`` of each sweep on ``hard_wall/test``): per seed the tasks solved and the
-    mean final coverage, the success IQM and the training wall time per seed."""
-    sweeps = [(learner, stored_sweep(root, name)) for learner, name in HARD_WALL_SWEEPS]
+def hard_seeds_table(root=".") -> str:
+    """docs/rl.md's table of the learners' seeds per hard kind (the stored sweeps of HARD_SEED_SWEEPS,
+    their summary.json: ``logpush evaluate`` of each sweep on ``hard_<kind>/test``): per seed the
+    tasks solved and the mean final coverage, the success IQM and the training wall time per seed."""
+    sweeps = [(learner, stored_sweep(root, name)) for learner, name in HARD_SEED_SWEEPS
+              if (Path(root) / MODELS / name / "summary.json").is_file()]
     return markdown_table([
-        ("learner", itemgetter(0)), ("seeds", lambda r: ", ".join(map(str, r[1]["seeds"]))),
-        ("env steps per seed", lambda r: f"{r[1]['runs'][0]['env_steps']:,}"),
+        ("learner, kind", itemgetter(0)), ("seeds", lambda r: ", ".join(map(str, r[1]["seeds"]))),
+        ("env steps per seed", lambda r: ", ".join(dict.fromkeys(f"{x['env_steps']:,}" for x in r[1]["runs"]))),
         ("test tasks solved per seed", lambda r: ", ".join(f"{round(x['success_rate'] * x['n_tasks'])} of {x['n_tasks']}"
                                                            for x in r[1]["per_seed"])),
         ("final coverage, mean, per seed", lambda r: ", ".join(f"{x['final_coverage_mean']:.2f}" for x in r[1]["per_seed"])),

@@ -66,7 +66,7 @@ BLOCKS = (
     ("docs/data_engine.md", "planner demonstrations", tables.planner_demos_table),
     ("docs/data_engine.md", "acting settings", tables.acting_study_table),
     ("docs/environment_contact.md", "hard suite", tables.hard_suite_table),
-    ("docs/rl.md", "hard wall seeds", tables.hard_wall_seeds_table),
+    ("docs/rl.md", "hard seeds", tables.hard_seeds_table),
     ("docs/data_engine.md", "data engine benchmark", tables.data_engine_table),
 )
 FIGURES = (("docs/data_engine/dp_scaling.png", tables.planner_demos_figure),
