@@ -49,7 +49,7 @@ STYLES = {  # display name -> (colour, marker): planners squares and diamonds, l
     "pose reader + selected student": ("#7b4173", "P"),
     "keypoint reader + selected student": ("#ce6dbd", "P"),
     "pixel student of shac best": ("#9c9ede", "P"),
-    "pixel student of near-hard shac, randomised": ("#6b6ecf", "D"),
+    "pixel student of near-hard shac, randomised": ("#de9ed6", "D"),
     "student of ilqr": ("#ad494a", "P"),
     "pixel student of ilqr": ("#843c39", "P"),
 }
