@@ -295,70 +295,59 @@ def search(params, q0, goal, options: GlobalOptions, threshold: float = 0.95) ->
     metrics = [metrics_at(q0[None], sigma0)[0]]
     no_moves = np.zeros((options.route_steps, 2))
     out = np.array([*approach(params, goal), 0.0])
-    made = 0
 
     def scaled(diff):
         diff = np.array(diff, float)
         diff[..., 2] = (diff[..., 2] + math.pi) % (2 * math.pi) - math.pi
         return diff * np.asarray(S)
 
-    def grow(target_pose, cover_to: float) -> tuple:
-        """Extend the tree until a step covers ``target_pose`` to ``cover_to`` or the budget
-        ends: (reached, the node reached or else the nearest to ``target_pose``)."""
-        nonlocal made
-        reach = [float(np.sum(scaled(np.asarray(target_pose) - q[2:]) ** 2)) for q in nodes_q]
-        best, solved = int(np.argmin(reach)), False
-        best_distance = reach[best]
-        aim = jnp.asarray(target_pose, jnp.float64)
-        while made < options.extensions and not solved:
-            if options.search_time_s is not None and time.perf_counter() - tic > options.search_time_s:
-                break
-            made += 1
-            draw = rng.random()
-            if draw < options.goal_bias:
-                target = np.asarray(target_pose, float)
-            elif draw < options.goal_bias + options.approach_bias:
-                target = np.asarray(target_pose, float) + rng.uniform(0.0, options.approach_length) * out
-            else:
-                target = free_pose(params, rng, options.region)
-            open_nodes = np.flatnonzero(np.asarray(depth) < options.max_path_steps)
-            e = scaled(target - np.array([nodes_q[i][2:] for i in open_nodes]))
-            moves, used = no_moves, 0
-            longer = 1.0 + options.depth_weight * np.asarray(depth)[open_nodes] / options.max_path_steps
-            if rng.random() < options.contact_prob:
-                nearest = np.argsort(np.sum(e * e, axis=1) * longer)[: options.neighbours]
-                i = int(open_nodes[rng.choice(nearest)])
-                q = nodes_q[i]
-                pushers = placements(params, q[2:], rng, options.contacts)
-                if len(pushers):
-                    candidates = np.hstack([pushers, np.repeat(q[None, 2:], len(pushers), 0)])
-                    m = metrics_at(candidates, nodes_sigma[i])
-                    d = scaled(target - q[2:])
-                    pick = pushers[int(np.argmin(np.einsum("i,nij,j->n", d, m, d)))]
-                    moves = follow(route(params, q[2:], q[:2], pick), q[:2], float(params.u_max), options.route_steps)
-                    used = int(np.max(np.flatnonzero(np.any(moves != 0, axis=1)), initial=-1)) + 1
-            else:
-                m = np.array([metrics[i] for i in open_nodes])
-                i = int(open_nodes[np.argmin(np.einsum("ni,nij,nj->n", e, m, e) * longer)])
-            states, sigmas, controls, cover = (np.asarray(a)[: used + options.extend_steps] for a in extend_fn(
-                ps, params, jnp.asarray(nodes_q[i]), jnp.asarray(nodes_sigma[i]), jnp.asarray(moves), used,
-                jnp.asarray(target), aim, S, damping))
-            reached = np.flatnonzero(cover >= cover_to)
-            if len(reached):
-                solved, last = True, int(reached[0]) + 1
-                states, sigmas, controls = states[:last], sigmas[:last], controls[:last]
-            nodes_q.append(states[-1])
-            nodes_sigma.append(sigmas[-1])
-            parent.append(i)
-            edges.append((states, controls))
-            depth.append(depth[i] + len(controls))
-            metrics.append(metrics_at(states[-1:], sigmas[-1])[0])
-            distance = float(np.sum(scaled(np.asarray(target_pose) - states[-1, 2:]) ** 2))
-            if solved or distance < best_distance:
-                best, best_distance = len(nodes_q) - 1, distance
-        return solved, best
-
-    solved, best = grow(goal, threshold)
+    best, best_distance, solved, made = 0, float(np.sum(scaled(np.asarray(goal) - q0[2:]) ** 2)), False, 0
+    while made < options.extensions and not solved:
+        if options.search_time_s is not None and time.perf_counter() - tic > options.search_time_s:
+            break
+        made += 1
+        draw = rng.random()
+        if draw < options.goal_bias:
+            target = np.asarray(goal, float)
+        elif draw < options.goal_bias + options.approach_bias:
+            target = np.asarray(goal, float) + rng.uniform(0.0, options.approach_length) * out
+        else:
+            target = free_pose(params, rng, options.region)
+        open_nodes = np.flatnonzero(np.asarray(depth) < options.max_path_steps)
+        e = scaled(target - np.array([nodes_q[i][2:] for i in open_nodes]))
+        moves, used = no_moves, 0
+        longer = 1.0 + options.depth_weight * np.asarray(depth)[open_nodes] / options.max_path_steps
+        if rng.random() < options.contact_prob:
+            nearest = np.argsort(np.sum(e * e, axis=1) * longer)[: options.neighbours]
+            i = int(open_nodes[rng.choice(nearest)])
+            q = nodes_q[i]
+            pushers = placements(params, q[2:], rng, options.contacts)
+            if len(pushers):
+                candidates = np.hstack([pushers, np.repeat(q[None, 2:], len(pushers), 0)])
+                m = metrics_at(candidates, nodes_sigma[i])
+                d = scaled(target - q[2:])
+                pick = pushers[int(np.argmin(np.einsum("i,nij,j->n", d, m, d)))]
+                moves = follow(route(params, q[2:], q[:2], pick), q[:2], float(params.u_max), options.route_steps)
+                used = int(np.max(np.flatnonzero(np.any(moves != 0, axis=1)), initial=-1)) + 1
+        else:
+            m = np.array([metrics[i] for i in open_nodes])
+            i = int(open_nodes[np.argmin(np.einsum("ni,nij,nj->n", e, m, e) * longer)])
+        states, sigmas, controls, cover = (np.asarray(a)[: used + options.extend_steps] for a in extend_fn(
+            ps, params, jnp.asarray(nodes_q[i]), jnp.asarray(nodes_sigma[i]), jnp.asarray(moves), used,
+            jnp.asarray(target), goal_j, S, damping))
+        reached = np.flatnonzero(cover >= threshold)
+        if len(reached):
+            solved, last = True, int(reached[0]) + 1
+            states, sigmas, controls = states[:last], sigmas[:last], controls[:last]
+        nodes_q.append(states[-1])
+        nodes_sigma.append(sigmas[-1])
+        parent.append(i)
+        edges.append((states, controls))
+        depth.append(depth[i] + len(controls))
+        metrics.append(metrics_at(states[-1:], sigmas[-1])[0])
+        distance = float(np.sum(scaled(np.asarray(goal) - states[-1, 2:]) ** 2))
+        if solved or distance < best_distance:
+            best, best_distance = len(nodes_q) - 1, distance
     path_states, path_controls, node = [], [], best
     while node > 0:
         path_states.insert(0, edges[node][0])

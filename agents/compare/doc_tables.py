@@ -787,7 +787,6 @@ def hard_suite_table(root=".") -> str:
     ], rows)
 
 
-HARD_WALL_SWEEPS = (("SHAC", "hard_wall_shac"), ("compiled PPO (rejax)", "hard_wall_ppo_rejax"))  # (learner, sweep)
 HARD_SEED_SWEEPS = tuple((f"{learner}, {kind}", f"hard_{kind}_{sweep}") for kind in ("wall", "obstacle", "slot")
                          for learner, sweep in (("SHAC", "shac"), ("compiled PPO (rejax)", "ppo_rejax")))
 
@@ -810,11 +809,11 @@ def hard_seeds_table(root=".") -> str:
 
 
 def hard_wall_curves_figure(root, path) -> Path:
-    """The wall kind's validation coverage curves of HARD_WALL_SWEEPS (``curves.plot_learning_curves``)."""
+    """The wall kind's validation coverage curves of its HARD_SEED_SWEEPS (``curves.plot_learning_curves``)."""
     from ..evaluation.curves import plot_learning_curves
 
-    return plot_learning_curves([Path(root) / MODELS / name for _, name in HARD_WALL_SWEEPS], path,
-                                key="final_coverage_mean")
+    return plot_learning_curves([Path(root) / MODELS / name for _, name in HARD_SEED_SWEEPS if name.startswith("hard_wall_")],
+                                path, key="final_coverage_mean")
 
 
 def hard_planner_runs(root) -> tuple:
