@@ -126,9 +126,9 @@ def kill_and_rerun():
     return run
 
 
-# modules whose tests share nothing in-process (each runs its own mission): left ungrouped, so
-# that their long tests, scheduled last (the fewest tests per group go last), spread over the workers
-UNGROUPED = {"test_mission"}
+# modules whose long tests share nothing in-process (each runs its own mission, or kills and reruns
+# its own command): left ungrouped, so that those tests spread over the workers
+UNGROUPED = {"test_mission", "test_resume"}
 
 
 def pytest_collection_modifyitems(items):

@@ -650,6 +650,21 @@ def teacher_study_figure(root, path) -> Path:
     return study_figure(study_rows(root), path)
 
 
+TEACHER_LABELS = "docs/imitation_teacher/labels.csv"  # benchmarks/teacher_labels.py --csv
+
+
+def teacher_labels_table(root=".") -> str:
+    """docs/imitation.md's table of how learnable each teacher's labels are (``teaching.label_study``)."""
+    path = Path(root) / TEACHER_LABELS
+    rows = read_csv(path) if path.is_file() else []
+    return markdown_table([("teacher", itemgetter("what")), field("states", "states", ",.0f"),
+                           field("label change per 1 mm, median", "sensitivity_median", ".4f"),
+                           field("mean", "sensitivity_mean", ".3f"), field("student's fit: train", "fit_train", ".4f"),
+                           field("held out", "fit_held_out", ".3f"), field("saturated", "saturated", ".2f"),
+                           field("wall s", "wall_s", ",.0f")],
+                          rows, ["---", "---:", "---:", "---:", "---:", "---:", "---:", "---:"])
+
+
 def augment_study_table(root=".") -> str:
     """docs/imitation.md's table of the pixel students of one budget under each frame augmentation,
     judged on gym-pusht's selection episodes (``teaching.teacher_study.AUGMENT_VARIANTS``)."""

@@ -55,6 +55,7 @@ BLOCKS = (
     ("docs/imitation.md", "teacher imitation", tables.teacher_table),
     ("docs/imitation.md", "teacher data", tables.teacher_data_table),
     ("docs/imitation.md", "teacher variants", tables.teacher_study_table),
+    ("docs/imitation.md", "teacher labels", tables.teacher_labels_table),
     ("docs/imitation.md", "pixel augmentation", tables.augment_study_table),
     ("docs/rl.md", "10M seeds", partial(tables.seeds_table, name="pusht_ppo_none_10M")),
     ("docs/rl.md", "compiled sweeps", partial(tables.sweep_table, names=tables.COMPILED_SWEEPS)),

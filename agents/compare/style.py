@@ -47,6 +47,7 @@ STYLES = {  # display name -> (colour, marker): planners squares and diamonds, l
     "student of shac selected, randomised": ("#e7969c", "D"),
     "student of near-hard shac, randomised": ("#a55194", "D"),
     "pose reader + selected student": ("#7b4173", "P"),
+    "pose reader + near-hard student": ("#7b4173", "D"),
     "keypoint reader + selected student": ("#ce6dbd", "P"),
     "pixel student of shac best": ("#9c9ede", "P"),
     "pixel student of near-hard shac, randomised": ("#de9ed6", "D"),

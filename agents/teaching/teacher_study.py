@@ -11,6 +11,7 @@ rollouts only), the measure of how learnable the labels are.
 from __future__ import annotations
 
 import json
+import textwrap
 from pathlib import Path
 
 from ..imitation.demo_scaling import EVAL_DIR
@@ -79,19 +80,19 @@ def study_figure(rows, path, title: str = "One DAgger student, one label budget,
 
     from ..evaluation.figures import save_figure
 
-    fig, ax = plt.subplots(figsize=(7.5, 3.8))
-    x = range(len(rows))
+    fig, ax = plt.subplots(figsize=(8.0, 1.8 + 0.55 * len(rows)))
+    y = list(range(len(rows)))[::-1]  # the first variant on top
     success = [r["gym_success"] or 0.0 for r in rows]
     low = [s - (r["gym_ci"] or (s, s))[0] for s, r in zip(success, rows)]
     high = [(r["gym_ci"] or (s, s))[1] - s for s, r in zip(success, rows)]
-    ax.bar(x, success, yerr=[low, high], color="#4c78a8", capsize=3, label="student in gym-pusht")
-    ax.set(ylim=(0, 1.05), ylabel="student success in gym-pusht", xticks=list(x),
-           title=title.format(n=len(rows)))
-    ax.set_xticklabels([r["variant"].replace(", ", ",\n") for r in rows], fontsize=7)
-    loss = ax.twinx()
-    loss.semilogy(list(x), [r["loss_teacher_states"] for r in rows], "o", color="#e45756",
+    ax.barh(y, success, xerr=[low, high], color="#4c78a8", capsize=3, label="student in gym-pusht")
+    ax.set(xlim=(0, 1.05), xlabel="student success in gym-pusht", yticks=y)
+    ax.set_yticklabels([textwrap.fill(r["variant"], 42) for r in rows], fontsize=7)
+    loss = ax.twiny()
+    loss.semilogx([r["loss_teacher_states"] for r in rows], y, "o", color="#e45756",
                   label="training loss on the teacher's states")
-    loss.set_ylabel("training loss, round 0 (log)", color="#e45756")
+    loss.set_xlabel("training loss, round 0 (log)", color="#e45756")
+    fig.suptitle(title.format(n=len(rows)), fontsize=10)
     handles = [h for a in (ax, loss) for h in a.get_legend_handles_labels()[0]]
-    ax.legend(handles, [h.get_label() for h in handles], fontsize=7, loc="center right")
+    ax.legend(handles, [h.get_label() for h in handles], fontsize=7, ncol=2, loc="upper center", bbox_to_anchor=(0.5, -0.16))
     return save_figure(fig, path, dpi=120)
