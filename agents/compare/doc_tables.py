@@ -116,7 +116,8 @@ README_METHODS = ("planner MPC", "iLQR MPC", "MPPI", "global planner", "ppo", "p
                   "sac compiled", "shac",
                   "shac 16M, margin, chosen near-hard", "diffusion", "dagger student",
                   "student of shac selected, randomised", "student of near-hard shac, randomised", "pixel student of shac best",
-                  "pixel student of near-hard shac, randomised", "keypoint reader + selected student")  # the README's rows
+                  "pixel student of near-hard shac, randomised", "pose reader + near-hard student",
+                  "keypoint reader + selected student")  # the README's rows
 
 
 def headline_compute(row: dict) -> str:
