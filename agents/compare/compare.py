@@ -89,6 +89,7 @@ STORED_FOLDERS = {"ppo 10M": "{preset}_ppo_none_10M", "shac": "{preset}_shac",  
                   "pixel student of near-hard shac, randomised": "student_{preset}_shacchosen_random_gym_pixels",
                   "pose reader + selected student": "reader_{preset}_shacselected_gym_pixels",  # frames, read as poses
                   "pose reader + near-hard student": "reader_{preset}_shacchosen_gym_pixels",
+                  "keypoint reader + near-hard student": "keypoints_{preset}_shacchosen_gym_pixels",
                   "keypoint reader + selected student": "keypoints_{preset}_shacselected_gym_pixels",  # learned reading
                   "student of ilqr": "student_{preset}_ilqr_state",  # students of the batched iLQR MPC
                   "pixel student of ilqr": "student_{preset}_ilqr_gym_pixels"}

@@ -824,11 +824,12 @@ def hard_seeds_table(root=".") -> str:
     ], sweeps)
 
 
-def hard_wall_curves_figure(root, path) -> Path:
-    """The wall kind's validation coverage curves of its HARD_SEED_SWEEPS (``curves.plot_learning_curves``)."""
+def hard_curves_figure(root, path, kind: str) -> Path:
+    """The validation coverage curves of ``kind``'s stored HARD_SEED_SWEEPS (``curves.plot_learning_curves``)."""
     from ..evaluation.curves import plot_learning_curves
 
-    return plot_learning_curves([Path(root) / MODELS / name for _, name in HARD_SEED_SWEEPS if name.startswith("hard_wall_")],
+    return plot_learning_curves([Path(root) / MODELS / name for _, name in HARD_SEED_SWEEPS
+                                 if name.startswith(f"hard_{kind}_") and (Path(root) / MODELS / name).is_dir()],
                                 path, key="final_coverage_mean")
 
 

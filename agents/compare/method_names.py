@@ -18,7 +18,7 @@ TEACHER_NAMES = ("dagger student", "dagger student pixels", "dagger student gym 
                  "student of near-hard shac, randomised", "student of ilqr", "pixel student of shac best",
                  "pixel student of near-hard shac, randomised",
                  "pixel student of ilqr", "pose reader + selected student", "pose reader + near-hard student",
-                 "keypoint reader + selected student")  # imitation of a teacher (agents.teaching)
+                 "keypoint reader + selected student", "keypoint reader + near-hard student")  # imitation of a teacher (agents.teaching)
 METHOD_NAMES = (PLANNER_NAMES + SHOOTING_NAMES + GLOBAL_NAMES + RL_NAMES + LONG_RL_NAMES + COMPILED_RL_NAMES + FIRST_ORDER_NAMES + IMITATION_NAMES
                 + TEACHER_NAMES)
 METHOD_GROUPS = {"all": METHOD_NAMES, "planner": PLANNER_NAMES, "shooting": SHOOTING_NAMES, "global": GLOBAL_NAMES,

@@ -29,14 +29,15 @@ NOT_STORED_FOR_PUSHT = ("dagger student gym pixels", "shac 128 copies", "shac 16
                         "pixel student of near-hard shac, randomised",
                         "student of shac selected, randomised", "student of near-hard shac, randomised", "student of ilqr",
                         "pixel student of ilqr",
-                        "pose reader + selected student", "pose reader + near-hard student", "keypoint reader + selected student")
+                        "pose reader + selected student", "pose reader + near-hard student", "keypoint reader + selected student",
+                        "keypoint reader + near-hard student")
 MISSION_METHODS = tuple(n for n in METHOD_NAMES if n not in ("planner open-loop", "ppo+curriculum", "sac+curriculum",
                                                               "global planner")  # its search per task: on request (--methods)
                         + NOT_STORED_FOR_PUSHT)
 WORLD_MISSION_METHODS = ("planner MPC", "iLQR MPC", "MPPI", "ppo", "ppo compiled", "shac 16M, margin, chosen near-hard",
                          "student of near-hard shac, randomised", "pixel student of near-hard shac, randomised",
-                         "pose reader + near-hard student", "keypoint reader + selected student")  # stored for pusht_gym: SHAC
-# and its students from the sweep chosen near-hard (the keypoint reader's student: the earlier selected teacher)
+                         "pose reader + near-hard student", "keypoint reader + near-hard student")  # stored for pusht_gym:
+# SHAC and its students from the sweep chosen near-hard
 PRECISION_COST = {"w_position": 30, "w_angle": 30}  # the planners' cost in gym-pusht (docs/gym_pusht.md)
 WORLDS = ("logpush", "gym-pusht")
 MISSION_WORKERS = 4  # at most: worker processes side by side (each imports and compiles anew)

@@ -76,7 +76,8 @@ FIGURES = (("docs/data_engine/dp_scaling.png", tables.planner_demos_figure),
            ("docs/race/pusht.png", partial(race_figure, preset="pusht")),
            ("docs/race/pusht_gym.png", partial(race_figure, preset="pusht_gym")),
            ("docs/gym_pusht/near_hard.png", tables.near_hard_figure),
-           ("docs/hard/wall_learning_curves.png", tables.hard_wall_curves_figure))  # (path, draw(root, path)): redrawn
+           *((f"docs/hard/{kind}_learning_curves.png", partial(tables.hard_curves_figure, kind=kind))
+             for kind in tables.HARD_KINDS))  # (path, draw(root, path)): redrawn
 
 
 def markers(name: str) -> tuple:

@@ -49,6 +49,7 @@ STYLES = {  # display name -> (colour, marker): planners squares and diamonds, l
     "pose reader + selected student": ("#7b4173", "P"),
     "pose reader + near-hard student": ("#7b4173", "D"),
     "keypoint reader + selected student": ("#ce6dbd", "P"),
+    "keypoint reader + near-hard student": ("#ce6dbd", "D"),
     "pixel student of shac best": ("#9c9ede", "P"),
     "pixel student of near-hard shac, randomised": ("#de9ed6", "D"),
     "student of ilqr": ("#ad494a", "P"),
