@@ -768,8 +768,9 @@ def bootstrap_table(root=".") -> str:
 
 
 HARD_PLANNERS = Path("docs/hard/planners.csv")  # benchmarks/hard_suite.py --csv
-HARD_LEARNERS = (("compiled PPO (rejax), one policy per kind", "hard_{kind}_ppo_rejax", "ppo compiled"),)
-# (method, models/ folder of each kind, its compare name)
+HARD_LEARNERS = (("compiled PPO (rejax), one policy per kind", "hard_{kind}_ppo_rejax", "ppo compiled"),
+                 ("SHAC, one policy per kind", "hard_{kind}_shac", "shac"))
+# (method, models/ folder of each kind, its compare name): rows where every kind has the seed
 HARD_KINDS = ("obstacle", "wall", "slot")
 HARD_PLANNER_NAMES = {"ilqr": "iLQR MPC", "mppi": "MPPI", "ipopt": "planner MPC", "global": "global planner"}  # compare's names
 HARD_TITLE = "hard suite: the first `hard/test` tasks the planners ran (learners: one policy per kind, seeds pooled)"
@@ -871,6 +872,8 @@ def hard_summary(root=".") -> dict:
                                               planning_s_per_task=statistics.median(float(r["plan_time_s"]) for r in mine))
     for _, pattern, method in HARD_LEARNERS:
         runs = hard_seeds(root, pattern)
+        if not runs:
+            continue
         table[method] = row([r["success"] == "True" for seed in runs for rows in hard_episodes(root, pattern, seed).values()
                              for r in rows if int(r["seed"]) in seeds], runs=len(runs))
     return table
