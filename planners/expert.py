@@ -18,6 +18,10 @@ goals (n, 3) -> the controls (n, horizon, 2) m that a policy commands from them,
 student's own plan) it is policy-guided: each plan starts from the guide's controls as well as
 the heuristic, and the guide term (``ilqr.guide_cost``) keeps it near them (guided policy
 search, Levine and Koltun 2013; PLATO, Kahn et al. 2017).  Until a guide is set it plans unguided.
+With ``smooth_samples`` = M > 1 (and fresh, state-determined labels) a label is the mean of the
+labels at M translations of the whole scene (pusher and block moved together by draws of
+N(0, ``smooth_sigma``^2) m per axis, the goal kept; the same draws for every state, all planned
+in the one batched call): a randomised smoothing of the teacher.
 """
 from __future__ import annotations
 
@@ -34,6 +38,14 @@ from .options import updated
 from .plan import target_goal
 
 
+def translated_scene(q, shift) -> np.ndarray:
+    """Configurations ``q`` (n, nq) with pusher and block both moved by ``shift`` (n, 2) m."""
+    q = np.array(q, float)
+    q[:, 0:2] += shift
+    q[:, 2:4] += shift
+    return q
+
+
 class ILQRExpert:
     """iLQR MPC on ``n`` copies of ``preset`` at ``rho`` (N m; the preset's by default).
     ``act_on_states(q (n, nq), goals (n, 3))`` -> actions (n, 2) in [-1, 1]; ``reset()``
@@ -45,12 +57,20 @@ class ILQRExpert:
     iterate = "planner"
 
     def __init__(self, preset: str, rho: float | None = None, replan_every: int = 10, warm_start: bool = True,
-                 guide_weight: float = 0.0, options=None, **changes):
+                 guide_weight: float = 0.0, smooth_samples: int = 1, smooth_sigma: float = 0.0, options=None, **changes):
         if isinstance(replan_every, bool) or not isinstance(replan_every, (int, np.integer)) or replan_every < 1:
             raise ValueError(f"replan_every must be an integer >= 1, got {replan_every!r}")
         if not isinstance(warm_start, bool):
             raise ValueError(f"warm_start must be True or False, got {warm_start!r}")
         check_number("guide_weight", guide_weight, strict=False)
+        if isinstance(smooth_samples, bool) or not isinstance(smooth_samples, (int, np.integer)) or smooth_samples < 1:
+            raise ValueError(f"smooth_samples must be an integer >= 1, got {smooth_samples!r}")
+        check_number("smooth_sigma", smooth_sigma, strict=False)
+        if smooth_samples > 1 and (replan_every != 1 or warm_start or guide_weight):
+            raise ValueError("smooth_samples > 1 needs fresh, unguided labels: replan_every=1, warm_start=False, "
+                             f"guide_weight=0 (got {replan_every!r}, {warm_start!r}, {guide_weight!r})")
+        self.draws = (np.random.default_rng(0).normal(size=(int(smooth_samples), 2)) * float(smooth_sigma)
+                      if smooth_samples > 1 else None)
         from logpush_env.registration import ENV_IDS
 
         self.params = preset_params(preset) if rho is None else preset_params(preset, rho=rho)
@@ -69,6 +89,13 @@ class ILQRExpert:
 
     def act_on_states(self, q, goals) -> np.ndarray:
         q, goals = np.asarray(q, float), np.asarray(goals, float)
+        if self.draws is None:
+            return self._act(q, goals)
+        n, m = len(q), len(self.draws)
+        moved = np.concatenate([translated_scene(q, np.broadcast_to(d, (n, 2))) for d in self.draws])
+        return self._act(moved, np.tile(goals, (m, 1))).reshape(m, n, 2).mean(axis=0)
+
+    def _act(self, q, goals) -> np.ndarray:
         n, horizon = len(q), self.options.horizon
         if self._controls is None or self._index >= min(self.replan_every, horizon):  # a short plan ends first
             self._replan(q, goals, n, horizon)

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from agents.teaching import label_study as L
+from planners.expert import translated_scene
 
 RNG = np.random.default_rng(0)
 Q = np.column_stack([RNG.uniform(-0.2, 0.2, (200, 4)), RNG.uniform(-np.pi, np.pi, 200)])
@@ -22,7 +23,7 @@ def step(q, goals):
 
 def test_translation_moves_pusher_and_block_together_and_keeps_the_angle():
     shift = L.random_shifts(len(Q), 1e-3, seed=3)
-    moved = L.translated(Q, shift)
+    moved = translated_scene(Q, shift)
     np.testing.assert_allclose(np.linalg.norm(shift, axis=1), 1e-3)
     np.testing.assert_allclose(moved[:, 0:2] - Q[:, 0:2], shift)
     np.testing.assert_allclose(moved[:, 2:4] - moved[:, 0:2], Q[:, 2:4] - Q[:, 0:2], atol=1e-15)  # the pusher's place on the block

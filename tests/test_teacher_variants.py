@@ -63,6 +63,32 @@ def test_a_smoothed_teacher_plans_at_its_rho_and_is_executed_at_the_presets():
     assert not np.allclose(labels, hard, atol=1e-4)  # and not the preset's
 
 
+def test_a_label_smoothed_over_translations_is_the_mean_of_the_translated_scenes_labels():
+    """smooth_samples=M: the label is the mean of the fresh labels at the M translated scenes (its
+    draws), the same for the same state; M = 1 is the unsmoothed teacher; bad settings are refused."""
+    from planners.expert import translated_scene
+
+    fresh = dict(replan_every=1, warm_start=False, **OPTIONS)
+    smooth = load_teacher("ilqr", preset="box", planner_options=dict(smooth_samples=2, smooth_sigma=2e-3, **fresh))
+    plain = load_teacher("ilqr", preset="box", planner_options=fresh)
+    _, states = labels_along(plain, np.zeros((1, N, 2)))
+    env = make_batched("box", N, rho=plain.rho)
+    q, _, goals = env.layout.unpack_state(states[0])
+    label = smooth.act_on_states(q, goals)
+    moved = np.concatenate([translated_scene(q, np.broadcast_to(d, (N, 2))) for d in smooth.draws])
+    each = plain.act_on_states(moved, np.tile(goals, (2, 1))).reshape(2, N, 2)
+    np.testing.assert_allclose(label, each.mean(axis=0), atol=1e-9)
+    np.testing.assert_allclose(smooth.act_on_states(q, goals), label, atol=1e-12)  # a function of the state
+    assert np.abs(smooth.draws).max() > 0 and not np.allclose(each[0], each[1], atol=1e-6)
+    one = load_teacher("ilqr", preset="box", planner_options=dict(smooth_samples=1, smooth_sigma=2e-3, **fresh))
+    np.testing.assert_allclose(one.act_on_states(q, goals), plain.act_on_states(q, goals), atol=1e-12)
+    for bad, words in [(dict(smooth_samples=2, smooth_sigma=1e-3), "replan_every=1"),
+                       (dict(smooth_samples=0), "smooth_samples must be an integer >= 1, got 0"),
+                       (dict(smooth_samples=2, smooth_sigma=-1.0, replan_every=1, warm_start=False), "smooth_sigma")]:
+        with pytest.raises(ValueError, match=words):
+            load_teacher("ilqr", preset="box", planner_options=bad)
+
+
 def test_warm_start_must_be_a_boolean():
     with pytest.raises(ValueError, match="warm_start must be True or False, got 'no'"):
         load_teacher("ilqr", planner_options={"warm_start": "no"})

@@ -20,6 +20,8 @@ import time
 import numpy as np
 import torch
 
+from planners.expert import translated_scene
+
 from .student_training import DEFAULTS, train_round
 from .teacher import rollout_batch
 from ..imitation.student_policy import StudentPolicy
@@ -39,14 +41,6 @@ def teacher_states(teacher, seeds, n: int, every: int = 4, rho: float = 3.4e-5, 
     return qs[pick], goals[pick]
 
 
-def translated(q, shift) -> np.ndarray:
-    """Configurations ``q`` (n, nq) with pusher and block both moved by ``shift`` (n, 2) m."""
-    q = np.array(q, float)
-    q[:, 0:2] += shift
-    q[:, 2:4] += shift
-    return q
-
-
 def random_shifts(n: int, size: float, seed: int) -> np.ndarray:
     """``n`` translations (n, 2) of length ``size`` m in uniformly drawn directions."""
     d = np.random.default_rng(seed).normal(size=(n, 2))
@@ -61,7 +55,7 @@ def smoothed(label, m: int, sigma: float, seed: int = 1):
     draws = np.random.default_rng(seed).normal(size=(m, 2)) * sigma
 
     def average(q, goals):
-        return np.mean([label(translated(q, np.broadcast_to(d, (len(q), 2))), goals) for d in draws], axis=0)
+        return np.mean([label(translated_scene(q, np.broadcast_to(d, (len(q), 2))), goals) for d in draws], axis=0)
 
     return average
 
@@ -70,7 +64,7 @@ def sensitivity(label, q, goals, size: float = SHIFT, seed: int = 0) -> tuple:
     """(labels (n, 2) at ``q``, the median and mean |label change| under translations of
     ``size`` m in random directions)."""
     a = np.asarray(label(q, goals), float)
-    b = np.asarray(label(translated(q, random_shifts(len(q), size, seed)), goals), float)
+    b = np.asarray(label(translated_scene(q, random_shifts(len(q), size, seed)), goals), float)
     change = np.linalg.norm(a - b, axis=1)
     return a, float(np.median(change)), float(np.mean(change))
 
