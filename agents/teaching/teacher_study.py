@@ -24,6 +24,7 @@ VARIANTS = (  # (stored student, the teacher variant)
     ("student_pusht_gym_ilqrfresh_rho1e-4_state", "iLQR, state-determined, plans at rho 1e-4"),
     ("student_pusht_gym_ilqrguided_state", "iLQR, state-determined, policy-guided by the student (guide weight 1)"),
     ("student_pusht_gym_ilqrguided_w10_state", "iLQR, state-determined, policy-guided by the student (guide weight 10)"),
+    ("student_pusht_gym_ilqrsmooth_state", "iLQR, state-determined, averaged over 4 translations of 1 mm"),
 )
 AUGMENT_VARIANTS = (  # (stored pixel student, its augmentation): one small budget, the near-hard SHAC teacher
     ("student_pusht_gym_shacchosen_small_gym_pixels", "random shift 2 (the default)"),
