@@ -198,12 +198,15 @@ def main(argv=None) -> None:
     parser.add_argument("--rho-smooth", type=float, nargs="+", help="the global planner's rho_smooth (N m)")
     parser.add_argument("--extensions", type=int, help="the global planner's search budget")
     parser.add_argument("--entry", type=float, help="the global planner's entry distance (m; 0: none)")
+    parser.add_argument("--local-steps", type=int,
+                        help="seed the global planner's tree with this many steps of the local MPC's path")
     parser.add_argument("--search-only", action="store_true", help="the global planner's search alone")
     parser.add_argument("--csv", help="store each planner's rows in this CSV (docs/hard/planners.csv)")
     args = parser.parse_args(argv)
     seeds = args.seeds or get_suite(args.suite, args.tasks).seeds
     search = dict({"extensions": args.extensions} if args.extensions else {},
-                  **({"entry": args.entry} if args.entry is not None else {}))
+                  **({"entry": args.entry} if args.entry is not None else {}),
+                  **({"local_steps": args.local_steps} if args.local_steps is not None else {}))
     if args.rho_smooth and len(args.rho_smooth) > 1 and not args.search_only:
         parser.error("several --rho-smooth values need --search-only")
     if args.waypoints:

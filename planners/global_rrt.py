@@ -26,7 +26,11 @@ obstacles and inside the pusher's bound), at a node drawn from the ``neighbours`
 the plain scaled distance, are scored by the metric at that placement, the
 best one is reached around the block (``route``) and the extension pushes from it.  The
 search stops when a step covers the goal to the env's success threshold, or after
-``extensions`` extensions (or ``search_time_s``).  ``GlobalController`` then tracks the
+``extensions`` extensions (or ``search_time_s``).  With ``local_steps`` the tree is first
+seeded with the local MPC's own path (``local_rollout``: the tracking iLQR's receding-horizon
+MPC, simulated on the true step from the start), a chain of nodes every ``extend_steps``
+steps: where it reaches the goal the search ends there; where it stalls, the RRT grows from
+the chain's nodes as from any other.  ``GlobalController`` then tracks the
 path to that node (or to the node nearest the goal) with iLQR: every ``replan_every``
 steps the goal is the path's pose ``horizon`` steps ahead (the task's goal at the end),
 warm-started with the path's own commands.
@@ -49,13 +53,16 @@ from logpush_env.hard_tasks import TOUCH, block_shape, world_shapes
 
 from .checks import check_int, check_number
 from .controller import Plan, RecedingHorizonController
-from .ilqr import ILQROptions, dynamics, solve
+from .ilqr import ILQROptions, dynamics, receding_plan, solve
 from .initial_guess import ARC_STEP, CLEARANCE, follow, heuristic_controls
 from .options import updated
 from .plan import task_goal
 
 CONTACT_GAP = 2e-3  # m: a sampled pusher placement's gap to the block's outline
 SAMPLE_TRIES = 100  # uniform draws per free pose sample
+LOCAL_REPLAN = 10  # steps of each plan the simulated local MPC plays (the iLQR controller's default)
+LOCAL_STALL = 60  # steps: the simulated local MPC stops when they bring the block no nearer the goal
+STALL_GAIN = 0.05  # by this share of its best squared scaled distance before
 
 
 @dataclasses.dataclass(frozen=True)
@@ -75,7 +82,9 @@ class GlobalOptions(ILQROptions):
     m and rad) before the last push to the goal.  metric_eps: eps of the metric
     (scaled units).  damping: of the extension's least squares.  max_path_steps: nodes
     this many steps from the start are not extended.  region: m, the sampled block
-    positions' half width.  seed: of the sampling.
+    positions' half width.  local_steps: steps of the tracking iLQR's own MPC simulated from the
+    start on the true step (``local_rollout``), whose path seeds the tree (0: none).  seed: of
+    the sampling.
     """
 
     rho_smooth: float = 1e-3
@@ -97,12 +106,14 @@ class GlobalOptions(ILQROptions):
     entry: float = 0.0
     entry_tolerance: tuple = (0.005, 0.03)
     region: float = 0.3
+    local_steps: int = 0
     seed: int = 0
 
     def __post_init__(self):
         for name in ("extensions", "extend_steps", "route_steps", "contacts", "neighbours", "max_path_steps"):
             check_int(name, getattr(self, name))
         check_int("seed", self.seed, 0)
+        check_int("local_steps", self.local_steps, 0)
         for name in ("rho_smooth", "metric_eps", "damping", "region", "approach_length"):
             check_number(name, getattr(self, name))
         check_number("depth_weight", self.depth_weight, strict=False)
@@ -184,6 +195,56 @@ def edge(ps, pt, q, sigma, moves, used, target, goal, S, damping, steps: int):
 def compiled(steps: int):
     """``edge`` jitted for ``steps`` extension steps, and ``metric`` vmapped over configurations."""
     return jax.jit(lambda *a: edge(*a, steps=steps)), jax.jit(jax.vmap(metric, in_axes=(None, 0, None, None, None)))
+
+
+@lru_cache(maxsize=1)
+def executed():
+    """Jitted: ``controls`` (n, 2) m played from ``q`` with warm start ``sigma`` on the true
+    model; the states (n, 5), the warm starts after each step and each state's coverage."""
+
+    def run(pt, q, sigma, controls, goal):
+        def body(carry, u):
+            q, sigma = dynamics(pt, carry[0], u, carry[1])
+            return (q, sigma), (q, sigma)
+
+        _, (states, sigmas) = jax.lax.scan(body, (q, sigma), controls)
+        return states, sigmas, jax.vmap(lambda x: coverage(pt.boxes, x[2:], goal))(states)
+
+    return jax.jit(run)
+
+
+def scaled_error(diff, S) -> np.ndarray:
+    """A pose difference (..., 3) (m, m, rad) with its angle wrapped to [-pi, pi), times the
+    metric's scaling ``S`` (3,)."""
+    diff = np.array(diff, float)
+    diff[..., 2] = (diff[..., 2] + math.pi) % (2 * math.pi) - math.pi
+    return diff * np.asarray(S)
+
+
+def local_rollout(params, q0, goal, options: GlobalOptions, threshold: float):
+    """The tracking iLQR's own MPC (``ilqr.receding_plan``, re-planned every ``LOCAL_REPLAN``
+    steps) from ``q0`` (5,) to ``goal`` (3,), simulated on the true model ``params``, for at
+    most ``options.local_steps`` steps; it stops once a step covers the goal to
+    ``threshold``, or when in ``LOCAL_STALL`` steps the block's squared scaled distance to the
+    goal has not fallen below ``1 - STALL_GAIN`` of its best before.
+    Returns states (T, 5) after each step, their warm starts (T, n_rows), controls (T, 2) m
+    and coverages (T,)."""
+    run, S = executed(), scale(options)
+    q, sigma, tail = np.asarray(q0, float), np.zeros(params.n_rows), None
+    states, sigmas, controls, cover, distance = [], [], [], [], []
+    while len(controls) < options.local_steps:
+        plan = receding_plan(params, q, goal, tail, options, params.rho)
+        n = min(LOCAL_REPLAN, options.local_steps - len(controls))
+        xs, ss, cs = (np.asarray(a) for a in run(params, jnp.asarray(q), jnp.asarray(sigma),
+                                                    jnp.asarray(plan.controls[:n]), jnp.asarray(goal)))
+        states.extend(xs), sigmas.extend(ss), controls.extend(plan.controls[:n]), cover.extend(cs)
+        distance.extend(np.sum(scaled_error(np.asarray(goal) - xs[:, 2:], S) ** 2, axis=1))
+        q, sigma, tail = xs[-1], ss[-1], plan.controls[n:]
+        stalled = (len(distance) > LOCAL_STALL
+                   and min(distance[-LOCAL_STALL:]) > (1 - STALL_GAIN) * min(distance[:-LOCAL_STALL]))
+        if max(cs) >= threshold or stalled:
+            break
+    return np.array(states), np.array(sigmas), np.array(controls), np.array(cover)
 
 
 # --- contact sampling (numpy, shapely) ------------------------------------------------
@@ -275,7 +336,8 @@ def search(params, q0, goal, options: GlobalOptions, threshold: float = 0.95) ->
     """The RRT from ``q0`` (5,) to ``goal`` (x, y, theta) on ``params`` (its rho: the true
     step's; the linearisations at ``options.rho_smooth``), until a step covers the goal to
     ``threshold`` (the env's success threshold), or to ``options.handoff`` when that is lower;
-    the module docstring describes one extension."""
+    first seeded with ``local_rollout``'s path when ``options.local_steps`` > 0; the module
+    docstring describes one extension."""
     tic = time.perf_counter()
     threshold = min(threshold, options.handoff or threshold)
     rng = np.random.default_rng(options.seed)
@@ -296,12 +358,35 @@ def search(params, q0, goal, options: GlobalOptions, threshold: float = 0.95) ->
     no_moves = np.zeros((options.route_steps, 2))
     out = np.array([*approach(params, goal), 0.0])
 
-    def scaled(diff):
-        diff = np.array(diff, float)
-        diff[..., 2] = (diff[..., 2] + math.pi) % (2 * math.pi) - math.pi
-        return diff * np.asarray(S)
+    scaled = lambda diff: scaled_error(diff, S)
+    best, best_distance = 0, float(np.sum(scaled(np.asarray(goal) - q0[2:]) ** 2))
 
-    best, best_distance, solved, made = 0, float(np.sum(scaled(np.asarray(goal) - q0[2:]) ** 2)), False, 0
+    def grow(i, states, sigmas, controls, cover) -> bool:
+        """Add the edge from node ``i`` (cut at its first step that reaches ``threshold``);
+        whether it reached."""
+        nonlocal best, best_distance
+        reached = np.flatnonzero(cover >= threshold)
+        if len(reached):
+            last = int(reached[0]) + 1
+            states, sigmas, controls = states[:last], sigmas[:last], controls[:last]
+        nodes_q.append(states[-1])
+        nodes_sigma.append(sigmas[-1])
+        parent.append(i)
+        edges.append((states, controls))
+        depth.append(depth[i] + len(controls))
+        metrics.append(metrics_at(states[-1:], sigmas[-1])[0])
+        distance = float(np.sum(scaled(np.asarray(goal) - states[-1, 2:]) ** 2))
+        if len(reached) or distance < best_distance:
+            best, best_distance = len(nodes_q) - 1, distance
+        return bool(len(reached))
+
+    solved, made = False, 0
+    if options.local_steps:  # the local MPC's path, a chain of nodes every extend_steps steps
+        rollout = local_rollout(params, q0, goal, options, threshold)
+        for a in range(0, len(rollout[2]), options.extend_steps):
+            solved = grow(len(nodes_q) - 1, *(x[a : a + options.extend_steps] for x in rollout))
+            if solved:
+                break
     while made < options.extensions and not solved:
         if options.search_time_s is not None and time.perf_counter() - tic > options.search_time_s:
             break
@@ -335,19 +420,7 @@ def search(params, q0, goal, options: GlobalOptions, threshold: float = 0.95) ->
         states, sigmas, controls, cover = (np.asarray(a)[: used + options.extend_steps] for a in extend_fn(
             ps, params, jnp.asarray(nodes_q[i]), jnp.asarray(nodes_sigma[i]), jnp.asarray(moves), used,
             jnp.asarray(target), goal_j, S, damping))
-        reached = np.flatnonzero(cover >= threshold)
-        if len(reached):
-            solved, last = True, int(reached[0]) + 1
-            states, sigmas, controls = states[:last], sigmas[:last], controls[:last]
-        nodes_q.append(states[-1])
-        nodes_sigma.append(sigmas[-1])
-        parent.append(i)
-        edges.append((states, controls))
-        depth.append(depth[i] + len(controls))
-        metrics.append(metrics_at(states[-1:], sigmas[-1])[0])
-        distance = float(np.sum(scaled(np.asarray(goal) - states[-1, 2:]) ** 2))
-        if solved or distance < best_distance:
-            best, best_distance = len(nodes_q) - 1, distance
+        solved = grow(i, states, sigmas, controls, cover)
     path_states, path_controls, node = [], [], best
     while node > 0:
         path_states.insert(0, edges[node][0])

@@ -342,17 +342,25 @@ class ILQRController(RecedingHorizonController):
 
     def _replan(self) -> Plan:
         base = self.env.unwrapped
-        q, horizon = base.q, self.options.horizon
-        goal = task_goal(self.env, q)
-        zeros = np.zeros((horizon, 2))
-        fresh = heuristic_controls(base.params, q, goal, horizon) if self.guess == "heuristic" else zeros
-        if self._plan is None:
-            starts = [fresh, zeros]
-        else:
-            tail = self._plan.controls[self._index :]
-            starts = [np.vstack([tail, zeros[len(tail) :]]), fresh]
-        starts = starts if self.fresh else starts[:1]  # the same batch size every call: one compile
-        result = solve(base.params, np.repeat(q[None], len(starts), 0), np.repeat(goal[None], len(starts), 0),
-                       np.array(starts), self.options, final_rho=self.options.final_rho or base.rho)
-        best = int(np.argmin(result.cost))
-        return Plan(result.actions[best], result.controls[best], float(result.cost[best]), result.wall_time_s)
+        q = base.q
+        tail = None if self._plan is None else self._plan.controls[self._index :]
+        return receding_plan(base.params, q, task_goal(self.env, q), tail, self.options,
+                             self.options.final_rho or base.rho, self.fresh, self.guess)
+
+
+def receding_plan(params, q, goal, tail, options: ILQROptions, final_rho: float, fresh: bool = True,
+                  guess: str = "heuristic") -> Plan:
+    """One plan of the receding-horizon iLQR (``ILQRController``) from ``q`` (nq,) to ``goal``
+    (3,), in one batched call: from ``tail`` (the last plan's controls not yet played, (k, 2)
+    m, zeros appended; None at an episode's first plan) and, with ``fresh``, from the fresh
+    guess (the heuristic push, or zeros with ``guess="zeros"``); the first plan starts from the
+    fresh guess and from zero controls.  The cheaper plan, at ``final_rho``."""
+    horizon = options.horizon
+    zeros = np.zeros((horizon, 2))
+    first = heuristic_controls(params, q, goal, horizon) if guess == "heuristic" else zeros
+    starts = [first, zeros] if tail is None else [np.vstack([tail, zeros[len(tail) :]]), first]
+    starts = starts if fresh else starts[:1]  # the same batch size every call: one compile
+    result = solve(params, np.repeat(q[None], len(starts), 0), np.repeat(np.asarray(goal)[None], len(starts), 0),
+                   np.array(starts), options, final_rho=final_rho)
+    best = int(np.argmin(result.cost))
+    return Plan(result.actions[best], result.controls[best], float(result.cost[best]), result.wall_time_s)

@@ -8,7 +8,7 @@ import pytest
 
 from logpush_env.params import preset
 from planners import CONTROLLER_NAMES, GlobalOptions
-from planners.global_rrt import search
+from planners.global_rrt import local_rollout, search
 
 pytestmark = pytest.mark.xdist_group("global_planner")
 
@@ -49,11 +49,39 @@ def test_the_controller_is_named():
     dict(rho_smooth=0.0), dict(extensions=0), dict(goal_bias=1.5), dict(contact_prob=-0.1), dict(metric_eps=-1.0),
     dict(handoff=2.0), dict(approach_bias=0.9), dict(neighbours=0), dict(seed=-1), dict(search_time_s=0.0), dict(extend_steps=2.5), dict(horizon=0),
     dict(entry=-0.1), dict(entry_tolerance=(0.005,)), dict(entry_tolerance=(0.005, 0.0)),
+    dict(local_steps=-1), dict(local_steps=2.5),
 ])
 def test_bad_options_are_refused_by_name(change):
     name = next(iter(change))
     with pytest.raises(ValueError, match=name):
         GlobalOptions(**change)
+
+
+def test_seeded_with_the_local_mpc_the_search_is_its_path_and_that_path_is_the_controllers_in_the_env():
+    """In free space the local MPC reaches the hand-off: the seeded search is its path, with
+    no extension, and the ILQRController of the same options, played in the env, takes the
+    same states."""
+    import gymnasium as gym
+
+    from planners.ilqr import ILQRController
+
+    ilqr = dict(horizon=12, iterations=5, final_iterations=10)
+    options = GlobalOptions(local_steps=100, extensions=50, **ilqr)
+    q0, goal = np.array([-0.1, 0.0, 0.0, 0.0, -math.pi / 2]), np.array([0.08, 0.0, -math.pi / 2])
+    env = gym.make("logpush_env/PushT-v0", random_goal=True)
+    env.reset(options={"reset_to_state": q0, "goal": goal})
+    params = env.unwrapped.params
+    states, _, controls, cover = local_rollout(params, q0, goal, options, options.handoff)
+    assert len(controls) > options.extend_steps and cover.max() >= options.handoff  # more than one node, reached
+    found = search(params, q0, goal, options)
+    first = int(np.argmax(cover >= options.handoff)) + 1
+    assert found.solved and found.extensions == 0 and found.nodes == 1 - (-first // options.extend_steps)
+    np.testing.assert_array_equal(found.controls, controls[:first])
+    np.testing.assert_array_equal(found.states[1:], states[:first])
+    controller = ILQRController(env, replan_every=10, **ilqr)
+    for state in states[:first]:
+        env.step(controller.act())
+        np.testing.assert_allclose(env.unwrapped.q, state, atol=1e-6)
 
 
 def test_unknown_options_are_refused():
