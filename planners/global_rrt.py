@@ -26,11 +26,10 @@ obstacles and inside the pusher's bound), at a node drawn from the ``neighbours`
 the plain scaled distance, are scored by the metric at that placement, the
 best one is reached around the block (``route``) and the extension pushes from it.  The
 search stops when a step covers the goal to the env's success threshold, or after
-``extensions`` extensions (or ``search_time_s``).  With ``local_steps`` the tree is first
-seeded with the local MPC's own path (``local_rollout``: the tracking iLQR's receding-horizon
-MPC, simulated on the true step from the start), a chain of nodes every ``extend_steps``
-steps: where it reaches the goal the search ends there; where it stalls, the RRT grows from
-the chain's nodes as from any other.  ``GlobalController`` then tracks the
+``extensions`` extensions (or ``search_time_s``).  With ``local_steps`` the local MPC goes
+first (``local_rollout``: the tracking iLQR's receding-horizon MPC, simulated on the true step
+from the start): where it reaches the goal its path is the answer and ``GlobalController``
+plays on as that MPC; where it stalls, the RRT runs as without it.  ``GlobalController`` then tracks the
 path to that node (or to the node nearest the goal) with iLQR: every ``replan_every``
 steps the goal is the path's pose ``horizon`` steps ahead (the task's goal at the end),
 warm-started with the path's own commands.
@@ -83,7 +82,8 @@ class GlobalOptions(ILQROptions):
     (scaled units).  damping: of the extension's least squares.  max_path_steps: nodes
     this many steps from the start are not extended.  region: m, the sampled block
     positions' half width.  local_steps: steps of the tracking iLQR's own MPC simulated from the
-    start on the true step (``local_rollout``), whose path seeds the tree (0: none).  seed: of
+    start on the true step first (``local_rollout``; its path is the answer where it reaches,
+    else the RRT runs; 0: no local MPC first).  seed: of
     the sampling.
     """
 
@@ -321,7 +321,8 @@ def entry_pose(params, goal, distance: float) -> Optional[np.ndarray]:
 class SearchResult(NamedTuple):
     """The path from the start to the node that reached the goal (``solved``) or, else, to
     the node nearest it: states (T+1, 5), controls (T, 2) m; coverage of the goal at its
-    end; nodes of the tree; extensions made; wall_time_s of the search."""
+    end; nodes of the tree; extensions made; wall_time_s of the search; local: the path is
+    the local MPC's (``local_rollout``), with no tree."""
 
     states: np.ndarray
     controls: np.ndarray
@@ -330,16 +331,24 @@ class SearchResult(NamedTuple):
     nodes: int
     extensions: int
     wall_time_s: float
+    local: bool = False
 
 
 def search(params, q0, goal, options: GlobalOptions, threshold: float = 0.95) -> SearchResult:
     """The RRT from ``q0`` (5,) to ``goal`` (x, y, theta) on ``params`` (its rho: the true
     step's; the linearisations at ``options.rho_smooth``), until a step covers the goal to
     ``threshold`` (the env's success threshold), or to ``options.handoff`` when that is lower;
-    first seeded with ``local_rollout``'s path when ``options.local_steps`` > 0; the module
-    docstring describes one extension."""
+    with ``options.local_steps`` > 0, ``local_rollout``'s path instead where it reaches that
+    coverage; the module docstring describes one extension."""
     tic = time.perf_counter()
     threshold = min(threshold, options.handoff or threshold)
+    if options.local_steps:  # the local MPC first: where it reaches, its path is the answer
+        states, _, controls, cover = local_rollout(params, q0, goal, options, threshold)
+        reached = np.flatnonzero(cover >= threshold)
+        if len(reached):
+            last = int(reached[0]) + 1
+            return SearchResult(np.vstack([np.asarray(q0, float)[None], states[:last]]), controls[:last], True,
+                                float(cover[last - 1]), 1, 0, time.perf_counter() - tic, local=True)
     rng = np.random.default_rng(options.seed)
     extend_fn, placement_fn = compiled(options.extend_steps)
     ps = params.replace(rho=options.rho_smooth)
@@ -359,34 +368,7 @@ def search(params, q0, goal, options: GlobalOptions, threshold: float = 0.95) ->
     out = np.array([*approach(params, goal), 0.0])
 
     scaled = lambda diff: scaled_error(diff, S)
-    best, best_distance = 0, float(np.sum(scaled(np.asarray(goal) - q0[2:]) ** 2))
-
-    def grow(i, states, sigmas, controls, cover) -> bool:
-        """Add the edge from node ``i`` (cut at its first step that reaches ``threshold``);
-        whether it reached."""
-        nonlocal best, best_distance
-        reached = np.flatnonzero(cover >= threshold)
-        if len(reached):
-            last = int(reached[0]) + 1
-            states, sigmas, controls = states[:last], sigmas[:last], controls[:last]
-        nodes_q.append(states[-1])
-        nodes_sigma.append(sigmas[-1])
-        parent.append(i)
-        edges.append((states, controls))
-        depth.append(depth[i] + len(controls))
-        metrics.append(metrics_at(states[-1:], sigmas[-1])[0])
-        distance = float(np.sum(scaled(np.asarray(goal) - states[-1, 2:]) ** 2))
-        if len(reached) or distance < best_distance:
-            best, best_distance = len(nodes_q) - 1, distance
-        return bool(len(reached))
-
-    solved, made = False, 0
-    if options.local_steps:  # the local MPC's path, a chain of nodes every extend_steps steps
-        rollout = local_rollout(params, q0, goal, options, threshold)
-        for a in range(0, len(rollout[2]), options.extend_steps):
-            solved = grow(len(nodes_q) - 1, *(x[a : a + options.extend_steps] for x in rollout))
-            if solved:
-                break
+    best, best_distance, solved, made = 0, float(np.sum(scaled(np.asarray(goal) - q0[2:]) ** 2)), False, 0
     while made < options.extensions and not solved:
         if options.search_time_s is not None and time.perf_counter() - tic > options.search_time_s:
             break
@@ -420,7 +402,19 @@ def search(params, q0, goal, options: GlobalOptions, threshold: float = 0.95) ->
         states, sigmas, controls, cover = (np.asarray(a)[: used + options.extend_steps] for a in extend_fn(
             ps, params, jnp.asarray(nodes_q[i]), jnp.asarray(nodes_sigma[i]), jnp.asarray(moves), used,
             jnp.asarray(target), goal_j, S, damping))
-        solved = grow(i, states, sigmas, controls, cover)
+        reached = np.flatnonzero(cover >= threshold)
+        if len(reached):
+            solved, last = True, int(reached[0]) + 1
+            states, sigmas, controls = states[:last], sigmas[:last], controls[:last]
+        nodes_q.append(states[-1])
+        nodes_sigma.append(sigmas[-1])
+        parent.append(i)
+        edges.append((states, controls))
+        depth.append(depth[i] + len(controls))
+        metrics.append(metrics_at(states[-1:], sigmas[-1])[0])
+        distance = float(np.sum(scaled(np.asarray(goal) - states[-1, 2:]) ** 2))
+        if solved or distance < best_distance:
+            best, best_distance = len(nodes_q) - 1, distance
     path_states, path_controls, node = [], [], best
     while node > 0:
         path_states.insert(0, edges[node][0])
@@ -439,7 +433,9 @@ class GlobalController(RecedingHorizonController):
     receding-horizon iLQR through the path's poses: every ``replan_every`` steps, from the env's
     state, to the path's pose ``horizon`` steps ahead of the steps taken (the goal once the
     path ends), from two starts, the path's own commands (the heuristic push once it has
-    ended) and the last plan shifted; the plan of lower cost is kept.  With ``entry`` > 0 the
+    ended) and the last plan shifted; the plan of lower cost is kept.  Where the search's path is
+    the local MPC's (``SearchResult.local``), the controller is that MPC (``ilqr.receding_plan``,
+    as ``ILQRController``), so that the episode retraces the path.  With ``entry`` > 0 the
     search aims at the entry pose (``entry_pose``), and after the path the tracking goes there
     first, then to the goal.  ``search_result``: the episode's search; ``planning_time_s``
     includes its time."""
@@ -468,6 +464,9 @@ class GlobalController(RecedingHorizonController):
             self.search_result = search(params, q, goal if self._entry is None else self._entry, self.options,
                                         base.config.success_threshold)
         path, k = self.search_result, self._steps
+        if path.local:
+            tail = None if self._plan is None else self._plan.controls[self._index :]
+            return receding_plan(params, q, self._after_path(q), tail, self.options, rho)
         ahead = k + horizon
         goal = path.states[ahead, 2:] if ahead < len(path.controls) else self._after_path(q)
         zeros = np.zeros((horizon, 2))

@@ -16,6 +16,7 @@ PARAMS = preset("pusht", disks=((0.0, 0.0, 0.06),))  # a disk between start and 
 Q0 = np.array([-0.36, 0.0, -0.22, 0.0, -math.pi / 2])  # pusher behind the T, the T left of the disk
 GOAL = np.array([0.22, 0.0, -math.pi / 2])  # right of it, same angle
 GLOBAL = GlobalOptions(extensions=200, handoff=None, approach_bias=0.0, rho_smooth=1e-2)
+ILQR = dict(horizon=12, iterations=5, final_iterations=10)  # a small local MPC: one compile
 
 
 @pytest.fixture(scope="module")
@@ -57,31 +58,39 @@ def test_bad_options_are_refused_by_name(change):
         GlobalOptions(**change)
 
 
-def test_seeded_with_the_local_mpc_the_search_is_its_path_and_that_path_is_the_controllers_in_the_env():
-    """In free space the local MPC reaches the hand-off: the seeded search is its path, with
-    no extension, and the ILQRController of the same options, played in the env, takes the
-    same states."""
+def test_where_the_local_mpc_reaches_the_search_is_its_path_and_the_controller_retraces_it_in_the_env():
+    """In free space the local MPC reaches the hand-off: the search's answer is its path, with
+    no tree, and the GlobalController, played in the env, takes the same states (it is that
+    MPC, as ILQRController)."""
     import gymnasium as gym
 
-    from planners.ilqr import ILQRController
+    from planners.global_rrt import GlobalController
 
-    ilqr = dict(horizon=12, iterations=5, final_iterations=10)
-    options = GlobalOptions(local_steps=100, extensions=50, **ilqr)
+    options = GlobalOptions(local_steps=100, extensions=50, **ILQR)
     q0, goal = np.array([-0.1, 0.0, 0.0, 0.0, -math.pi / 2]), np.array([0.08, 0.0, -math.pi / 2])
     env = gym.make("logpush_env/PushT-v0", random_goal=True)
     env.reset(options={"reset_to_state": q0, "goal": goal})
     params = env.unwrapped.params
     states, _, controls, cover = local_rollout(params, q0, goal, options, options.handoff)
-    assert len(controls) > options.extend_steps and cover.max() >= options.handoff  # more than one node, reached
+    assert len(controls) > 10 and cover.max() >= options.handoff  # more than one plan, reached
     found = search(params, q0, goal, options)
     first = int(np.argmax(cover >= options.handoff)) + 1
-    assert found.solved and found.extensions == 0 and found.nodes == 1 - (-first // options.extend_steps)
+    assert found.solved and found.local and found.extensions == 0 and found.nodes == 1
     np.testing.assert_array_equal(found.controls, controls[:first])
     np.testing.assert_array_equal(found.states[1:], states[:first])
-    controller = ILQRController(env, replan_every=10, **ilqr)
-    for state in states[:first]:
+    controller = GlobalController(env, options=options)
+    for state in states:
         env.step(controller.act())
         np.testing.assert_allclose(env.unwrapped.q, state, atol=1e-6)
+    assert controller.search_result.local
+
+
+def test_where_the_local_mpc_stalls_the_search_is_the_rrts(searches):
+    _, first, _ = searches
+    seeded = search(PARAMS, Q0, GOAL, GLOBAL.replace(local_steps=120, **ILQR))
+    assert not seeded.local and seeded.solved
+    np.testing.assert_array_equal(seeded.controls, first.controls)
+    assert seeded.nodes == first.nodes
 
 
 def test_unknown_options_are_refused():
