@@ -67,7 +67,7 @@ def run(planner: str, seeds, max_steps: int, options: dict | None = None) -> lis
     from logpush_env.registration import HARD_ID
     from planners.evaluation import controller_task, planner_controller
 
-    warm = {"extensions": 1} if planner == "global" else {}
+    warm = {"extensions": 1, "attempts": 1} if planner == "global" else {}
     env = gym.make(HARD_ID)
     rows = []
     print(f"{planner} {options or ''}")
@@ -83,7 +83,8 @@ def run(planner: str, seeds, max_steps: int, options: dict | None = None) -> lis
         search_s = found.wall_time_s if found else None
         rows.append(dict(seed=seed, kind=H.kind_of(seed), **result, search_s=search_s, wall_s=time.perf_counter() - start))
         r = rows[-1]
-        split = (f" (search {search_s:.1f} s, {found.extensions} extensions, reached {found.coverage:.2f}; tracking "
+        tries = f"{controller.attempts_made} attempts simulated, " if getattr(controller, "attempts_made", 0) else ""
+        split = (f" ({tries}search {search_s:.1f} s, {found.extensions} extensions, reached {found.coverage:.2f}; tracking "
                  f"{r['plan_time_s'] - search_s:.1f} s)" if found else "")
         print(f"{seed} {r['kind']:8s} success {r['success']!s:5s} coverage {r['coverage']:.3f} steps {r['steps']:3d} "
               f"planning {r['plan_time_s']:.1f} s{split}, wall {r['wall_s']:.1f} s", flush=True)
@@ -200,13 +201,15 @@ def main(argv=None) -> None:
     parser.add_argument("--entry", type=float, help="the global planner's entry distance (m; 0: none)")
     parser.add_argument("--local-steps", type=int,
                         help="seed the global planner's tree with this many steps of the local MPC's path")
+    parser.add_argument("--attempts", type=int, help="the global planner's episodes simulated before acting")
     parser.add_argument("--search-only", action="store_true", help="the global planner's search alone")
     parser.add_argument("--csv", help="store each planner's rows in this CSV (docs/hard/planners.csv)")
     args = parser.parse_args(argv)
     seeds = args.seeds or get_suite(args.suite, args.tasks).seeds
     search = dict({"extensions": args.extensions} if args.extensions else {},
                   **({"entry": args.entry} if args.entry is not None else {}),
-                  **({"local_steps": args.local_steps} if args.local_steps is not None else {}))
+                  **({"local_steps": args.local_steps} if args.local_steps is not None else {}),
+                  **({"attempts": args.attempts} if args.attempts is not None else {}))
     if args.rho_smooth and len(args.rho_smooth) > 1 and not args.search_only:
         parser.error("several --rho-smooth values need --search-only")
     if args.waypoints:

@@ -36,6 +36,7 @@ warm-started with the path's own commands.
 """
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import time
@@ -62,6 +63,7 @@ SAMPLE_TRIES = 100  # uniform draws per free pose sample
 LOCAL_REPLAN = 10  # steps of each plan the simulated local MPC plays (the iLQR controller's default)
 LOCAL_STALL = 60  # steps: the simulated local MPC stops when they bring the block no nearer the goal
 STALL_GAIN = 0.05  # by this share of its best squared scaled distance before
+SIMULATED_STEPS = 1000  # the most steps of an attempt simulated in an env without a time limit
 
 
 @dataclasses.dataclass(frozen=True)
@@ -83,8 +85,10 @@ class GlobalOptions(ILQROptions):
     this many steps from the start are not extended.  region: m, the sampled block
     positions' half width.  local_steps: steps of the tracking iLQR's own MPC simulated from the
     start on the true step first (``local_rollout``; its path is the answer where it reaches,
-    else the RRT runs; 0: no local MPC first).  seed: of
-    the sampling.
+    else the RRT runs; 0: no local MPC first).  attempts: with more than 1, the controller
+    simulates its episodes on a copy of the env before acting, the search's seed raised by one
+    each time (the local MPC in the first only), and plays the first that succeeds (else the
+    one of highest final coverage).  seed: of the sampling.
     """
 
     rho_smooth: float = 1e-3
@@ -107,10 +111,11 @@ class GlobalOptions(ILQROptions):
     entry_tolerance: tuple = (0.005, 0.03)
     region: float = 0.3
     local_steps: int = 0
+    attempts: int = 1
     seed: int = 0
 
     def __post_init__(self):
-        for name in ("extensions", "extend_steps", "route_steps", "contacts", "neighbours", "max_path_steps"):
+        for name in ("extensions", "extend_steps", "route_steps", "contacts", "neighbours", "max_path_steps", "attempts"):
             check_int(name, getattr(self, name))
         check_int("seed", self.seed, 0)
         check_int("local_steps", self.local_steps, 0)
@@ -437,24 +442,68 @@ class GlobalController(RecedingHorizonController):
     the local MPC's (``SearchResult.local``), the controller is that MPC (``ilqr.receding_plan``,
     as ``ILQRController``), so that the episode retraces the path.  With ``entry`` > 0 the
     search aims at the entry pose (``entry_pose``), and after the path the tracking goes there
-    first, then to the goal.  ``search_result``: the episode's search; ``planning_time_s``
-    includes its time."""
+    first, then to the goal.  With ``attempts`` > 1 the episode is first simulated on copies of
+    the env (``_attempt``) and the chosen attempt's actions are played.  ``search_result``: the
+    episode's search (of the chosen attempt); ``attempts_made``; ``planning_time_s`` includes
+    the search's time and every attempt's."""
 
     def __init__(self, env, replan_every: int = 10, options: Optional[GlobalOptions] = None, **changes):
+        from logpush_env.env import LogPushEnv
+
         self.options = updated(GlobalOptions, options, "global planner", **changes)
+        if self.options.attempts > 1 and not isinstance(env.unwrapped, LogPushEnv):
+            raise ValueError(f"attempts={self.options.attempts} simulates the env itself, so it needs one of "
+                             f"LogPush's own envs (whose step is the planner's model), got {type(env.unwrapped).__name__}")
         super().__init__(env, replan_every)
 
     def reset(self) -> None:
         super().reset()
         self.search_result: Optional[SearchResult] = None
         self._entry: Optional[np.ndarray] = None
+        self._replay: Optional[np.ndarray] = None
+        self.attempts_made = 0
 
     @property
     def planning_time_s(self) -> float:
         """Wall time of this episode's search and plans, s."""
         return super().planning_time_s + (self.search_result.wall_time_s if self.search_result else 0.0)
 
+    def _attempt(self, k: int):
+        """Attempt ``k`` simulated on a copy of the env from its state, to its end (its time
+        limit, or ``SIMULATED_STEPS``): (actions (T, 2), success, final coverage, its controller)."""
+        sim = copy.deepcopy(self.env)
+        changes = dict(attempts=1, seed=self.options.seed + k, **({"local_steps": 0} if k else {}))
+        inner = GlobalController(sim, self.replan_every, self.options.replace(**changes))
+        actions, info = [], {}
+        for _ in range(SIMULATED_STEPS):
+            actions.append(inner.act())
+            _, _, terminated, truncated, info = sim.step(actions[-1])
+            if terminated or truncated:
+                break
+        return np.array(actions), bool(info.get("is_success", False)), float(info.get("coverage", 0.0)), inner
+
+    def _replayed(self) -> Plan:
+        """The next ``replan_every`` actions of the chosen attempt (zeros once they run out); the
+        first carries the time of every attempt but the chosen one's search."""
+        wall = 0.0
+        if self._replay is None:
+            tic, chosen = time.perf_counter(), None
+            for k in range(self.options.attempts):
+                tried = self._attempt(k)
+                self.attempts_made = k + 1
+                if chosen is None or tried[1:3] > chosen[1:3]:
+                    chosen = tried
+                if tried[1]:
+                    break
+            self._replay, self.search_result = chosen[0], chosen[3].search_result
+            wall = time.perf_counter() - tic - self.search_result.wall_time_s
+        actions = self._replay[self._steps : self._steps + self.replan_every]
+        actions = actions if len(actions) else np.zeros((1, 2))
+        return Plan(actions, actions * float(self.env.unwrapped.params.u_max), 0.0, wall)
+
     def _replan(self) -> Plan:
+        if self.options.attempts > 1:
+            return self._replayed()
         base = self.env.unwrapped
         q, horizon, rho = base.q, self.options.horizon, self.options.final_rho or base.rho
         params = base.params.replace(rho=rho)

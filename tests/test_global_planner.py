@@ -2,6 +2,7 @@
 alone (always towards the goal, no contact sampling) cannot pass and the RRT passes to the
 env's success threshold; determinism under a seed; bad options refused."""
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -50,7 +51,7 @@ def test_the_controller_is_named():
     dict(rho_smooth=0.0), dict(extensions=0), dict(goal_bias=1.5), dict(contact_prob=-0.1), dict(metric_eps=-1.0),
     dict(handoff=2.0), dict(approach_bias=0.9), dict(neighbours=0), dict(seed=-1), dict(search_time_s=0.0), dict(extend_steps=2.5), dict(horizon=0),
     dict(entry=-0.1), dict(entry_tolerance=(0.005,)), dict(entry_tolerance=(0.005, 0.0)),
-    dict(local_steps=-1), dict(local_steps=2.5),
+    dict(local_steps=-1), dict(local_steps=2.5), dict(attempts=0),
 ])
 def test_bad_options_are_refused_by_name(change):
     name = next(iter(change))
@@ -78,11 +79,45 @@ def test_where_the_local_mpc_reaches_the_search_is_its_path_and_the_controller_r
     assert found.solved and found.local and found.extensions == 0 and found.nodes == 1
     np.testing.assert_array_equal(found.controls, controls[:first])
     np.testing.assert_array_equal(found.states[1:], states[:first])
-    controller = GlobalController(env, options=options)
-    for state in states:
-        env.step(controller.act())
-        np.testing.assert_allclose(env.unwrapped.q, state, atol=1e-6)
-    assert controller.search_result.local
+    ends = []
+    for attempts in (1, 3):  # closed loop, and simulated first then replayed: the same episode
+        env.reset(options={"reset_to_state": q0, "goal": goal})
+        controller = GlobalController(env, options=options.replace(attempts=attempts))
+        for t, state in enumerate(states):
+            terminated = env.step(controller.act())[2]
+            np.testing.assert_allclose(env.unwrapped.q, state, atol=1e-6)
+            if terminated:  # the goal reached
+                break
+        ends.append(t)
+        assert controller.search_result.local
+    assert ends[0] == ends[1] and controller.attempts_made == 1  # the first simulated attempt succeeded
+
+
+def test_the_attempts_stop_at_the_first_success_and_else_play_the_best(monkeypatch):
+    import gymnasium as gym
+
+    from planners.global_rrt import GlobalController
+
+    env = gym.make("logpush_env/PushT-v0")
+    env.reset(seed=0)
+    cases = (([(False, 0.3), (False, 0.5), (False, 0.4)], 1, 3),  # none succeeds: the best coverage
+             ([(False, 0.3), (True, 0.96), (True, 0.99)], 1, 2))  # the first success, not the best
+    for outcomes, chosen, made in cases:
+        controller = GlobalController(env, replan_every=2, attempts=3)
+        simulated = SimpleNamespace(search_result=SimpleNamespace(wall_time_s=0.0))
+        monkeypatch.setattr(controller, "_attempt", lambda k: (np.full((4, 2), k / 10), *outcomes[k], simulated))
+        played = [controller.act() for _ in range(5)]
+        assert controller.attempts_made == made
+        np.testing.assert_array_equal(played, [[chosen / 10] * 2] * 4 + [[0.0, 0.0]])  # then zeros
+
+
+def test_attempts_need_a_logpush_env():
+    import gymnasium as gym
+
+    from planners.global_rrt import GlobalController
+
+    with pytest.raises(ValueError, match="attempts=2"):
+        GlobalController(gym.make("CartPole-v1"), attempts=2)
 
 
 def test_where_the_local_mpc_stalls_the_search_is_the_rrts(searches):
