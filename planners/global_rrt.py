@@ -110,8 +110,8 @@ class GlobalOptions(ILQROptions):
     entry: float = 0.0
     entry_tolerance: tuple = (0.005, 0.03)
     region: float = 0.3
-    local_steps: int = 0
-    attempts: int = 1
+    local_steps: int = 240
+    attempts: int = 3
     seed: int = 0
 
     def __post_init__(self):

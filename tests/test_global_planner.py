@@ -16,7 +16,7 @@ pytestmark = pytest.mark.xdist_group("global_planner")
 PARAMS = preset("pusht", disks=((0.0, 0.0, 0.06),))  # a disk between start and goal
 Q0 = np.array([-0.36, 0.0, -0.22, 0.0, -math.pi / 2])  # pusher behind the T, the T left of the disk
 GOAL = np.array([0.22, 0.0, -math.pi / 2])  # right of it, same angle
-GLOBAL = GlobalOptions(extensions=200, handoff=None, approach_bias=0.0, rho_smooth=1e-2)
+GLOBAL = GlobalOptions(extensions=200, handoff=None, approach_bias=0.0, rho_smooth=1e-2, local_steps=0)  # the RRT alone
 ILQR = dict(horizon=12, iterations=5, final_iterations=10)  # a small local MPC: one compile
 
 
@@ -120,10 +120,19 @@ def test_attempts_need_a_logpush_env():
         GlobalController(gym.make("CartPole-v1"), attempts=2)
 
 
-def test_where_the_local_mpc_stalls_the_search_is_the_rrts(searches):
+def test_where_the_local_mpc_does_not_reach_the_search_is_the_rrts(searches, monkeypatch):
+    from planners import global_rrt
+
     _, first, _ = searches
-    seeded = search(PARAMS, Q0, GOAL, GLOBAL.replace(local_steps=120, **ILQR))
-    assert not seeded.local and seeded.solved
+    calls = []
+
+    def short_of_the_goal(params, q0, goal, options, threshold):  # a local MPC that stalls at coverage 0.5
+        calls.append(threshold)
+        return np.tile(q0, (3, 1)), np.zeros((3, params.n_rows)), np.zeros((3, 2)), np.full(3, 0.5)
+
+    monkeypatch.setattr(global_rrt, "local_rollout", short_of_the_goal)
+    seeded = search(PARAMS, Q0, GOAL, GLOBAL.replace(local_steps=20))
+    assert calls == [0.95] and not seeded.local and seeded.solved
     np.testing.assert_array_equal(seeded.controls, first.controls)
     assert seeded.nodes == first.nodes
 

@@ -278,11 +278,14 @@ def bc_method(name: str, folder: Path, run: dict, note: str, data: str, make=Non
     return Method(name, make, False, compute, run["samples"], note)
 
 
-def planner_methods(plan_rho: float, horizon: Optional[int], names, options: Optional[dict] = None):
+def planner_methods(plan_rho: float, horizon: Optional[int], names, options: Optional[dict] = None,
+                    in_world: bool = False):
     """IPOPT open-loop and MPC, iLQR MPC, MPPI and the global planner (those among ``names``),
     planning at ``plan_rho`` (MPPI: sampling on the model at it; the global planner: its
     search's true step and its tracking; None: the env's rho), with the
-    option changes ``options`` (e.g. the cost weights ``w_position``) for every planner."""
+    option changes ``options`` (e.g. the cost weights ``w_position``) for every planner.
+    ``in_world``: the episodes run in another world (gym-pusht), which the global planner may
+    not simulate, so it plays one attempt, closed loop."""
     from planners.cost import WEIGHT_NAMES
 
     unknown = sorted(set(options or {}) - set(WEIGHT_NAMES))
@@ -295,7 +298,8 @@ def planner_methods(plan_rho: float, horizon: Optional[int], names, options: Opt
         "planner MPC": partial(planner_controller, name="ipopt", options=dict(final_rho=plan_rho, **steps)),
         "iLQR MPC": partial(planner_controller, name="ilqr", options=dict(final_rho=plan_rho, **steps)),
         "MPPI": partial(planner_controller, name="mppi", options=dict(model_rho=plan_rho, **steps)),
-        "global planner": partial(planner_controller, name="global", options=dict(final_rho=plan_rho, **steps)),
+        "global planner": partial(planner_controller, name="global",
+                                  options=dict(final_rho=plan_rho, **steps, **({"attempts": 1} if in_world else {}))),
     }
     return [Method(name, makers[name], True) for name in PLANNER_NAMES + SHOOTING_NAMES + GLOBAL_NAMES if name in names]
 
@@ -539,7 +543,7 @@ def compare(preset: str = "pusht", quick: bool = False, out="logpush_out/compare
     if results and read_json(out / "run.json")["settings"] != settings:
         raise ValueError(f"append: the earlier run in {str(out)!r} has other settings than {settings}")
     models = None if quick else stored_models(models)
-    methods = planner_methods(None if in_world else base_rho, horizon, names, planner_options) + rl_methods(
+    methods = planner_methods(None if in_world else base_rho, horizon, names, planner_options, in_world) + rl_methods(
         preset, quick, models, out, int(timesteps or mode["timesteps"] or 0), progress, names, iterate
     ) + imitation_methods(preset, quick, models, out, progress, names) + dagger_methods(
         preset, quick, models, names) + stored_methods(preset, quick, models, names, iterate)
