@@ -5,6 +5,7 @@ run as MPC on its first tasks with the share solved per kind.
     python benchmarks/hard_suite.py --planner ilqr --suite hard/validation --tasks 6 [--max-steps 300] [--seeds S ...]
     python benchmarks/hard_suite.py --planner ilqr --waypoints --seeds 2000000 2000001 2000002
     python benchmarks/hard_suite.py --planner global ilqr --suite hard/test --tasks 9
+    python benchmarks/hard_suite.py --planner global --suite hard/validation --tasks 18 --local-steps 0 --attempts 1
     python benchmarks/hard_suite.py --planner ilqr mppi global --suite hard/test --tasks 18 --csv docs/hard/planners.csv
     python benchmarks/hard_suite.py --search-only --rho-smooth 1e-2 1e-3 1e-4 --seeds 1000001 1000002
 
@@ -16,7 +17,9 @@ through a hand-placed intermediate goal per kind first (``waypoint``), then to t
 goal, in one budget of ``--max-steps``: a way to show that a task is solvable.  Several
 planners run on the same tasks one after the other; the global planner's rows split its
 planning into the search's and the tracking's seconds (compiles left out: one step of each
-kind's first task runs before the clock).  ``--search-only`` runs the global planner's search alone (no env)
+kind's first task runs before the clock).  ``--local-steps`` and ``--attempts`` set the global
+planner's local MPC first and its attempts simulated before acting (0 and 1: the RRT alone,
+closed loop).  ``--search-only`` runs the global planner's search alone (no env)
 at each ``--rho-smooth``: solved, coverage, path steps, extensions, seconds.  ``--csv``
 appends each planner run's rows to a CSV (planner, seed, kind, success, coverage, steps,
 planning s, search s, wall s), replacing that planner's earlier rows of the same tasks: the
