@@ -111,7 +111,7 @@ class GlobalOptions(ILQROptions):
     entry_tolerance: tuple = (0.005, 0.03)
     region: float = 0.3
     local_steps: int = 240
-    attempts: int = 3
+    attempts: int = 6
     seed: int = 0
 
     def __post_init__(self):
