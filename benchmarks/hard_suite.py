@@ -203,7 +203,7 @@ def main(argv=None) -> None:
     parser.add_argument("--extensions", type=int, help="the global planner's search budget")
     parser.add_argument("--entry", type=float, help="the global planner's entry distance (m; 0: none)")
     parser.add_argument("--local-steps", type=int,
-                        help="seed the global planner's tree with this many steps of the local MPC's path")
+                        help="the global planner's local MPC first, for at most this many steps (0: none)")
     parser.add_argument("--attempts", type=int, help="the global planner's episodes simulated before acting")
     parser.add_argument("--search-only", action="store_true", help="the global planner's search alone")
     parser.add_argument("--csv", help="store each planner's rows in this CSV (docs/hard/planners.csv)")

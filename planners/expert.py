@@ -31,7 +31,7 @@ import numpy as np
 
 from logpush_env.params import preset as preset_params
 
-from .checks import check_number
+from .checks import check_int, check_number
 from .ilqr import ILQROptions, solve
 from .initial_guess import heuristic_controls
 from .options import updated
@@ -58,13 +58,11 @@ class ILQRExpert:
 
     def __init__(self, preset: str, rho: float | None = None, replan_every: int = 10, warm_start: bool = True,
                  guide_weight: float = 0.0, smooth_samples: int = 1, smooth_sigma: float = 0.0, options=None, **changes):
-        if isinstance(replan_every, bool) or not isinstance(replan_every, (int, np.integer)) or replan_every < 1:
-            raise ValueError(f"replan_every must be an integer >= 1, got {replan_every!r}")
+        check_int("replan_every", replan_every)
         if not isinstance(warm_start, bool):
             raise ValueError(f"warm_start must be True or False, got {warm_start!r}")
         check_number("guide_weight", guide_weight, strict=False)
-        if isinstance(smooth_samples, bool) or not isinstance(smooth_samples, (int, np.integer)) or smooth_samples < 1:
-            raise ValueError(f"smooth_samples must be an integer >= 1, got {smooth_samples!r}")
+        check_int("smooth_samples", smooth_samples)
         check_number("smooth_sigma", smooth_sigma, strict=False)
         if smooth_samples > 1 and (replan_every != 1 or warm_start or guide_weight):
             raise ValueError("smooth_samples > 1 needs fresh, unguided labels: replan_every=1, warm_start=False, "

@@ -49,6 +49,7 @@ import numpy as np
 from shapely.geometry import Point
 
 from logpush_env.coverage import coverage, outline
+from logpush_env.env import LogPushEnv
 from logpush_env.hard_tasks import TOUCH, block_shape, world_shapes
 
 from .checks import check_int, check_number
@@ -205,15 +206,15 @@ def compiled(steps: int):
 @lru_cache(maxsize=1)
 def executed():
     """Jitted: ``controls`` (n, 2) m played from ``q`` with warm start ``sigma`` on the true
-    model; the states (n, 5), the warm starts after each step and each state's coverage."""
+    model; the states (n, 5), the warm start after the last step and each state's coverage."""
 
     def run(pt, q, sigma, controls, goal):
         def body(carry, u):
-            q, sigma = dynamics(pt, carry[0], u, carry[1])
-            return (q, sigma), (q, sigma)
+            carry = dynamics(pt, carry[0], u, carry[1])
+            return carry, carry[0]
 
-        _, (states, sigmas) = jax.lax.scan(body, (q, sigma), controls)
-        return states, sigmas, jax.vmap(lambda x: coverage(pt.boxes, x[2:], goal))(states)
+        (_, sigma), states = jax.lax.scan(body, (q, sigma), controls)
+        return states, sigma, jax.vmap(lambda x: coverage(pt.boxes, x[2:], goal))(states)
 
     return jax.jit(run)
 
@@ -232,24 +233,23 @@ def local_rollout(params, q0, goal, options: GlobalOptions, threshold: float):
     most ``options.local_steps`` steps; it stops once a step covers the goal to
     ``threshold``, or when in ``LOCAL_STALL`` steps the block's squared scaled distance to the
     goal has not fallen below ``1 - STALL_GAIN`` of its best before.
-    Returns states (T, 5) after each step, their warm starts (T, n_rows), controls (T, 2) m
-    and coverages (T,)."""
+    Returns states (T, 5) after each step, controls (T, 2) m and coverages (T,)."""
     run, S = executed(), scale(options)
     q, sigma, tail = np.asarray(q0, float), np.zeros(params.n_rows), None
-    states, sigmas, controls, cover, distance = [], [], [], [], []
+    states, controls, cover, distance = [], [], [], []
     while len(controls) < options.local_steps:
         plan = receding_plan(params, q, goal, tail, options, params.rho)
         n = min(LOCAL_REPLAN, options.local_steps - len(controls))
-        xs, ss, cs = (np.asarray(a) for a in run(params, jnp.asarray(q), jnp.asarray(sigma),
-                                                    jnp.asarray(plan.controls[:n]), jnp.asarray(goal)))
-        states.extend(xs), sigmas.extend(ss), controls.extend(plan.controls[:n]), cover.extend(cs)
+        xs, sigma, cs = (np.asarray(a) for a in run(params, jnp.asarray(q), jnp.asarray(sigma),
+                                                       jnp.asarray(plan.controls[:n]), jnp.asarray(goal)))
+        states.extend(xs), controls.extend(plan.controls[:n]), cover.extend(cs)
         distance.extend(np.sum(scaled_error(np.asarray(goal) - xs[:, 2:], S) ** 2, axis=1))
-        q, sigma, tail = xs[-1], ss[-1], plan.controls[n:]
+        q, tail = xs[-1], plan.controls[n:]
         stalled = (len(distance) > LOCAL_STALL
                    and min(distance[-LOCAL_STALL:]) > (1 - STALL_GAIN) * min(distance[:-LOCAL_STALL]))
         if max(cs) >= threshold or stalled:
             break
-    return np.array(states), np.array(sigmas), np.array(controls), np.array(cover)
+    return np.array(states), np.array(controls), np.array(cover)
 
 
 # --- contact sampling (numpy, shapely) ------------------------------------------------
@@ -348,7 +348,7 @@ def search(params, q0, goal, options: GlobalOptions, threshold: float = 0.95) ->
     tic = time.perf_counter()
     threshold = min(threshold, options.handoff or threshold)
     if options.local_steps:  # the local MPC first: where it reaches, its path is the answer
-        states, _, controls, cover = local_rollout(params, q0, goal, options, threshold)
+        states, controls, cover = local_rollout(params, q0, goal, options, threshold)
         reached = np.flatnonzero(cover >= threshold)
         if len(reached):
             last = int(reached[0]) + 1
@@ -440,7 +440,8 @@ class GlobalController(RecedingHorizonController):
     path ends), from two starts, the path's own commands (the heuristic push once it has
     ended) and the last plan shifted; the plan of lower cost is kept.  Where the search's path is
     the local MPC's (``SearchResult.local``), the controller is that MPC (``ilqr.receding_plan``,
-    as ``ILQRController``), so that the episode retraces the path.  With ``entry`` > 0 the
+    as ``ILQRController``), so that the episode retraces the path (exactly with ``replan_every``
+    = ``LOCAL_REPLAN``, the default).  With ``entry`` > 0 the
     search aims at the entry pose (``entry_pose``), and after the path the tracking goes there
     first, then to the goal.  With ``attempts`` > 1 the episode is first simulated on copies of
     the env (``_attempt``) and the chosen attempt's actions are played.  ``search_result``: the
@@ -448,8 +449,6 @@ class GlobalController(RecedingHorizonController):
     the search's time and every attempt's."""
 
     def __init__(self, env, replan_every: int = 10, options: Optional[GlobalOptions] = None, **changes):
-        from logpush_env.env import LogPushEnv
-
         self.options = updated(GlobalOptions, options, "global planner", **changes)
         if self.options.attempts > 1 and not isinstance(env.unwrapped, LogPushEnv):
             raise ValueError(f"attempts={self.options.attempts} simulates the env itself, so it needs one of "

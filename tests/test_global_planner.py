@@ -72,7 +72,7 @@ def test_where_the_local_mpc_reaches_the_search_is_its_path_and_the_controller_r
     env = gym.make("logpush_env/PushT-v0", random_goal=True)
     env.reset(options={"reset_to_state": q0, "goal": goal})
     params = env.unwrapped.params
-    states, _, controls, cover = local_rollout(params, q0, goal, options, options.handoff)
+    states, controls, cover = local_rollout(params, q0, goal, options, options.handoff)
     assert len(controls) > 10 and cover.max() >= options.handoff  # more than one plan, reached
     found = search(params, q0, goal, options)
     first = int(np.argmax(cover >= options.handoff)) + 1
@@ -128,7 +128,7 @@ def test_where_the_local_mpc_does_not_reach_the_search_is_the_rrts(searches, mon
 
     def short_of_the_goal(params, q0, goal, options, threshold):  # a local MPC that stalls at coverage 0.5
         calls.append(threshold)
-        return np.tile(q0, (3, 1)), np.zeros((3, params.n_rows)), np.zeros((3, 2)), np.full(3, 0.5)
+        return np.tile(q0, (3, 1)), np.zeros((3, 2)), np.full(3, 0.5)
 
     monkeypatch.setattr(global_rrt, "local_rollout", short_of_the_goal)
     seeded = search(PARAMS, Q0, GOAL, GLOBAL.replace(local_steps=20))
