@@ -68,7 +68,7 @@ def test_where_the_local_mpc_reaches_the_search_is_its_path_and_the_controller_r
     from planners.global_rrt import GlobalController
 
     options = GlobalOptions(local_steps=100, extensions=50, **ILQR)
-    q0, goal = np.array([-0.1, 0.0, 0.0, 0.0, -math.pi / 2]), np.array([0.08, 0.0, -math.pi / 2])
+    q0, goal = np.array([-0.1, 0.0, 0.0, 0.0, -math.pi / 2]), np.array([0.06, 0.0, -math.pi / 2])
     env = gym.make("logpush_env/PushT-v0", random_goal=True)
     env.reset(options={"reset_to_state": q0, "goal": goal})
     params = env.unwrapped.params

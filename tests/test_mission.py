@@ -26,7 +26,7 @@ def test_mission_prints_every_method_and_draws_them(world, methods, metric, tmp_
     """Run from a folder other than the checkout: the stored models are found all the same."""
     pytest.importorskip("gym_pusht") if world == "gym-pusht" else None
     monkeypatch.chdir(tmp_path)
-    executor = ["--executor", "local"] if world == "gym-pusht" else ["--workers", "2"]  # and spawned workers
+    executor = ["--executor", "local"] if world == "gym-pusht" else ["--workers", "1"]  # and a spawned worker
     main(["mission", "--world", world, "--tasks", "1", "--methods", *methods, "--out", str(tmp_path), "--no-progress",
           *executor])
     printed = capsys.readouterr().out
