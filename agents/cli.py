@@ -29,7 +29,7 @@ def _train(args) -> dict:
 
         planner = args.expert in PLANNER_EXPERTS
         if args.planner_option and not planner:
-            raise ValueError("--planner-option goes with a planner --expert (ilqr)")
+            raise ValueError("--planner-option goes with a planner --expert (ilqr, mppi)")
         settings = _with_randomise(parse_overrides(args.hp), args.randomise)
         summary = train_student(args.expert, args.out, obs_type=args.obs_type, seed=args.seed, iterate=args.iterate,
                                 preset=preset_of(args.env) if planner else None,
@@ -130,7 +130,7 @@ def add_train(subparsers) -> None:
     tr.add_argument("--dataset", default=None, help="bc, diffusion: a `logpush demos` output directory or its demos.zarr")
     tr.add_argument("--expert", default=None,
                     help="dagger: the teacher, a stored agent on batched states (e.g. models/pusht_shac/seed_0), or "
-                         "ilqr (the batched iLQR MPC on --env's preset)")
+                         "ilqr (the batched iLQR MPC on --env's preset) or mppi (state-determined MPPI labels)")
     tr.add_argument("--state-policy", default=None,
                     help="pose_reader, keypoint_reader: the stored policy on pusht_gym's state that acts on the poses read (e.g. "
                          "models/student_pusht_gym_shacselected_random_state)")
@@ -139,7 +139,8 @@ def add_train(subparsers) -> None:
                          "com_y, mu; dagger also rho) drawn uniformly in [LOW, HIGH] with every task "
                          "(docs/calibration.md gives the fitted spread), repeatable")
     tr.add_argument("--planner-option", action="append", default=[], metavar="KEY=VALUE",
-                    help="dagger --expert ilqr: an iLQR option (e.g. w_position=30, replan_every=10), repeatable")
+                    help="dagger --expert ilqr|mppi: a planner option (e.g. w_position=30, replan_every=10; mppi: "
+                         "iterations=20, samples=128, temperature=0.1), repeatable")
     add_iterate_option(tr, "dagger: the teacher")
     tr.add_argument("--env", default="logpush_env/PushT-v0", help=f"env id, one of {sorted(ENV_IDS)}")
     tr.add_argument("--rho", type=float, default=None, help="barrier weight to train and evaluate at, N m (preset's)")

@@ -2,17 +2,23 @@
 from the reference SHAC teacher's rollouts on ``pusht_gym``, each teacher's label change under a
 1 mm translation of the scene, and the DAgger student's fit of its labels (train, held out).
 
-    python benchmarks/teacher_labels.py [--states 1024] [--teachers shac ilqr ...] [--csv docs/imitation_teacher/labels.csv]
+    python benchmarks/teacher_labels.py [--states 1024] [--teachers shac ilqr mppi ...]
+                                        [--csv docs/imitation_teacher/labels.csv] [--closed-loop 16]
 
 The iLQR teachers label as the teacher study's (``--planner-option replan_every=1
 --planner-option warm_start=False``, the precision cost w_position = w_angle = 30): every label a
-fresh plan's first action from the first plan's starts.  ``--csv`` writes the rows that ``logpush
-report`` tabulates (docs/imitation.md), replacing earlier rows of the same teachers.
+fresh plan's first action from the first plan's starts.  The MPPI teachers label with 20
+iterations from the heuristic push and one key for every state (common random numbers: the
+label is a function of the state, smoothed by the sampling).  ``--closed-loop N`` runs each
+teacher itself on N of the tasks (its own success: a student cannot do better).  ``--csv``
+writes the rows that ``logpush report`` tabulates (docs/imitation.md), replacing earlier rows
+of the same teachers.
 """
 from __future__ import annotations
 
 import argparse
 import csv
+import time
 from pathlib import Path
 
 import jax
@@ -36,6 +42,12 @@ TEACHERS = {  # name: (what it is, iLQR options or None for the SHAC actor, smoo
     "ilqr_rho1e-4": ("iLQR, plans at rho 1e-4", {"final_rho": 1e-4}, None),
     "ilqr_smoothed": ("iLQR, averaged over 8 translations of 1 mm", {}, (8, 1e-3)),
 }
+MPPI_TEACHERS = {  # name: (what it is, MPPI options); every label 20 iterations from the heuristic push
+    "mppi": ("MPPI, state-determined, common random numbers", {}),
+    "mppi_smooth": ("MPPI, as above, temperature 1, no elite, 256 samples",
+                    {"temperature": 1.0, "keep_elite": False, "samples": 256}),
+}
+MPPI_ITERATIONS = 20  # MPPIOptions.first_iterations: what the MPPI controller gives its first plan
 FIELDS = ("teacher", "what", "states", "sensitivity_median", "sensitivity_mean", "fit_train", "fit_held_out",
           "saturated", "wall_s")
 
@@ -44,6 +56,8 @@ def label_function(name: str, shac):
     """The label function (configurations (n, nq), goals (n, 3)) -> actions (n, 2) of ``name``."""
     from planners.expert import ILQRExpert
 
+    if name in MPPI_TEACHERS:
+        return mppi_labels(MPPI_TEACHERS[name][1])
     _, options, smoothing = TEACHERS[name]
     if options is None:
         return lambda q, goals: np.asarray(shac.act(observe(q, goals)), float).reshape(len(q), 2)
@@ -57,6 +71,48 @@ def label_function(name: str, shac):
         return np.concatenate(out)
 
     return L.smoothed(plans, *smoothing) if smoothing else plans
+
+
+def mppi_labels(changes: dict, batch: int = 64):
+    """MPPI's state-determined labels: from each state, ``MPPI_ITERATIONS`` iterations from the
+    heuristic push with one fixed key for every state (``planners.mppi.improve_batch``), the
+    first control of the result in [-1, 1]."""
+    from planners.initial_guess import heuristic_controls
+    from planners.mppi import MPPIOptions, improve_batch
+    from planners.plan import target_goal
+
+    options = MPPIOptions(**PRECISION, **changes)
+    key = jax.random.PRNGKey(options.seed)
+
+    def label(q, goals):
+        goals = np.array([target_goal(PARAMS, qi, gi) for qi, gi in zip(q, goals)])
+        nominal = np.array([heuristic_controls(PARAMS, qi, gi, options.horizon) for qi, gi in zip(q, goals)])
+        controls = np.concatenate([improve_batch(PARAMS, options, q[k : k + batch], goals[k : k + batch],
+                                                 nominal[k : k + batch], key, MPPI_ITERATIONS)
+                                   for k in range(0, len(q), batch)])
+        return np.clip(controls[:, 0] / PARAMS.u_max, -1.0, 1.0)
+
+    return label
+
+
+class LabelTeacher:
+    """A label function as a batched teacher (``agents.teaching.teacher.rollout_batch``)."""
+
+    def __init__(self, label):
+        self.act_on_states = label
+
+    def reset(self) -> None:
+        pass
+
+
+def closed_loop(label, tasks: int) -> tuple:
+    """The teacher itself on the first ``tasks`` of ``STATE_SEEDS`` (300 steps at the preset's
+    rho, every action its label): (episodes solved, seconds)."""
+    from agents.teaching.teacher import rollout_batch
+
+    start = time.perf_counter()
+    episodes, _ = rollout_batch(LabelTeacher(label), "pusht_gym", list(STATE_SEEDS)[:tasks], PARAMS.rho, 300)
+    return sum(success for *_, success in episodes), time.perf_counter() - start
 
 
 PARAMS = preset_params("pusht_gym")
@@ -85,8 +141,10 @@ def store(path, rows) -> None:
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--states", type=int, default=1024)
-    parser.add_argument("--teachers", nargs="+", default=list(TEACHERS), choices=list(TEACHERS))
+    parser.add_argument("--teachers", nargs="+", default=list(TEACHERS), choices=list(TEACHERS) + list(MPPI_TEACHERS))
     parser.add_argument("--csv", default=None, help="write the rows to this CSV")
+    parser.add_argument("--closed-loop", type=int, default=0, metavar="N",
+                        help="also run each teacher itself on the first N of the states' tasks (its success)")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     shac = load_agent(REFERENCE, "chosen")
@@ -96,10 +154,15 @@ def main(argv=None) -> None:
           f"{'saturated':>10s} {'s':>6s}")
     rows = []
     for name in args.teachers:
-        row = {"what": TEACHERS[name][0], **L.label_row(name, label_function(name, shac), q, goals, observe)}
+        what = {**TEACHERS, **MPPI_TEACHERS}[name][0]
+        row = {"what": what, **L.label_row(name, label_function(name, shac), q, goals, observe)}
         rows.append(row)
         print(f"{name:16s} {row['sensitivity_median']:24.4f} {row['sensitivity_mean']:6.3f} {row['fit_train']:11.4f} "
               f"{row['fit_held_out']:9.4f} {row['saturated']:10.2f} {row['wall_s']:6.0f}", flush=True)
+        if args.closed_loop:
+            solved, seconds = closed_loop(label_function(name, shac), args.closed_loop)
+            print(f"{name:16s} closed loop: {solved} of {args.closed_loop} tasks solved in 300 steps ({seconds:.0f} s)",
+                  flush=True)
     if args.csv:
         store(args.csv, rows)
         print(f"wrote {args.csv}")

@@ -22,6 +22,11 @@ With ``smooth_samples`` = M > 1 (and fresh, state-determined labels) a label is 
 labels at M translations of the whole scene (pusher and block moved together by draws of
 N(0, ``smooth_sigma``^2) m per axis, the goal kept; the same draws for every state, all planned
 in the one batched call): a randomised smoothing of the teacher.
+
+``MPPIExpert`` is MPPI as such a teacher, with state-determined labels only: every label the
+first control of ``iterations`` MPPI iterations from the heuristic push, with one key for every
+state and step (common random numbers, ``planners.mppi.improve_batch``), so that the label is
+a function of the state and goal, smoothed by the sampling.
 """
 from __future__ import annotations
 
@@ -34,6 +39,7 @@ from logpush_env.params import preset as preset_params
 from .checks import check_int, check_number
 from .ilqr import ILQROptions, solve
 from .initial_guess import heuristic_controls
+from .mppi import MPPIOptions, improve_batch, model_params
 from .options import updated
 from .plan import target_goal
 
@@ -122,3 +128,45 @@ class ILQRExpert:
         self._index = 0
         self.planning_s += time.perf_counter() - start
         self.plans += 1
+
+
+class MPPIExpert:
+    """MPPI on ``preset`` at ``rho`` (N m; the preset's by default), state-determined:
+    ``act_on_states(q (n, nq), goals (n, 3))`` -> actions (n, 2) in [-1, 1], each the first
+    control of ``iterations`` MPPI iterations from the heuristic push (``MPPIOptions`` by
+    keyword, e.g. ``samples``, ``temperature``; the key of ``seed`` for every state).
+    ``planning_s``, ``plans``: as ``ILQRExpert``'s."""
+
+    batched = True
+    obs_type = "state"
+    iterate = "planner"
+
+    def __init__(self, preset: str, rho: float | None = None, iterations: int = 20, options=None, **changes):
+        import jax
+
+        from logpush_env.registration import ENV_IDS
+
+        check_int("iterations", iterations)
+        self.params = preset_params(preset) if rho is None else preset_params(preset, rho=rho)
+        self.env_id = next(env_id for env_id, name in ENV_IDS.items() if name == preset)
+        self.rho, self.iterations = float(self.params.rho), int(iterations)
+        self.options = updated(MPPIOptions, options, "MPPI", **changes)
+        self.key = jax.random.PRNGKey(self.options.seed)
+        self.planning_s, self.plans = 0.0, 0
+
+    def reset(self) -> None:
+        pass  # no plan is kept: nothing to forget
+
+    def act(self, obs) -> np.ndarray:
+        raise TypeError("the MPPI expert plans from the env's full state: call act_on_states(q, goals)")
+
+    def act_on_states(self, q, goals) -> np.ndarray:
+        start = time.perf_counter()
+        q, horizon = np.asarray(q, float), self.options.horizon
+        goals = np.array([target_goal(self.params, qi, gi) for qi, gi in zip(q, np.asarray(goals, float))])
+        nominal = np.array([heuristic_controls(self.params, qi, gi, horizon) for qi, gi in zip(q, goals)])
+        controls = improve_batch(model_params(self.params, self.options), self.options, q, goals, nominal, self.key,
+                                 self.iterations)
+        self.planning_s += time.perf_counter() - start
+        self.plans += 1
+        return np.clip(controls[:, 0] / self.params.u_max, -1.0, 1.0)

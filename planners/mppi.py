@@ -158,6 +158,24 @@ def improve(params, options: MPPIOptions, q0, goal, nominal, key, iterations: in
     return Improvement(np.asarray(out.controls), float(out.cost), np.asarray(out.costs))
 
 
+@lru_cache(maxsize=16)
+def _batched(weights: CostWeights, samples: int, iterations: int, beta: float, keep_elite: bool):
+    one = lambda params, q0, goal, nominal, key, noise, temperature: iterate(
+        params, weights, samples, iterations, beta, keep_elite, q0, goal, nominal, key, noise, temperature)
+    return jax.jit(jax.vmap(one, in_axes=(None, 0, 0, 0, None, None, None)))
+
+
+def improve_batch(params, options: MPPIOptions, q0, goals, nominals, key, iterations: int) -> np.ndarray:
+    """``improve`` for a batch of starts in one vmapped call, every start with the same
+    ``key`` (common random numbers: the same perturbations for every state, so that the
+    result is a function of the state): q0 (n, nq), goals (n, 3), nominals (n, H, 2) m ->
+    the improved controls (n, H, 2) m."""
+    run = _batched(options.weights, options.samples, iterations, float(options.noise_beta), options.keep_elite)
+    out = run(params, jnp.asarray(q0, jnp.float64), jnp.asarray(goals, jnp.float64),
+              jnp.asarray(nominals, jnp.float64), key, float(options.noise), float(options.temperature))
+    return np.asarray(out.controls)
+
+
 def shift(controls) -> np.ndarray:
     """The warm start for the next control step: drop the first control, hold still at the end."""
     return np.vstack([controls[1:], np.zeros((1, 2))])

@@ -6,7 +6,7 @@ import pytest
 import logpush_env  # noqa: F401  (float64)
 from logpush_env.params import preset
 from logpush_env.scripted import push_start
-from planners.mppi import MPPIOptions, improve, model_params, perturbations, shift
+from planners.mppi import MPPIOptions, improve, improve_batch, model_params, perturbations, shift
 
 # one xdist worker runs the shooting planners' modules (--dist loadgroup): they share compiled shapes
 pytestmark = pytest.mark.xdist_group("shooting")
@@ -41,6 +41,19 @@ def test_mppi_is_reproducible_with_a_seed(task, improved):
     np.testing.assert_array_equal(again.controls, improved.controls)
     other = improve(params, OPTIONS, start, goal, nominal, jax.random.PRNGKey(1), ITERATIONS)
     assert not np.allclose(other.controls, improved.controls)
+
+
+def test_a_batch_of_starts_with_one_key_is_each_start_improved_alone(task, improved):
+    """Common random numbers: every start of the batch gets the perturbations that ``improve``
+    draws from that key, so a start's result is its own (and a start met twice, the same)."""
+    params, start, goal, nominal = task
+    other = start + np.array([0.0, 0.01, 0.0, 0.01])  # the scene 1 cm along y
+    starts, goals = np.stack([start, other, start]), np.stack([goal, goal + [0.0, 0.01, 0.0], goal])
+    batch = improve_batch(params, OPTIONS, starts, goals, np.stack([nominal] * 3), jax.random.PRNGKey(0), ITERATIONS)
+    np.testing.assert_allclose(batch[0], improved.controls, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(batch[0], batch[2])
+    alone = improve(params, OPTIONS, other, goals[1], nominal, jax.random.PRNGKey(0), ITERATIONS)
+    np.testing.assert_allclose(batch[1], alone.controls, rtol=0, atol=1e-12)
 
 
 def test_coloured_perturbations_have_unit_std_and_are_correlated_in_time():

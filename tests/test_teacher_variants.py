@@ -1,5 +1,6 @@
 """The planner teacher's variants: labels that are a function of the state (no warm start),
-and a teacher that plans on a smoother model than the one it is executed in."""
+MPPI's state-determined labels, and a teacher that plans on a smoother model than the one it
+is executed in."""
 import numpy as np
 import pytest
 
@@ -47,6 +48,33 @@ def test_state_determined_labels_depend_on_the_state_alone():
         fresh.reset()
         env.states = states[t]
         np.testing.assert_allclose(teacher_actions(fresh, env), labels[t], atol=1e-9)
+
+
+def test_mppi_labels_are_its_iterations_first_control_at_that_state_alone():
+    """The MPPI teacher: along a random trajectory each label is the first control of MPPI's
+    iterations from the heuristic push at that state (``improve`` on it alone, the expert's
+    key), the same when the states are met again; bad options are refused by name."""
+    import jax
+
+    from planners.initial_guess import heuristic_controls
+    from planners.mppi import improve
+    from planners.plan import target_goal
+
+    options = dict(samples=8, horizon=6, iterations=3)
+    expert = load_teacher("mppi", preset="box", planner_options=options)
+    actions = np.random.default_rng(1).uniform(-1, 1, (3, N, 2))
+    labels, states = labels_along(expert, actions)
+    np.testing.assert_array_equal(labels_along(expert, actions)[0], labels)
+    env = make_batched("box", N, rho=expert.rho)
+    q, _, goals = env.layout.unpack_state(states[2])
+    for i in range(N):
+        goal = target_goal(expert.params, q[i], goals[i])
+        alone = improve(expert.params, expert.options, q[i], goal, heuristic_controls(expert.params, q[i], goal, 6),
+                        jax.random.PRNGKey(expert.options.seed), 3)
+        np.testing.assert_allclose(labels[2, i], np.clip(alone.controls[0] / expert.params.u_max, -1, 1), atol=1e-12)
+    for bad, name in ((dict(iterations=0), "iterations"), (dict(temperature=-1.0), "temperature"), (dict(horizn=5), "horizn")):
+        with pytest.raises(ValueError, match=name):
+            load_teacher("mppi", preset="box", planner_options=bad)
 
 
 def test_a_smoothed_teacher_plans_at_its_rho_and_is_executed_at_the_presets():

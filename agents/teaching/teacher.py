@@ -33,19 +33,20 @@ from ..imitation.demos import JOURNAL, SUMMARY_FILE, write_demo_files
 
 
 
-PLANNER_EXPERTS = ("ilqr",)  # an --expert that is a planner, not a stored agent
+PLANNER_EXPERTS = ("ilqr", "mppi")  # an --expert that is a planner, not a stored agent
 
 
 def load_teacher(expert, iterate: str = "chosen", preset: str | None = None, planner_options=None):
-    """The teacher named by ``expert``: ``ilqr`` (``planners.expert.ILQRExpert`` on ``preset``,
-    default ``pusht_gym``, with ``planner_options``) or a stored agent's run folder
+    """The teacher named by ``expert``: ``ilqr`` or ``mppi`` (``planners.expert.ILQRExpert``,
+    ``MPPIExpert``, on ``preset``, default ``pusht_gym``, with ``planner_options``) or a stored agent's run folder
     (``load_agent(expert, iterate)``) that acts on batches of state observations."""
     from ..models import load_agent
 
     if str(expert) in PLANNER_EXPERTS:
-        from planners.expert import ILQRExpert
+        from planners.expert import ILQRExpert, MPPIExpert
 
-        return ILQRExpert(preset or "pusht_gym", **(planner_options or {}))
+        kind = ILQRExpert if str(expert) == "ilqr" else MPPIExpert
+        return kind(preset or "pusht_gym", **(planner_options or {}))
     if preset is not None or planner_options:
         raise ValueError("a stored --expert takes its own preset, and no --preset or planner options")
     agent = load_agent(expert, iterate)
@@ -174,7 +175,8 @@ def add_expert_option(demos) -> None:
     planner_demos = demos.get_default("func")
     demos.add_argument("--expert", default=None,
                        help="the teacher of batched rollouts: a stored agent (e.g. models/pusht_shac/seed_0) or "
-                            "ilqr (the iLQR MPC on --preset, default pusht_gym, with --option cost weights)")
+                            "ilqr (the iLQR MPC on --preset, default pusht_gym, with --option cost weights) or mppi "
+                            "(state-determined MPPI labels)")
     demos.add_argument("--batch", type=int, default=256, help="--expert: episodes rolled out at once")
     demos.add_argument("--world", default="logpush", choices=["logpush", "gym-pusht"],
                        help="--expert ilqr: where the episodes run; gym-pusht writes Diffusion Policy's push-T zarr "
@@ -194,7 +196,7 @@ def add_expert_option(demos) -> None:
         if args.world == "gym-pusht":
             from ..imitation.gym_demos import record_in_gym
 
-            if args.expert not in PLANNER_EXPERTS or args.preset not in (None, "pusht_gym"):
+            if args.expert != "ilqr" or args.preset not in (None, "pusht_gym"):
                 raise ValueError("--world gym-pusht records the iLQR MPC planning on pusht_gym: --expert ilqr")
             return record_in_gym(args.episodes, args.out, batch=args.batch, first_seed=args.first_seed,
                                  max_steps=args.max_steps, images=not args.no_images,
