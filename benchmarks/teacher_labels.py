@@ -74,25 +74,13 @@ def label_function(name: str, shac):
 
 
 def mppi_labels(changes: dict, batch: int = 64):
-    """MPPI's state-determined labels: from each state, ``MPPI_ITERATIONS`` iterations from the
-    heuristic push with one fixed key for every state (``planners.mppi.improve_batch``), the
-    first control of the result in [-1, 1]."""
-    from planners.initial_guess import heuristic_controls
-    from planners.mppi import MPPIOptions, improve_batch
-    from planners.plan import target_goal
+    """MPPI's state-determined labels (``planners.expert.MPPIExpert``: ``MPPI_ITERATIONS``
+    iterations from the heuristic push, one key for every state), ``batch`` states a call."""
+    from planners.expert import MPPIExpert
 
-    options = MPPIOptions(**PRECISION, **changes)
-    key = jax.random.PRNGKey(options.seed)
-
-    def label(q, goals):
-        goals = np.array([target_goal(PARAMS, qi, gi) for qi, gi in zip(q, goals)])
-        nominal = np.array([heuristic_controls(PARAMS, qi, gi, options.horizon) for qi, gi in zip(q, goals)])
-        controls = np.concatenate([improve_batch(PARAMS, options, q[k : k + batch], goals[k : k + batch],
-                                                 nominal[k : k + batch], key, MPPI_ITERATIONS)
-                                   for k in range(0, len(q), batch)])
-        return np.clip(controls[:, 0] / PARAMS.u_max, -1.0, 1.0)
-
-    return label
+    expert = MPPIExpert("pusht_gym", iterations=MPPI_ITERATIONS, **PRECISION, **changes)
+    return lambda q, goals: np.concatenate([expert.act_on_states(q[k : k + batch], goals[k : k + batch])
+                                            for k in range(0, len(q), batch)])
 
 
 class LabelTeacher:
