@@ -8,11 +8,11 @@ from the reference SHAC teacher's rollouts on ``pusht_gym``, each teacher's labe
 The iLQR teachers label as the teacher study's (``--planner-option replan_every=1
 --planner-option warm_start=False``, the precision cost w_position = w_angle = 30): every label a
 fresh plan's first action from the first plan's starts.  The MPPI teachers label with 20
-iterations from the heuristic push and one key for every state (common random numbers: the
-label is a function of the state, smoothed by the sampling).  ``--closed-loop N`` runs each
-teacher itself on N of the tasks (its own success: a student cannot do better).  ``--csv``
-writes the rows that ``logpush report`` tabulates (docs/imitation.md), replacing earlier rows
-of the same teachers.
+(``mppi_60``: 60) iterations from the heuristic push and one key for every state (common
+random numbers: the label is a function of the state, smoothed by the sampling).
+``--closed-loop N`` runs each teacher itself on N of the tasks (its own success: a student
+cannot do better).  ``--csv`` writes the rows that ``logpush report`` tabulates
+(docs/imitation.md), replacing earlier rows of the same teachers.
 """
 from __future__ import annotations
 
@@ -42,12 +42,13 @@ TEACHERS = {  # name: (what it is, iLQR options or None for the SHAC actor, smoo
     "ilqr_rho1e-4": ("iLQR, plans at rho 1e-4", {"final_rho": 1e-4}, None),
     "ilqr_smoothed": ("iLQR, averaged over 8 translations of 1 mm", {}, (8, 1e-3)),
 }
-MPPI_TEACHERS = {  # name: (what it is, MPPI options); every label 20 iterations from the heuristic push
+MPPI_TEACHERS = {  # name: (what it is, MPPIExpert options); every label iterations from the heuristic push
     "mppi": ("MPPI, state-determined, common random numbers", {}),
     "mppi_smooth": ("MPPI, as above, temperature 1, no elite, 256 samples",
                     {"temperature": 1.0, "keep_elite": False, "samples": 256}),
+    "mppi_60": ("MPPI, state-determined, 60 iterations", {"iterations": 60}),
 }
-MPPI_ITERATIONS = 20  # MPPIOptions.first_iterations: what the MPPI controller gives its first plan
+MPPI_ITERATIONS = 20  # unless a teacher says otherwise: what the MPPI controller gives its first plan
 FIELDS = ("teacher", "what", "states", "sensitivity_median", "sensitivity_mean", "fit_train", "fit_held_out",
           "saturated", "wall_s")
 
@@ -75,10 +76,11 @@ def label_function(name: str, shac):
 
 def mppi_labels(changes: dict, batch: int = 64):
     """MPPI's state-determined labels (``planners.expert.MPPIExpert``: ``MPPI_ITERATIONS``
-    iterations from the heuristic push, one key for every state), ``batch`` states a call."""
+    iterations from the heuristic push unless ``changes`` says, one key for every state),
+    ``batch`` states a call."""
     from planners.expert import MPPIExpert
 
-    expert = MPPIExpert("pusht_gym", iterations=MPPI_ITERATIONS, **PRECISION, **changes)
+    expert = MPPIExpert("pusht_gym", **{"iterations": MPPI_ITERATIONS, **PRECISION, **changes})
     return lambda q, goals: np.concatenate([expert.act_on_states(q[k : k + batch], goals[k : k + batch])
                                             for k in range(0, len(q), batch)])
 
