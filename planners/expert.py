@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import time
 
+import jax
 import numpy as np
 
 from logpush_env.params import preset as preset_params
@@ -42,6 +43,14 @@ from .initial_guess import heuristic_controls
 from .mppi import MPPIOptions, improve_batch, model_params
 from .options import updated
 from .plan import target_goal
+
+
+def preset_and_env(preset: str, rho: float | None):
+    """The params of ``preset`` (at ``rho`` N m, default the preset's) and its env id."""
+    from logpush_env.registration import ENV_IDS
+
+    params = preset_params(preset) if rho is None else preset_params(preset, rho=rho)
+    return params, next(env_id for env_id, name in ENV_IDS.items() if name == preset)
 
 
 def translated_scene(q, shift) -> np.ndarray:
@@ -75,10 +84,7 @@ class ILQRExpert:
                              f"guide_weight=0 (got {replan_every!r}, {warm_start!r}, {guide_weight!r})")
         self.draws = (np.random.default_rng(0).normal(size=(int(smooth_samples), 2)) * float(smooth_sigma)
                       if smooth_samples > 1 else None)
-        from logpush_env.registration import ENV_IDS
-
-        self.params = preset_params(preset) if rho is None else preset_params(preset, rho=rho)
-        self.env_id = next(env_id for env_id, name in ENV_IDS.items() if name == preset)
+        self.params, self.env_id = preset_and_env(preset, rho)
         self.rho, self.replan_every, self.warm_start = float(self.params.rho), int(replan_every), warm_start
         self.options = updated(ILQROptions, options, "iLQR", **changes)
         self.guide_weight, self.guide = float(guide_weight), None
@@ -142,13 +148,8 @@ class MPPIExpert:
     iterate = "planner"
 
     def __init__(self, preset: str, rho: float | None = None, iterations: int = 20, options=None, **changes):
-        import jax
-
-        from logpush_env.registration import ENV_IDS
-
         check_int("iterations", iterations)
-        self.params = preset_params(preset) if rho is None else preset_params(preset, rho=rho)
-        self.env_id = next(env_id for env_id, name in ENV_IDS.items() if name == preset)
+        self.params, self.env_id = preset_and_env(preset, rho)
         self.rho, self.iterations = float(self.params.rho), int(iterations)
         self.options = updated(MPPIOptions, options, "MPPI", **changes)
         self.key = jax.random.PRNGKey(self.options.seed)
