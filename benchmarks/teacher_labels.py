@@ -144,13 +144,13 @@ def main(argv=None) -> None:
           f"{'saturated':>10s} {'s':>6s}")
     rows = []
     for name in args.teachers:
-        what = {**TEACHERS, **MPPI_TEACHERS}[name][0]
-        row = {"what": what, **L.label_row(name, label_function(name, shac), q, goals, observe)}
+        what, label = {**TEACHERS, **MPPI_TEACHERS}[name][0], label_function(name, shac)
+        row = {"what": what, **L.label_row(name, label, q, goals, observe)}
         rows.append(row)
         print(f"{name:16s} {row['sensitivity_median']:24.4f} {row['sensitivity_mean']:6.3f} {row['fit_train']:11.4f} "
               f"{row['fit_held_out']:9.4f} {row['saturated']:10.2f} {row['wall_s']:6.0f}", flush=True)
         if args.closed_loop:
-            solved, seconds = closed_loop(label_function(name, shac), args.closed_loop)
+            solved, seconds = closed_loop(label, args.closed_loop)
             print(f"{name:16s} closed loop: {solved} of {args.closed_loop} tasks solved in 300 steps ({seconds:.0f} s)",
                   flush=True)
     if args.csv:

@@ -61,15 +61,24 @@ def translated_scene(q, shift) -> np.ndarray:
     return q
 
 
-class ILQRExpert:
+class _BatchedPlanner:
+    """What the teachers' code asks of a planner expert: it labels batches of full states."""
+
+    batched = True
+    obs_type = "state"
+    iterate = "planner"
+
+    def act(self, obs) -> np.ndarray:
+        raise TypeError(f"the {self.name} expert plans from the env's full state: call act_on_states(q, goals)")
+
+
+class ILQRExpert(_BatchedPlanner):
     """iLQR MPC on ``n`` copies of ``preset`` at ``rho`` (N m; the preset's by default).
     ``act_on_states(q (n, nq), goals (n, 3))`` -> actions (n, 2) in [-1, 1]; ``reset()``
     forgets the plans (call it when every copy starts a new episode).  ``planning_s``: the
     wall time of all plans so far; ``plans``: how many batched plans."""
 
-    batched = True
-    obs_type = "state"
-    iterate = "planner"
+    name = "iLQR"
 
     def __init__(self, preset: str, rho: float | None = None, replan_every: int = 10, warm_start: bool = True,
                  guide_weight: float = 0.0, smooth_samples: int = 1, smooth_sigma: float = 0.0, options=None, **changes):
@@ -93,9 +102,6 @@ class ILQRExpert:
 
     def reset(self) -> None:
         self._controls, self._index = None, 0
-
-    def act(self, obs) -> np.ndarray:
-        raise TypeError("the iLQR expert plans from the env's full state: call act_on_states(q, goals)")
 
     def act_on_states(self, q, goals) -> np.ndarray:
         q, goals = np.asarray(q, float), np.asarray(goals, float)
@@ -136,16 +142,14 @@ class ILQRExpert:
         self.plans += 1
 
 
-class MPPIExpert:
+class MPPIExpert(_BatchedPlanner):
     """MPPI on ``preset`` at ``rho`` (N m; the preset's by default), state-determined:
     ``act_on_states(q (n, nq), goals (n, 3))`` -> actions (n, 2) in [-1, 1], each the first
     control of ``iterations`` MPPI iterations from the heuristic push (``MPPIOptions`` by
     keyword, e.g. ``samples``, ``temperature``; the key of ``seed`` for every state).
     ``planning_s``, ``plans``: as ``ILQRExpert``'s."""
 
-    batched = True
-    obs_type = "state"
-    iterate = "planner"
+    name = "MPPI"
 
     def __init__(self, preset: str, rho: float | None = None, iterations: int = 20, options=None, **changes):
         check_int("iterations", iterations)
@@ -157,9 +161,6 @@ class MPPIExpert:
 
     def reset(self) -> None:
         pass  # no plan is kept: nothing to forget
-
-    def act(self, obs) -> np.ndarray:
-        raise TypeError("the MPPI expert plans from the env's full state: call act_on_states(q, goals)")
 
     def act_on_states(self, q, goals) -> np.ndarray:
         start = time.perf_counter()

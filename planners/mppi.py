@@ -143,10 +143,15 @@ def iterate(params, weights, samples: int, iterations: int, beta: float, keep_el
     return Improvement(controls, cost_of(controls), costs)
 
 
+def _fixed(weights: CostWeights, samples: int, iterations: int, beta: float, keep_elite: bool):
+    """``iterate`` with its static arguments bound: (params, q0, goal, nominal, key, noise, temperature)."""
+    return lambda params, *args: iterate(params, weights, samples, iterations, beta, keep_elite, *args)
+
+
 @lru_cache(maxsize=16)
 def compiled(weights: CostWeights, samples: int, iterations: int, beta: float, keep_elite: bool):
     """``iterate`` jitted for one cost, sample count, iteration count and noise colour."""
-    return jax.jit(lambda params, *args: iterate(params, weights, samples, iterations, beta, keep_elite, *args))
+    return jax.jit(_fixed(weights, samples, iterations, beta, keep_elite))
 
 
 def improve(params, options: MPPIOptions, q0, goal, nominal, key, iterations: int) -> Improvement:
@@ -160,9 +165,9 @@ def improve(params, options: MPPIOptions, q0, goal, nominal, key, iterations: in
 
 @lru_cache(maxsize=16)
 def _batched(weights: CostWeights, samples: int, iterations: int, beta: float, keep_elite: bool):
-    one = lambda params, q0, goal, nominal, key, noise, temperature: iterate(
-        params, weights, samples, iterations, beta, keep_elite, q0, goal, nominal, key, noise, temperature)
-    return jax.jit(jax.vmap(one, in_axes=(None, 0, 0, 0, None, None, None)))
+    """``compiled``'s function vmapped over (q0, goal, nominal), one key for the batch."""
+    return jax.jit(jax.vmap(_fixed(weights, samples, iterations, beta, keep_elite),
+                            in_axes=(None, 0, 0, 0, None, None, None)))
 
 
 def improve_batch(params, options: MPPIOptions, q0, goals, nominals, key, iterations: int) -> np.ndarray:
